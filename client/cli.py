@@ -1,0 +1,78 @@
+"""The `tacforcing` console command.
+
+Subcommands are discovered from the ``tacforcing.commands`` entry-point group, so this module (which
+ships with the light client install) never imports server or simulator code by name. Each entry point
+names a light function ``register(subparsers)`` that adds its parser; heavy modules (torch, mujoco) are
+imported only inside the command that runs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from importlib.metadata import entry_points
+
+from tacforcing.client import __version__
+
+
+def _load_group(group: str) -> list:
+    return sorted(entry_points(group=group), key=lambda ep: ep.name)
+
+
+def build_parser(group: str = "tacforcing.commands", prog: str = "tacforcing") -> argparse.ArgumentParser:
+    """Build the parser with every registered subcommand of ``group``."""
+    parser = argparse.ArgumentParser(
+        prog=prog,
+        description="TacForcing: streaming tactile action generation — server, robot client, simulator.",
+    )
+    parser.add_argument("--version", action="version", version=f"tacforcing {__version__}")
+    subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
+    register_plugins(subparsers, group)
+    return parser
+
+
+def register_plugins(subparsers: argparse._SubParsersAction, group: str) -> None:
+    """Add every plugin of ``group``; one that cannot load becomes a command that explains why."""
+    for ep in _load_group(group):
+        try:
+            register = ep.load()
+        except Exception as exc:  # a broken or half-installed plugin must not take the CLI down
+            _register_unavailable(subparsers, ep.name, exc)
+            continue
+        register(subparsers)
+
+
+def _register_unavailable(subparsers: argparse._SubParsersAction, name: str, exc: Exception) -> None:
+    reason = f"{type(exc).__name__}: {exc}"
+    parser = subparsers.add_parser(name, help=f"(unavailable: {reason})", add_help=False)
+    parser.add_argument("rest", nargs=argparse.REMAINDER)
+
+    def explain(_args: argparse.Namespace) -> int:
+        print(f"tacforcing {name} is unavailable here: {reason}", file=sys.stderr)
+        return 3
+
+    parser.set_defaults(func=explain)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if getattr(args, "func", None) is None:
+        parser.print_help()
+        return 2
+    try:
+        return int(args.func(args) or 0)
+    except ModuleNotFoundError as exc:  # an extra is missing on this machine
+        print(
+            f"tacforcing {args.command}: missing dependency '{exc.name}'. "
+            "Install the matching extra, e.g. pip install 'tacforcing[server,sim,viz]'.",
+            file=sys.stderr,
+        )
+        return 3
+    except KeyboardInterrupt:
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

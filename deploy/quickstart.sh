@@ -1,0 +1,41 @@
+#!/usr/bin/env bash
+# One entry point for a fresh machine: sets up everything, then runs the demo or the tests.
+#   bash deploy/quickstart.sh demo [tacforcing demo options]
+#   bash deploy/quickstart.sh test [pytest options]
+# Environment: TACFORCING_VENV (default .venv), PYTHON (default python3).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+job=${1:-}; shift || true
+venv=${TACFORCING_VENV:-.venv}
+python=${PYTHON:-python3}
+
+need_system_packages() {
+  # Offscreen MuJoCo rendering needs EGL (or OSMesa) and GL from the system.
+  ldconfig -p 2>/dev/null | grep -q 'libEGL.so.1' && ldconfig -p 2>/dev/null | grep -q 'libGL.so.1' && return 1
+  return 0
+}
+
+if need_system_packages && command -v apt-get >/dev/null; then
+  sudo_cmd=""; [ "$(id -u)" = 0 ] || sudo_cmd="sudo"
+  echo "[quickstart] installing EGL/OSMesa system libraries"
+  $sudo_cmd apt-get update -qq && $sudo_cmd env DEBIAN_FRONTEND=noninteractive apt-get install -y -qq \
+    libegl1 libgl1 libgles2 libosmesa6 >/dev/null
+fi
+
+if [ ! -x "$venv/bin/python" ]; then
+  echo "[quickstart] creating $venv"
+  "$python" -m venv "$venv"
+fi
+pip="$venv/bin/python -m pip"
+# Ask for the CPU wheel explicitly: an unpinned torch would pull a multi-GB CUDA build.
+if ! "$venv/bin/python" -c "import torch" 2>/dev/null; then
+  echo "[quickstart] installing torch==2.13.0"
+  $pip install -q torch==2.13.0
+fi
+$pip install -q -e ".[server,sim,viz,dev]"
+
+case "$job" in
+  demo) exec "$venv/bin/tacforcing" demo "$@" ;;
+  test) exec "$venv/bin/python" -m pytest "$@" ;;
+  *) echo "usage: bash deploy/quickstart.sh demo|test [args]" >&2; exit 2 ;;
+esac

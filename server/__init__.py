@@ -1,0 +1,1 @@
+"""TacForcing policy server: model, training, evaluation and serving. Heavy modules load lazily."""

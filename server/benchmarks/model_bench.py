@@ -1,0 +1,103 @@
+"""`tacforcing bench model`: server-side compute per block, streaming vs re-planning, side by side."""
+
+from __future__ import annotations
+
+import json
+import statistics
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from tacforcing.server.model import ModelConfig, StreamState, TacForcingPolicy, fake_observation, random_policy
+
+
+def _median_ms(fn: Callable[[], object], repeats: int, device: torch.device) -> float:
+    times = []
+    for _ in range(repeats):
+        if device.type == "cuda":
+            torch.cuda.synchronize()
+        t0 = time.perf_counter()
+        fn()
+        if device.type == "cuda":
+            torch.cuda.synchronize()
+        times.append((time.perf_counter() - t0) * 1e3)
+    return statistics.median(times)
+
+
+def _replan(policy: TacForcingPolicy, obs: dict, touch: np.ndarray) -> torch.Tensor:
+    """What a non-streaming server does for every block: context from scratch + all N steps."""
+    model = policy.model
+    ctx = policy.context_inputs([obs])
+    noise = policy.initial_noise([0])
+    state = StreamState(noise, torch.zeros(1, dtype=torch.long, device=noise.device),
+                        torch.ones(1, dtype=torch.long, device=noise.device),
+                        model.expert.cond_kv(model.encode_context(ctx)), model.tactile_kv(policy._touch([touch])))
+    with torch.no_grad():
+        return model.advance(state, model.config.total_steps).actions
+
+
+def _streaming_ms(policy: TacForcingPolicy, obs: dict, touch: np.ndarray, repeats: int) -> float:
+    """Median cost of one push: encode touch, S expert steps on the cached context."""
+    cfg = policy.config
+    times = []
+    for chunk in range(max(1, repeats // (cfg.num_blocks - 1))):
+        state, _ = policy.start(obs, touch, seed=chunk)
+        for _ in range(cfg.num_blocks - 1):
+            t0 = time.perf_counter()
+            state, _ = policy.step(state, touch)
+            times.append((time.perf_counter() - t0) * 1e3)
+    return statistics.median(times)
+
+
+def param_counts(policy: TacForcingPolicy) -> dict[str, int]:
+    model = policy.model
+    parts = {"context_encoder": model.context_encoder, "expert": model.expert}
+    if model.tactile_encoder is not None:
+        parts["tactile_encoder"] = model.tactile_encoder
+    counts = {name: sum(p.numel() for p in part.parameters()) for name, part in parts.items()}
+    counts["total"] = sum(p.numel() for p in model.parameters())
+    return counts
+
+
+def run_model_bench(config: ModelConfig, device: str = "cpu", repeats: int = 30) -> dict:
+    dev = torch.device(device)
+    policy = random_policy(config, device=device)
+    obs, touch = fake_observation(config, np.random.default_rng(0))
+    with torch.no_grad():
+        for _ in range(3):  # warm-up
+            _replan(policy, obs, touch)
+    result = {
+        "device": device, "torch_threads": torch.get_num_threads(), "config": config.to_dict(),
+        "streaming_ms_per_block": _streaming_ms(policy, obs, touch, repeats),
+        "replan_ms_per_block": _median_ms(lambda: _replan(policy, obs, touch), max(5, repeats // 3), dev),
+        "state_bytes_per_session": policy.start(obs, touch, seed=0)[0].nbytes(),
+        "params": param_counts(policy),
+    }
+    result["streaming_over_replan"] = result["streaming_ms_per_block"] / result["replan_ms_per_block"]
+    window_one = random_policy(config.replace(window=1), device=device)
+    result["streaming_ms_per_block_window_1"] = _streaming_ms(window_one, obs, touch, repeats)
+    return result
+
+
+def print_report(r: dict) -> None:
+    cfg = r["config"]
+    print(f"model bench on {r['device']} ({r['torch_threads']} threads), mode={cfg['mode']}, "
+          f"K={cfg['num_blocks']} B={cfg['block_size']} S={cfg['steps_per_block']}, params={r['params']['total']:,}")
+    print(f"  streaming per block (S steps, cached context) : {r['streaming_ms_per_block']:8.2f} ms")
+    print(f"  re-plan per block (context + N steps)          : {r['replan_ms_per_block']:8.2f} ms")
+    print(f"  ratio streaming / re-plan                      : {r['streaming_over_replan']:8.3f} (goal <= 0.2)")
+    print(f"  streaming per block, window w=1                : {r['streaming_ms_per_block_window_1']:8.2f} ms")
+    print(f"  retained state per session                     : {r['state_bytes_per_session']:,} bytes")
+
+
+def bench_model_command(args) -> int:
+    config = ModelConfig(mode=args.mode)
+    result = run_model_bench(config, device=args.device, repeats=args.repeats)
+    print_report(result)
+    if args.json:
+        Path(args.json).write_text(json.dumps(result, indent=2, sort_keys=True))
+        print(f"  wrote {args.json}")
+    return 0

@@ -1,0 +1,51 @@
+"""Checkpoints: ``model.safetensors`` + ``config.json`` + ``normalization.json`` in one folder.
+
+Loadable without any training code: the config rebuilds the model, safetensors holds the weights
+(no pickle), the statistics (de)normalise proprio and actions.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from pathlib import Path
+
+from safetensors.torch import load_file, save_file
+
+from tacforcing.server.model.config import ModelConfig
+from tacforcing.server.model.normalization import NormStats
+from tacforcing.server.model.tacforcing import TacForcingModel
+
+WEIGHTS, CONFIG, NORM, META = "model.safetensors", "config.json", "normalization.json", "meta.json"
+
+
+def save_checkpoint(directory: str | Path, model: TacForcingModel, norm: NormStats,
+                    meta: dict | None = None) -> Path:
+    out = Path(directory)
+    out.mkdir(parents=True, exist_ok=True)
+    state = {k: v.detach().cpu().contiguous() for k, v in model.state_dict().items()}
+    save_file(state, str(out / WEIGHTS))
+    (out / CONFIG).write_text(model.config.to_json())
+    (out / NORM).write_text(json.dumps(norm.to_dict()))
+    (out / META).write_text(json.dumps(meta or {}, indent=2, sort_keys=True))
+    return out
+
+
+def model_id(directory: str | Path) -> str:
+    """A short content hash of the weights and config: what the server reports as its model id."""
+    folder = Path(directory)
+    digest = hashlib.sha256((folder / WEIGHTS).read_bytes() + (folder / CONFIG).read_bytes()).hexdigest()
+    return digest[:12]
+
+
+def load_checkpoint(directory: str | Path, device: str = "cpu") -> tuple[TacForcingModel, NormStats, dict]:
+    folder = Path(directory)
+    missing = [name for name in (WEIGHTS, CONFIG, NORM) if not (folder / name).exists()]
+    if missing:
+        raise FileNotFoundError(f"{folder} is not a TacForcing checkpoint: missing {missing}")
+    config = ModelConfig.from_dict(json.loads((folder / CONFIG).read_text()))
+    model = TacForcingModel(config)
+    model.load_state_dict(load_file(str(folder / WEIGHTS), device="cpu"))
+    meta = json.loads((folder / META).read_text()) if (folder / META).exists() else {}
+    norm = NormStats.from_dict(json.loads((folder / NORM).read_text()))
+    return model.to(device).eval(), norm, meta

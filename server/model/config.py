@@ -1,0 +1,127 @@
+"""Model configuration: every size and the ablation switch. Plain data, no torch, JSON round-trip."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from dataclasses import dataclass, field
+from typing import Any
+
+# The paper's ablation (section 4.3), one code path. Each mode is (synchronous, tactile, eata).
+MODES: dict[str, tuple[bool, str, bool]] = {
+    "base": (True, "none", False),  # standard expert, one flow time, no touch
+    "fixed_tactile": (True, "initial", False),  # standard expert, initial touch for the whole chunk
+    "no_eata": (False, "refreshed", False),  # streaming, refreshed touch seen by every block
+    "tacforcing": (False, "refreshed", True),  # streaming + execution-aware tactile attention
+}
+
+
+@dataclass(frozen=True)
+class ModelConfig:
+    """Sizes of the observation, the chunk and the networks.
+
+    H = K·B actions per chunk, N = K·S expert evaluations per chunk. ``window`` w (1…K) is the
+    windowed schedule of issue 7: block k is denoised over progress [max(0, k−w), k] in block
+    units; w = K (``None``) is exactly the paper's schedule.
+    """
+
+    mode: str = "tacforcing"
+    # chunk and schedule
+    num_blocks: int = 10  # K
+    block_size: int = 5  # B
+    steps_per_block: int = 2  # S
+    window: int | None = None  # w; None means K (paper schedule)
+    strict_isolation: bool = False  # far blocks also masked from the next block's tokens
+    # observation
+    action_dim: int = 16
+    proprio_dim: int = 16
+    cameras: tuple[str, ...] = ("top", "left_wrist", "right_wrist")
+    image_size: tuple[int, int] = (64, 64)
+    num_fingertips: int = 4  # M
+    tactile_channels: int = 3
+    tactile_size: tuple[int, int] = (16, 16)
+    max_instruction_bytes: int = 64
+    control_hz: float = 30.0
+    # networks
+    d_model: int = 128
+    num_heads: int = 4
+    expert_layers: int = 4
+    context_layers: int = 1
+    mlp_ratio: int = 4
+    image_grid: int = 2  # image tokens per camera = grid²
+    cnn_channels: tuple[int, ...] = (16, 32, 64)
+    tactile_channels_hidden: tuple[int, ...] = (16, 32)
+    # physical-unit scales of the tactile normalisation log1p(x / scale), per channel
+    tactile_scales: tuple[float, ...] = (1e-4, 1e-3, 1e-3)
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if self.mode not in MODES:
+            raise ValueError(f"mode must be one of {sorted(MODES)}, got {self.mode!r}")
+        for name in ("num_blocks", "block_size", "steps_per_block", "action_dim", "d_model"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"{name} must be >= 1")
+        if self.window is not None and not 1 <= self.window <= self.num_blocks:
+            raise ValueError(f"window must be in 1..K={self.num_blocks}, got {self.window}")
+        if self.d_model % self.num_heads:
+            raise ValueError("d_model must be divisible by num_heads")
+        if len(self.tactile_scales) != self.tactile_channels:
+            raise ValueError("tactile_scales needs one scale per tactile channel")
+
+    # derived sizes
+    @property
+    def horizon(self) -> int:
+        return self.num_blocks * self.block_size
+
+    @property
+    def total_steps(self) -> int:
+        return self.num_blocks * self.steps_per_block
+
+    @property
+    def effective_window(self) -> int:
+        return self.num_blocks if self.window is None else self.window
+
+    @property
+    def synchronous(self) -> bool:
+        return MODES[self.mode][0]
+
+    @property
+    def tactile_source(self) -> str:
+        return MODES[self.mode][1]
+
+    @property
+    def eata(self) -> bool:
+        return MODES[self.mode][2]
+
+    @property
+    def uses_tactile(self) -> bool:
+        return self.tactile_source != "none"
+
+    def replace(self, **changes: Any) -> ModelConfig:
+        return dataclasses.replace(self, **changes)
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+    def to_json(self) -> str:
+        return json.dumps(self.to_dict(), indent=2, sort_keys=True)
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> ModelConfig:
+        known = {f.name for f in dataclasses.fields(cls)}
+        unknown = set(data) - known
+        if unknown:
+            raise ValueError(f"unknown config keys: {sorted(unknown)}")
+        tuples = {"cameras", "image_size", "tactile_size", "cnn_channels", "tactile_channels_hidden", "tactile_scales"}
+        return cls(**{k: tuple(v) if k in tuples else v for k, v in data.items()})
+
+
+def tiny_config(**overrides: Any) -> ModelConfig:
+    """A model small enough for unit tests (seconds on a CPU)."""
+    base = ModelConfig(
+        num_blocks=4, block_size=2, steps_per_block=2, action_dim=3, proprio_dim=4,
+        cameras=("top",), image_size=(16, 16), num_fingertips=2, tactile_size=(4, 4),
+        max_instruction_bytes=16, d_model=32, num_heads=2, expert_layers=1, context_layers=1,
+        mlp_ratio=2, image_grid=1, cnn_channels=(8, 8), tactile_channels_hidden=(8,),
+    )
+    return base.replace(**overrides)

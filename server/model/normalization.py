@@ -1,0 +1,48 @@
+"""Normalisation statistics of proprio and actions, fitted on demonstrations, saved with a checkpoint."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class NormStats:
+    """z-score statistics: x_norm = (x − mean) / std (std floored so constant dims stay finite)."""
+
+    action_mean: np.ndarray
+    action_std: np.ndarray
+    proprio_mean: np.ndarray
+    proprio_std: np.ndarray
+
+    @staticmethod
+    def identity(action_dim: int, proprio_dim: int) -> NormStats:
+        return NormStats(np.zeros(action_dim, np.float32), np.ones(action_dim, np.float32),
+                         np.zeros(proprio_dim, np.float32), np.ones(proprio_dim, np.float32))
+
+    @staticmethod
+    def fit(actions: np.ndarray, proprio: np.ndarray, min_std: float = 1e-3) -> NormStats:
+        """From stacked (n, d_a) actions and (n, d_s) proprio samples."""
+        def stats(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            x = np.asarray(x, np.float64).reshape(-1, x.shape[-1])
+            return x.mean(0).astype(np.float32), np.maximum(x.std(0), min_std).astype(np.float32)
+
+        return NormStats(*stats(actions), *stats(proprio))
+
+    def normalize_proprio(self, proprio: np.ndarray) -> np.ndarray:
+        return ((proprio - self.proprio_mean) / self.proprio_std).astype(np.float32)
+
+    def normalize_actions(self, actions: np.ndarray) -> np.ndarray:
+        return ((actions - self.action_mean) / self.action_std).astype(np.float32)
+
+    def unnormalize_actions(self, actions: np.ndarray) -> np.ndarray:
+        return (actions * self.action_std + self.action_mean).astype(np.float32)
+
+    def to_dict(self) -> dict[str, list[float]]:
+        return {k: np.asarray(v).tolist() for k, v in self.__dict__.items()}
+
+    @staticmethod
+    def from_dict(data: dict[str, list[float]]) -> NormStats:
+        return NormStats(**{k: np.asarray(data[k], np.float32) for k in
+                            ("action_mean", "action_std", "proprio_mean", "proprio_std")})

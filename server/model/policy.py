@@ -1,0 +1,100 @@
+"""The numpy-facing policy that the server drives: raw observations in, robot actions out.
+
+It normalises proprio, converts camera frames, draws the initial noise from a per-session seed
+(on the CPU, so a session replays bit for bit on any device) and un-normalises the blocks.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+import torch
+
+from tacforcing.server.model.config import ModelConfig
+from tacforcing.server.model.encoders import encode_instructions
+from tacforcing.server.model.normalization import NormStats
+from tacforcing.server.model.state import StreamState
+from tacforcing.server.model.tacforcing import ContextInputs, TacForcingModel
+
+Observation = Mapping[str, Any]  # {"images": {cam: uint8 (h, w, 3)}, "proprio": (d_s,), "instruction": str}
+
+
+class TacForcingPolicy:
+    def __init__(self, model: TacForcingModel, norm: NormStats, device: str = "cpu", model_id: str = "random") -> None:
+        self.model = model.to(device).eval()
+        self.norm = norm
+        self.device = torch.device(device)
+        self.model_id = model_id
+
+    @property
+    def config(self) -> ModelConfig:
+        return self.model.config
+
+    # ---------------------------------------------------------------- conversions
+    def context_inputs(self, observations: Sequence[Observation]) -> ContextInputs:
+        cfg = self.config
+        images = np.stack([np.stack([obs["images"][cam] for cam in cfg.cameras]) for obs in observations])
+        images_t = torch.from_numpy(images).to(self.device).permute(0, 1, 4, 2, 3).float() / 255.0
+        proprio = np.stack([self.norm.normalize_proprio(np.asarray(o["proprio"], np.float32)) for o in observations])
+        text = encode_instructions([str(o["instruction"]) for o in observations], cfg.max_instruction_bytes)
+        return ContextInputs(images_t, torch.from_numpy(proprio).to(self.device), text.to(self.device))
+
+    def _touch(self, tactiles: Sequence[np.ndarray] | None) -> torch.Tensor | None:
+        if not self.config.uses_tactile or tactiles is None:
+            return None
+        return torch.from_numpy(np.stack([np.asarray(t, np.float32) for t in tactiles])).to(self.device)
+
+    def initial_noise(self, seeds: Sequence[int]) -> torch.Tensor:
+        cfg = self.config
+        draws = [torch.randn((cfg.horizon, cfg.action_dim), generator=torch.Generator().manual_seed(int(s)))
+                 for s in seeds]
+        return torch.stack(draws).to(self.device)
+
+    def _actions(self, block: torch.Tensor) -> np.ndarray:
+        return self.norm.unnormalize_actions(block.float().cpu().numpy())
+
+    # ---------------------------------------------------------------- streaming API
+    def start_batch(self, observations: Sequence[Observation], tactiles: Sequence[np.ndarray] | None,
+                    seeds: Sequence[int]) -> tuple[list[StreamState], np.ndarray]:
+        """Start a chunk for each session: states and block 1 of each, (b, B, d_a) robot units."""
+        state, block = self.model.start(self.context_inputs(observations), self._touch(tactiles),
+                                        self.initial_noise(seeds))
+        return state.split(), self._actions(block)
+
+    def step_batch(self, states: Sequence[StreamState], tactiles: Sequence[np.ndarray] | None
+                   ) -> tuple[list[StreamState], np.ndarray]:
+        """One push for each session (possibly at different blocks): new states, next blocks."""
+        state, block = self.model.step(StreamState.stack(list(states)), self._touch(tactiles))
+        return state.split(), self._actions(block)
+
+    def start(self, observation: Observation, tactile: np.ndarray | None, seed: int
+              ) -> tuple[StreamState, np.ndarray]:
+        states, blocks = self.start_batch([observation], None if tactile is None else [tactile], [seed])
+        return states[0], blocks[0]
+
+    def step(self, state: StreamState, tactile: np.ndarray | None) -> tuple[StreamState, np.ndarray]:
+        states, blocks = self.step_batch([state], None if tactile is None else [tactile])
+        return states[0], blocks[0]
+
+
+def random_policy(config: ModelConfig, seed: int = 0, device: str = "cpu") -> TacForcingPolicy:
+    """An untrained policy of ``config`` (for tests and benchmarks: ``serve --random-init``)."""
+    torch.manual_seed(seed)
+    model = TacForcingModel(config)
+    return TacForcingPolicy(model, NormStats.identity(config.action_dim, config.proprio_dim), device,
+                            model_id=f"random-{config.mode}-{seed}")
+
+
+def fake_observation(config: ModelConfig, rng: np.random.Generator) -> tuple[dict, np.ndarray]:
+    """A random observation and tactile frame of the right shapes (tests, benchmarks)."""
+    h, w = config.image_size
+    obs = {
+        "images": {cam: rng.integers(0, 256, (h, w, 3), dtype=np.uint8) for cam in config.cameras},
+        "proprio": rng.standard_normal(config.proprio_dim).astype(np.float32),
+        "instruction": "lift the can",
+    }
+    tactile = (rng.random((config.num_fingertips, config.tactile_channels, *config.tactile_size)) * 1e-3
+               ).astype(np.float32)
+    return obs, tactile

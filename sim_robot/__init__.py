@@ -1,0 +1,35 @@
+"""TacForcing's MuJoCo dual-hand simulator: scenes, fingertip touch, tasks, scripted experts, recording.
+
+Importing this package is light (no MuJoCo): it registers the gymnasium ids `tacforcing/<Task>-v0`.
+MuJoCo is imported when an environment is made.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+from tacforcing.sim.registry import GYM_IDS, TASKS, register_gym_ids
+from tacforcing.sim.spec import ACTION_HIGH, ACTION_LOW, SPEC, SimSpec, sim_spec
+
+if TYPE_CHECKING:
+    from tacforcing.sim.env import TacForcingEnv
+
+__all__ = ["ACTION_HIGH", "ACTION_LOW", "GYM_IDS", "SPEC", "TASKS", "SimSpec", "make_env", "make_expert", "sim_spec"]
+
+
+def make_env(task: str, seed: int | None = None, image_size: int = 64, render: bool = True,
+             tactile: bool = True) -> TacForcingEnv:
+    """A gymnasium environment for `task` (snake_case, one of TASKS); `seed` seeds the first reset."""
+    from tacforcing.sim.env import TacForcingEnv
+
+    return TacForcingEnv(task, seed=seed, image_size=image_size, render=render, tactile=tactile)
+
+
+def make_expert(task: str, env: Any, reactive: bool = True) -> Any:
+    """The scripted expert for `task` on `env` (privileged state); `reactive=False` is its nominal plan."""
+    from tacforcing.sim.experts import make_expert as _make
+
+    return _make(task, env, reactive=reactive)
+
+
+register_gym_ids()
