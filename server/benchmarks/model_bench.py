@@ -10,8 +10,13 @@ from pathlib import Path
 
 import numpy as np
 import torch
-
-from tacforcing.server.model import ModelConfig, StreamState, TacForcingPolicy, fake_observation, random_policy
+from tacforcing.server.model import (
+    ModelConfig,
+    StreamState,
+    TacForcingPolicy,
+    fake_observation,
+    random_policy,
+)
 
 
 def _median_ms(fn: Callable[[], object], repeats: int, device: torch.device) -> float:

@@ -5,9 +5,8 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 
 import torch
-from torch import nn
-
 from tacforcing.server.model.config import ModelConfig
+from torch import nn
 
 
 def encode_instructions(texts: Sequence[str], max_bytes: int) -> torch.Tensor:
@@ -20,14 +19,13 @@ def encode_instructions(texts: Sequence[str], max_bytes: int) -> torch.Tensor:
     return out
 
 
-def _conv_stack(in_channels: int, channels: Sequence[int]) -> nn.Sequential:
+def _conv_stack(in_channels: int, channels: Sequence[int], norm: bool = True) -> nn.Sequential:
     layers: list[nn.Module] = []
     for out_channels in channels:
-        layers += [
-            nn.Conv2d(in_channels, out_channels, 3, stride=2, padding=1),
-            nn.GroupNorm(min(8, out_channels), out_channels),
-            nn.SiLU(),
-        ]
+        layers.append(nn.Conv2d(in_channels, out_channels, 3, stride=2, padding=1))
+        if norm:
+            layers.append(nn.GroupNorm(min(8, out_channels), out_channels))
+        layers.append(nn.SiLU())
         in_channels = out_channels
     return nn.Sequential(*layers)
 
@@ -96,7 +94,8 @@ class TactileEncoder(nn.Module):
     def __init__(self, config: ModelConfig) -> None:
         super().__init__()
         self.scales = tuple(config.tactile_scales)
-        self.cnn = _conv_stack(config.tactile_channels, config.tactile_channels_hidden)
+        # no normalisation layers: a per-sample norm would erase the contact magnitude, the signal itself
+        self.cnn = _conv_stack(config.tactile_channels, config.tactile_channels_hidden, norm=False)
         hidden = config.tactile_channels_hidden[-1]
         self.proj = nn.Sequential(nn.Linear(2 * hidden, config.d_model), nn.SiLU(),
                                   nn.Linear(config.d_model, config.d_model))

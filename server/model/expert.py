@@ -12,9 +12,8 @@ import math
 
 import torch
 import torch.nn.functional as F
-from torch import nn
-
 from tacforcing.server.model.config import ModelConfig
+from torch import nn
 
 KV = tuple[torch.Tensor, torch.Tensor]  # (b, heads, tokens, d_head) each
 

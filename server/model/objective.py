@@ -5,7 +5,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import torch
-
 from tacforcing.server.model import schedule
 from tacforcing.server.model.config import ModelConfig
 

@@ -6,7 +6,6 @@ import dataclasses
 from dataclasses import dataclass
 
 import torch
-
 from tacforcing.server.model.expert import KV
 
 

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import torch
-
 from tacforcing.server.model import ContextInputs, ModelConfig, TacForcingModel
 
 

@@ -4,9 +4,15 @@ import json
 
 import numpy as np
 import pytest
-
 from tacforcing.server.model import (
-    NormStats, TacForcingPolicy, fake_observation, load_checkpoint, model_id, random_policy, save_checkpoint, tiny_config,
+    NormStats,
+    TacForcingPolicy,
+    fake_observation,
+    load_checkpoint,
+    model_id,
+    random_policy,
+    save_checkpoint,
+    tiny_config,
 )
 
 

@@ -3,7 +3,6 @@
 import numpy as np
 import pytest
 import torch
-
 from tacforcing.server.model import MODES, StreamState, fake_observation, random_policy, tiny_config
 
 from .helpers import make_inputs, make_model, stream_chunk
@@ -61,7 +60,7 @@ def test_policy_replays_bit_for_bit_and_batched_equals_serial():
 
     first = [serial(o, t, i) for i, (o, t) in enumerate(sessions)]
     again = [serial(o, t, i) for i, (o, t) in enumerate(sessions)]
-    for a, b in zip(first, again):
+    for a, b in zip(first, again, strict=False):
         np.testing.assert_array_equal(a, b)
 
     # three sessions, started together, then stepped at different positions of their chunks
@@ -69,7 +68,7 @@ def test_policy_replays_bit_for_bit_and_batched_equals_serial():
     outs = [[blocks[i]] for i in range(3)]
     states[1], b1 = policy.step(states[1], sessions[1][1] * 2)  # session 1 runs one block ahead
     outs[1].append(b1)
-    for k in range(cfg.num_blocks - 1):
+    for _k in range(cfg.num_blocks - 1):
         live = [i for i in range(3) if len(outs[i]) < cfg.num_blocks]
         new, blocks = policy.step_batch([states[i] for i in live],
                                         [sessions[i][1] * (len(outs[i]) + 1) for i in live])
