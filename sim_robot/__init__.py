@@ -14,11 +14,22 @@ from tacforcing.sim.spec import ACTION_HIGH, ACTION_LOW, SPEC, SimSpec, sim_spec
 if TYPE_CHECKING:
     from tacforcing.sim.env import TacForcingEnv
 
-__all__ = ["ACTION_HIGH", "ACTION_LOW", "GYM_IDS", "SPEC", "TASKS", "SimSpec", "make_env", "make_expert", "sim_spec"]
+__all__ = [
+    "ACTION_HIGH",
+    "ACTION_LOW",
+    "GYM_IDS",
+    "SPEC",
+    "TASKS",
+    "SimSpec",
+    "make_env",
+    "make_expert",
+    "sim_spec",
+]
 
 
-def make_env(task: str, seed: int | None = None, image_size: int = 64, render: bool = True,
-             tactile: bool = True) -> TacForcingEnv:
+def make_env(
+    task: str, seed: int | None = None, image_size: int = 64, render: bool = True, tactile: bool = True
+) -> TacForcingEnv:
     """A gymnasium environment for `task` (snake_case, one of TASKS); `seed` seeds the first reset."""
     from tacforcing.sim.env import TacForcingEnv
 

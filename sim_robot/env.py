@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
+import string
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
-
 from tacforcing.sim.physics import Physics
 from tacforcing.sim.spec import ACTION_HIGH, ACTION_LOW, CAMERA_MJCF, CAMERAS, SPEC, sim_spec
 from tacforcing.sim.tasks import make_task
@@ -19,20 +19,28 @@ class TacForcingEnv(gym.Env):
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": SPEC.control_hz}
 
-    def __init__(self, task: str, seed: int | None = None, image_size: int = 64, render: bool = True,
-                 tactile: bool = True) -> None:
+    def __init__(
+        self,
+        task: str,
+        seed: int | None = None,
+        image_size: int = 64,
+        render: bool = True,
+        tactile: bool = True,
+    ) -> None:
         self.task = make_task(task)
         self.physics = Physics(self.task.scene, tactile=tactile)
         self.spec_sim = sim_spec(image_size)
         self.image_size, self.render_images = image_size, render
         self.action_space = spaces.Box(ACTION_LOW, ACTION_HIGH, dtype=np.float32)
         img = spaces.Box(0, 255, (image_size, image_size, 3), dtype=np.uint8)
-        self.observation_space = spaces.Dict({
-            "images": spaces.Dict({c: img for c in CAMERAS}),
-            "proprio": spaces.Box(-np.inf, np.inf, (SPEC.proprio_dim,), dtype=np.float32),
-            "tactile": spaces.Box(0.0, np.inf, SPEC.tactile_shape, dtype=np.float32),
-            "instruction": spaces.Text(max_length=256),
-        })
+        self.observation_space = spaces.Dict(
+            {
+                "images": spaces.Dict({c: img for c in CAMERAS}),
+                "proprio": spaces.Box(-np.inf, np.inf, (SPEC.proprio_dim,), dtype=np.float32),
+                "tactile": spaces.Box(0.0, np.inf, SPEC.tactile_shape, dtype=np.float32),
+                "instruction": spaces.Text(max_length=256, charset=string.printable),
+            }
+        )
         self._seed, self._step = seed, 0
 
     def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[dict, dict]:

@@ -14,7 +14,6 @@ os.environ.setdefault("MUJOCO_GL", "egl")  # must precede `import mujoco`; osmes
 
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
-
 from tacforcing.sim.spec import (  # noqa: E402
     CONTROL_HZ,
     FINGERTIPS,
@@ -72,23 +71,23 @@ class Physics:
     def control_step(self, target: np.ndarray) -> None:
         """Advance one control period towards `target` (ramped linearly: held steps cause slip spikes)."""
         start = self.data.ctrl[self._act].copy()
-        acc = np.zeros((len(FINGERTIPS), 3, TACTILE_RES * TACTILE_RES))
+        acc = np.zeros_like(self.data.sensordata)
         for k in range(1, self.substeps + 1):
             self.data.ctrl[self._act] = start + (target - start) * (k / self.substeps)
             mujoco.mj_step(self.model, self.data)
             if self.tactile_enabled:
-                acc += self._raw_tactile()
+                acc += self.data.sensordata
         if self.tactile_enabled:
             # Slip and normal velocity: mean over the period (a last-sample read misses slip events);
             # depth: the final sample (the state the next action starts from).
-            acc[:, 1:] /= self.substeps
-            acc[:, 0] = self._raw_tactile()[:, 0]
-            self._tactile[:] = acc.reshape(self._tactile.shape)
+            mean = self._split(acc / self.substeps)
+            mean[:, 0] = self._split(self.data.sensordata)[:, 0]
+            self._tactile[:] = mean
 
-    def _raw_tactile(self) -> np.ndarray:
+    def _split(self, sensordata: np.ndarray) -> np.ndarray:
         n = TACTILE_RES * TACTILE_RES
-        sd = self.data.sensordata
-        return np.stack([sd[a : a + 3 * n].reshape(3, n) for a in self._sadr])
+        maps = [sensordata[a : a + 3 * n].reshape(3, TACTILE_RES, TACTILE_RES) for a in self._sadr]
+        return np.stack(maps)
 
     # ---- readouts ----------------------------------------------------------------------------
     def tactile(self) -> np.ndarray:

@@ -38,7 +38,12 @@ class SimSpec:
     image_size: int = 64
     proprio_dim: int = len(PROPRIO_NAMES)
     action_dim: int = len(ACTION_NAMES)
-    tactile_shape: tuple[int, int, int, int] = (len(FINGERTIPS), len(TACTILE_CHANNELS), TACTILE_RES, TACTILE_RES)
+    tactile_shape: tuple[int, int, int, int] = (
+        len(FINGERTIPS),
+        len(TACTILE_CHANNELS),
+        TACTILE_RES,
+        TACTILE_RES,
+    )
     fingertips: tuple[str, ...] = FINGERTIPS
     tactile_channels: tuple[str, ...] = TACTILE_CHANNELS
     control_hz: int = CONTROL_HZ

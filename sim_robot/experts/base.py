@@ -11,7 +11,6 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-
 from tacforcing.sim.spec import BLOCK, HORIZON
 
 HOME = {"lh": np.array([-0.15, 0.0, 0.25]), "rh": np.array([0.15, 0.0, 0.25])}
@@ -52,7 +51,9 @@ class Expert:
         raise NotImplementedError
 
 
-def hand_action(hand: str, wrist_world: np.ndarray, closure: float, rpy: tuple[float, ...] = (0, 0, 0)) -> np.ndarray:
+def hand_action(
+    hand: str, wrist_world: np.ndarray, closure: float, rpy: tuple[float, ...] = (0, 0, 0)
+) -> np.ndarray:
     """One hand's 8 action values for a palm-centre position in world coordinates."""
     return np.concatenate([wrist_world - HOME[hand], rpy, [closure, closure]])
 

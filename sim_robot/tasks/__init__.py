@@ -6,7 +6,12 @@ import importlib
 
 from tacforcing.sim.tasks.base import Outcome, Task
 
-_CLASSES = {"lift_can": "LiftCan", "insert_peg": "InsertPeg", "wipe_board": "WipeBoard", "lift_bar": "LiftBar"}
+_CLASSES = {
+    "lift_can": "LiftCan",
+    "insert_peg": "InsertPeg",
+    "wipe_board": "WipeBoard",
+    "lift_bar": "LiftBar",
+}
 
 
 def make_task(name: str) -> Task:

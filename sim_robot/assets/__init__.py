@@ -1,0 +1,1 @@
+"""MJCF assets (data only): hands, shared scene parts, one scene per task."""

@@ -1,0 +1,103 @@
+"""Record scripted-expert demonstrations to the dataset format (resumable)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from tacforcing.sim.dataset import read_manifest, save_episode, sha256, write_manifest
+from tacforcing.sim.spec import CAMERAS
+
+
+def record_episode(env: Any, expert: Any, seed: int) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+    """Run the expert for one episode; arrays per control step plus the final info."""
+    obs, info = env.reset(seed=seed)
+    expert.reset()
+    steps: dict[str, list] = {"images": [], "proprio": [], "actions": [], "tactile": []}
+    done = False
+    while not done:
+        action = expert.act(obs)
+        steps["images"].append(np.stack([obs["images"][c] for c in CAMERAS]))
+        steps["proprio"].append(obs["proprio"])
+        steps["tactile"].append(obs["tactile"])
+        steps["actions"].append(action)
+        obs, _, terminated, truncated, info = env.step(action)
+        done = terminated or truncated
+    arrays = {k: np.stack(v) for k, v in steps.items()}
+    arrays["instruction"] = np.array(obs["instruction"])
+    arrays["success"] = np.array(info["success"])
+    return arrays, info
+
+
+def _done_files(root: Path, manifest: dict[str, Any]) -> set[str]:
+    """Manifest entries whose file is present and intact (a damaged one is recorded again)."""
+    ok = set()
+    for e in manifest["episodes"]:
+        path = root / e["file"]
+        if path.exists() and sha256(path) == e["sha256"]:
+            ok.add(e["file"])
+    return ok
+
+
+def collect(
+    tasks: list[str], episodes: int, out: str, seed: int = 0, image_size: int = 64, progress: bool = True
+) -> dict[str, Any]:
+    """Record `episodes` per task into `out`; skips episodes already recorded there."""
+    from tacforcing.sim import make_env, make_expert
+
+    root = Path(out)
+    root.mkdir(parents=True, exist_ok=True)
+    manifest = read_manifest(root)
+    done = _done_files(root, manifest)
+    manifest["episodes"] = [e for e in manifest["episodes"] if e["file"] in done]
+    jobs = [(t, seed + i) for t in tasks for i in range(episodes) if f"{t}/ep_{seed + i:06d}.npz" not in done]
+    bar = _progress(len(jobs), progress)
+    envs: dict[str, Any] = {}
+    for task, ep_seed in jobs:
+        if task not in envs:
+            env = make_env(task, image_size=image_size)
+            envs[task] = (env, make_expert(task, env))
+        arrays, info = record_episode(*envs[task], seed=ep_seed)
+        rel = f"{task}/ep_{ep_seed:06d}.npz"
+        digest = save_episode(root, rel, arrays)
+        manifest["episodes"].append(
+            {
+                "file": rel,
+                "task": task,
+                "seed": ep_seed,
+                "hidden": info["hidden"],
+                "success": info["success"],
+                "failure": info["failure"],
+                "length": int(len(arrays["actions"])),
+                "sha256": digest,
+            }
+        )
+        write_manifest(root, manifest)  # after every episode: an interrupted run resumes from here
+        bar.update(1)
+    bar.close()
+    for env, _ in envs.values():
+        env.close()
+    return manifest
+
+
+def _progress(total: int, enabled: bool) -> Any:
+    try:
+        from tqdm import tqdm
+
+        return tqdm(total=total, disable=not enabled, unit="ep")
+    except ModuleNotFoundError:  # a plain counter is enough
+
+        class _Bar:
+            n = 0
+
+            def update(self, k: int) -> None:
+                self.n += k
+                if enabled:
+                    print(f"\r{self.n}/{total} episodes", end="", flush=True)
+
+            def close(self) -> None:
+                if enabled:
+                    print()
+
+        return _Bar()

@@ -1,0 +1,60 @@
+"""Insert a peg held in the right hand into a hole whose offset along the grasp axis is hidden.
+
+The offset (up to 3 mm) is below what a 64-pixel camera resolves; touching the rim reveals it. The
+peg starts in the hand, so the first contact comes early in the first chunk; pushing on the rim
+for long jams the peg (the insertion has a deadline, as a real cycle time would)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from tacforcing.sim.physics import Physics
+from tacforcing.sim.tasks.base import Outcome, Task
+
+NOMINAL_HOLE = np.array([0.15, 0.0])
+HOLE_TOP = 0.03
+INSERT_DEPTH = 0.015  # success: peg bottom this far below the hole's top
+JAM_FORCE = 40.0  # N between peg and hole block
+PEG_HALF = 0.03
+GRASP_DZ = -0.105  # right wrist height offset that holds the peg 1.5 cm above the hole
+GRASP_CLOSURE = 0.047
+SETTLE_CLOSURE = GRASP_CLOSURE + 10.0 / 500.0  # 10 N per finger
+
+
+@dataclass
+class InsertPeg(Task):
+    name: str = "insert_peg"
+    scene: str = "insert_peg"
+    instruction: str = "insert the peg into the hole"
+    max_steps: int = 60
+
+    def reset(self, physics: Physics, rng: np.random.Generator) -> None:
+        offset = rng.uniform(-0.003, 0.003)
+        physics.model.body_pos[physics.model.body("hole").id, :2] = NOMINAL_HOLE + [0.0, offset]
+        physics.reset()
+        q = np.zeros(16)
+        q[8 + 2], q[8 + 6 : 8 + 8] = GRASP_DZ, GRASP_CLOSURE
+        physics.set_hand_qpos(q)
+        adr = physics.model.joint("peg").qposadr[0]
+        physics.data.qpos[adr : adr + 3] = [NOMINAL_HOLE[0], 0.0, 0.25 + GRASP_DZ - 0.07]
+        physics.forward()
+        q[8 + 6 : 8 + 8] = SETTLE_CLOSURE
+        for _ in range(3):  # let the grip settle before the episode starts
+            physics.control_step(q)
+        self.hidden = {"hole_offset_y": offset}
+
+    def evaluate(self, physics: Physics, step: int) -> Outcome:
+        block = physics.body_geom_ids("hole")
+        if physics.contact_force(physics.geom_ids("peg"), block) > JAM_FORCE:
+            return Outcome(failure="jammed")
+        bottom = physics.body_pos("peg")[2] - PEG_HALF
+        if bottom < HOLE_TOP - INSERT_DEPTH:
+            return Outcome(success=True)
+        if step + 1 >= self.max_steps:
+            return Outcome(failure="not_inserted")
+        return Outcome()
+
+    def privileged(self, physics: Physics) -> dict[str, np.ndarray | float]:
+        rim = physics.contact_force(physics.geom_ids("peg"), physics.body_geom_ids("hole"))
+        return {"peg_pos": physics.body_pos("peg"), "rim_force": rim, **self.hidden}

@@ -1,0 +1,58 @@
+"""Wipe a standing board with the right index fingertip, keeping the contact force inside a band.
+
+The board's face position (±8 mm) and yaw tilt (±4°) are hidden: along the 14 cm stroke the face moves
+by up to ±13 mm, so a fixed finger target leaves the band; the index pad's touch tracks it."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from tacforcing.sim.physics import Physics
+from tacforcing.sim.tasks.base import Outcome, Task
+
+BOARD_X = 0.15
+FORCE_BAND = (1.5, 6.0)  # N on the index pad
+STROKE = (-0.07, 0.07)  # m along x, relative to the board centre
+STROKE_START, STROKE_STEPS = 20, 60
+MIN_IN_BAND = 0.85  # fraction of stroke steps
+SMOOTH = 5  # steps in the force average
+
+
+@dataclass
+class WipeBoard(Task):
+    name: str = "wipe_board"
+    scene: str = "wipe_board"
+    instruction: str = "wipe the board with the right index finger, pressing evenly"
+    max_steps: int = STROKE_START + STROKE_STEPS + 5
+
+    def reset(self, physics: Physics, rng: np.random.Generator) -> None:
+        offset, tilt = rng.uniform(-0.008, 0.008), np.deg2rad(rng.uniform(-4.0, 4.0))
+        bid = physics.model.body("board").id
+        physics.model.body_pos[bid] = [BOARD_X, -0.005 + offset, 0.04]
+        physics.model.body_quat[bid] = [np.cos(tilt / 2), 0.0, 0.0, np.sin(tilt / 2)]
+        physics.reset()
+        self.hidden = {"face_offset_y": offset, "tilt_rad": tilt}
+        self._in_band, self._counted, self._high, self._recent = 0, 0, 0, []
+
+    def force(self, physics: Physics) -> float:
+        return physics.contact_force(physics.geom_ids("rh_index_pad"), physics.geom_ids("board"))
+
+    def evaluate(self, physics: Physics, step: int) -> Outcome:
+        if STROKE_START + 3 <= step < STROKE_START + STROKE_STEPS:
+            self._recent = (self._recent + [self.force(physics)])[-SMOOTH:]
+            f = float(np.mean(self._recent))  # a force gauge's low-pass: sliding contact chatters
+            self._counted += 1
+            self._in_band += FORCE_BAND[0] <= f <= FORCE_BAND[1]
+            self._high += f > FORCE_BAND[1]
+        if step + 1 < self.max_steps:
+            return Outcome()
+        share = self._in_band / max(self._counted, 1)
+        self.hidden["in_band_share"] = share
+        if share >= MIN_IN_BAND:
+            return Outcome(success=True)
+        too_hard = self._high > (self._counted - self._in_band) / 2
+        return Outcome(failure="pressed_too_hard" if too_hard else "lost_contact")
+
+    def privileged(self, physics: Physics) -> dict[str, np.ndarray | float]:
+        return {"index_force": self.force(physics), **self.hidden}

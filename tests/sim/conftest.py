@@ -1,0 +1,4 @@
+import pytest
+
+pytest.importorskip("mujoco")
+pytest.importorskip("gymnasium")
