@@ -59,6 +59,11 @@ class TacForcingModel(nn.Module):
         return self.expert(actions, tau, cond, mask)
 
     # ----------------------------------------------------------------- training
+    def forward(self, batch: dict[str, torch.Tensor], generator: torch.Generator | None = None
+                ) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+        """Training forward = ``compute_loss`` (so DistributedDataParallel can wrap the model)."""
+        return self.compute_loss(batch, generator)
+
     def compute_loss(self, batch: dict[str, torch.Tensor], generator: torch.Generator | None = None
                      ) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
         """Paper eq. 7. ``batch``: images, proprio, instruction, actions (b, H, d_a) normalised and

@@ -1,0 +1,99 @@
+"""Chunk samples from recorded demonstrations (the simulator's ``tacforcing-sim-demos/1`` format).
+
+A sample starts at any control step t of an episode: the cameras, proprio and instruction at t,
+the actions t … t+H−1 and the tactile frames observed after each executed block, t + k·B for
+k = 0 … K−1. Past the episode's end actions repeat the last one and frames clamp to the last frame
+(the robot holds). All episodes are held in memory as uint8/float32 arrays: 200 short episodes of
+32 px images are a few hundred MB.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+from tacforcing.server.model import ModelConfig, NormStats
+from tacforcing.server.model.encoders import encode_instructions
+
+
+@dataclass
+class Episode:
+    images: np.ndarray  # (T, cams, h, w, 3) uint8
+    proprio: np.ndarray  # (T, d_s) float32
+    actions: np.ndarray  # (T, d_a) float32
+    tactile: np.ndarray  # (T, M, C, h, w) float32
+    instruction: str
+    task: str
+
+
+def load_episodes(data_dir: str, successful_only: bool = True) -> list[Episode]:
+    """Every sound episode of a demo folder; a corrupt one raises (never silently used)."""
+    from tacforcing.sim.dataset import open_dataset  # numpy-only reader of the recorded format
+
+    dataset = open_dataset(data_dir)
+    episodes = []
+    for i, entry in enumerate(dataset.episodes):
+        if successful_only and not entry.get("success", True):
+            continue
+        ep = dataset.load(i)
+        episodes.append(Episode(ep["images"], ep["proprio"].astype(np.float32), ep["actions"].astype(np.float32),
+                                ep["tactile"].astype(np.float32), ep["instruction"], entry["task"]))
+    if not episodes:
+        raise ValueError(f"{data_dir}: no usable episodes")
+    return episodes
+
+
+def fit_norm_stats(episodes: list[Episode]) -> NormStats:
+    return NormStats.fit(np.concatenate([e.actions for e in episodes]), np.concatenate([e.proprio for e in episodes]))
+
+
+def split_episodes(episodes: list[Episode], val_fraction: float, seed: int) -> tuple[list[Episode], list[Episode]]:
+    """Hold out whole episodes (not steps) for validation, at least one when there are two or more."""
+    order = np.random.default_rng(seed).permutation(len(episodes))
+    n_val = min(len(episodes) - 1, max(1 if len(episodes) > 1 else 0, round(val_fraction * len(episodes))))
+    val = [episodes[i] for i in order[:n_val]]
+    return [episodes[i] for i in order[n_val:]], val
+
+
+class ChunkSampler:
+    """Random (episode, t) chunk batches, model-ready tensors."""
+
+    def __init__(self, episodes: list[Episode], config: ModelConfig, norm: NormStats, seed: int) -> None:
+        self.episodes, self.config, self.norm = episodes, config, norm
+        self.index = np.array([(e, t) for e, ep in enumerate(episodes) for t in range(len(ep.actions))])
+        self.rng = np.random.default_rng(seed)
+        self.instructions = {ep.instruction: encode_instructions([ep.instruction], config.max_instruction_bytes)[0]
+                             for ep in episodes}
+
+    def __len__(self) -> int:
+        return len(self.index)
+
+    def sample(self, batch_size: int) -> dict[str, torch.Tensor]:
+        rows = self.index[self.rng.integers(0, len(self.index), batch_size)]
+        return self.collate([self.chunk(int(e), int(t)) for e, t in rows])
+
+    def chunk(self, e: int, t: int) -> dict[str, np.ndarray]:
+        cfg, ep = self.config, self.episodes[e]
+        last = len(ep.actions) - 1
+        steps = np.minimum(np.arange(t, t + cfg.horizon), last)
+        frames = np.minimum(t + np.arange(cfg.num_blocks) * cfg.block_size, last)
+        return {"images": ep.images[t], "proprio": self.norm.normalize_proprio(ep.proprio[t]),
+                "actions": self.norm.normalize_actions(ep.actions[steps]), "tactile": ep.tactile[frames],
+                "instruction": ep.instruction}
+
+    def collate(self, chunks: list[dict[str, np.ndarray]]) -> dict[str, torch.Tensor]:
+        images = torch.from_numpy(np.stack([c["images"] for c in chunks])).permute(0, 1, 4, 2, 3).float() / 255.0
+        return {
+            "images": images,
+            "proprio": torch.from_numpy(np.stack([c["proprio"] for c in chunks])),
+            "actions": torch.from_numpy(np.stack([c["actions"] for c in chunks])),
+            "tactile": torch.from_numpy(np.stack([c["tactile"] for c in chunks])),
+            "instruction": torch.stack([self.instructions[c["instruction"]] for c in chunks]),
+        }
+
+    def fixed_batches(self, batch_size: int, count: int, seed: int) -> list[dict[str, torch.Tensor]]:
+        """The same validation batches every time they are asked for."""
+        rng = np.random.default_rng(seed)
+        rows = [self.index[rng.integers(0, len(self.index), batch_size)] for _ in range(count)]
+        return [self.collate([self.chunk(int(e), int(t)) for e, t in r]) for r in rows]

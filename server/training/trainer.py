@@ -1,0 +1,176 @@
+"""`tacforcing train`: one trainer for every configuration of the ablation.
+
+AdamW with warm-up and cosine decay, gradient clipping, EMA weights (what is evaluated and shipped),
+periodic validation loss per block on held-out episodes, resumable from ``OUT/train_state.pt``.
+Runs under ``torchrun`` with DistributedDataParallel (gloo on CPU, nccl on GPU): every rank draws
+its own batches, rank 0 writes.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import torch
+import torch.distributed as dist
+from tacforcing.server.model import ModelConfig, NormStats, TacForcingModel, save_checkpoint
+from tacforcing.server.training.data import (
+    ChunkSampler,
+    Episode,
+    fit_norm_stats,
+    load_episodes,
+    split_episodes,
+)
+from tacforcing.server.training.optim import EMA, lr_at
+from tacforcing.server.training.progress import Progress
+
+# Network sizes by name; the observation sizes always come from the data.
+PRESETS = {
+    "small": dict(d_model=96, num_heads=4, expert_layers=3, context_layers=1, cnn_channels=(16, 32, 48)),
+    "default": {},
+}
+
+
+@dataclass
+class TrainOptions:
+    data: str
+    out: str
+    mode: str = "tacforcing"
+    preset: str = "small"
+    window: int | None = None
+    steps: int = 3000
+    batch_size: int = 64
+    lr: float = 1e-3
+    final_lr: float = 1e-4
+    warmup: int = 200
+    weight_decay: float = 1e-4
+    clip: float = 1.0
+    ema_decay: float = 0.995
+    val_every: int = 250
+    seed: int = 0
+    device: str = "cpu"
+
+
+def build_config(episodes: list[Episode], opts: TrainOptions) -> ModelConfig:
+    from tacforcing.sim.spec import CAMERAS, SPEC  # names and rates of the recorded data
+
+    ep = episodes[0]
+    return ModelConfig(
+        mode=opts.mode, window=opts.window, num_blocks=SPEC.horizon // SPEC.block, block_size=SPEC.block,
+        action_dim=ep.actions.shape[1], proprio_dim=ep.proprio.shape[1], cameras=CAMERAS[: ep.images.shape[1]],
+        image_size=tuple(ep.images.shape[2:4]), num_fingertips=ep.tactile.shape[1],
+        tactile_channels=ep.tactile.shape[2], tactile_size=tuple(ep.tactile.shape[3:5]),
+        control_hz=float(SPEC.control_hz), **PRESETS[opts.preset],
+    )
+
+
+def _distributed() -> tuple[int, int]:
+    if int(os.environ.get("WORLD_SIZE", "1")) > 1 and not dist.is_initialized():
+        dist.init_process_group("nccl" if torch.cuda.is_available() else "gloo")
+    return (dist.get_rank(), dist.get_world_size()) if dist.is_initialized() else (0, 1)
+
+
+@torch.no_grad()
+def validate(model: TacForcingModel, batches: list[dict[str, torch.Tensor]], seed: int) -> dict[str, object]:
+    model.eval()
+    g = torch.Generator().manual_seed(seed)
+    losses, blocks = [], []
+    for batch in batches:
+        loss, info = model.compute_loss(batch, generator=g)
+        losses.append(loss.item())
+        blocks.append(info["per_block"])
+    model.train()
+    return {"val_loss": sum(losses) / len(losses), "val_per_block": torch.stack(blocks).mean(0).tolist()}
+
+
+class Trainer:
+    def __init__(self, opts: TrainOptions) -> None:
+        self.opts, self.out = opts, Path(opts.out)
+        self.rank, self.world = _distributed()
+        episodes = load_episodes(opts.data)
+        train_eps, val_eps = split_episodes(episodes, 0.1, opts.seed)
+        self.norm: NormStats = fit_norm_stats(train_eps)
+        self.config = build_config(episodes, opts)
+        torch.manual_seed(opts.seed)  # identical initial weights on every rank
+        self.model = TacForcingModel(self.config).to(opts.device).train()
+        self.ema = EMA(self.model, opts.ema_decay)
+        self.optim = torch.optim.AdamW(self.model.parameters(), lr=opts.lr, weight_decay=opts.weight_decay)
+        self.ddp = (torch.nn.parallel.DistributedDataParallel(self.model) if self.world > 1 else self.model)
+        self.sampler = ChunkSampler(train_eps, self.config, self.norm, seed=opts.seed * 1000 + self.rank)
+        val_sampler = ChunkSampler(val_eps or train_eps, self.config, self.norm, seed=0)
+        self.val_batches = val_sampler.fixed_batches(opts.batch_size, 4, seed=opts.seed)
+        self.generator = torch.Generator().manual_seed(opts.seed * 1000 + self.rank)
+        self.step = 0
+        self._resume()
+
+    # ------------------------------------------------------------------ persistence
+    def _state_path(self) -> Path:
+        return self.out / "train_state.pt"
+
+    def _resume(self) -> None:
+        if not self._state_path().exists():
+            return
+        state = torch.load(self._state_path(), map_location=self.opts.device, weights_only=True)
+        self.model.load_state_dict(state["model"])
+        self.ema.load_state_dict(state["ema"])
+        self.optim.load_state_dict(state["optim"])
+        self.generator.set_state(state["generator"])
+        self.step = int(state["step"])
+        if self.rank == 0:
+            print(f"resumed from {self._state_path()} at step {self.step}")
+
+    def _save(self) -> None:
+        if self.rank != 0:
+            return
+        self.out.mkdir(parents=True, exist_ok=True)
+        tmp = self._state_path().with_suffix(".tmp")
+        torch.save({"model": self.model.state_dict(), "ema": self.ema.state_dict(), "optim": self.optim.state_dict(),
+                    "generator": self.generator.get_state(), "step": self.step}, tmp)
+        os.replace(tmp, self._state_path())
+        shipped = TacForcingModel(self.config)
+        shipped.load_state_dict(self.ema.state_dict())
+        meta = {"train_options": asdict(self.opts), "step": self.step, "world_size": self.world}
+        save_checkpoint(self.out / "checkpoint", shipped, self.norm, meta=meta)
+
+    def _log(self, record: dict) -> None:
+        if self.rank == 0:
+            with open(self.out / "log.jsonl", "a") as f:
+                f.write(json.dumps(record) + "\n")
+
+    # ------------------------------------------------------------------ loop
+    def train_step(self) -> float:
+        o = self.opts
+        for group in self.optim.param_groups:
+            group["lr"] = lr_at(self.step, o.lr, o.final_lr, o.warmup, o.steps)
+        batch = {k: v.to(o.device) for k, v in self.sampler.sample(o.batch_size).items()}
+        loss, _ = self.ddp(batch, self.generator)
+        self.optim.zero_grad(set_to_none=True)
+        loss.backward()
+        torch.nn.utils.clip_grad_norm_(self.model.parameters(), o.clip)
+        self.optim.step()
+        self.ema.update(self.model)
+        self.step += 1
+        return loss.item()
+
+    def run(self) -> Path:
+        o = self.opts
+        self.out.mkdir(parents=True, exist_ok=True)
+        if self.rank == 0:
+            (self.out / "config.json").write_text(self.config.to_json())
+        bar = Progress(o.steps, initial=self.step, enabled=self.rank == 0, unit="step")
+        t0, done0 = time.perf_counter(), self.step
+        while self.step < o.steps:
+            loss = self.train_step()
+            rate = (self.step - done0) * o.batch_size * self.world / max(1e-9, time.perf_counter() - t0)
+            bar.update(1, f"loss {loss:.3f} | {rate:.0f} samples/s")
+            if self.step % o.val_every == 0 or self.step == o.steps:
+                record = {"step": self.step, "loss": loss, "samples_per_s": rate, **validate(self.model, self.val_batches, o.seed)}
+                self._log(record)
+                self._save()
+        bar.close()
+        if dist.is_initialized():
+            dist.barrier()
+        return self.out / "checkpoint"

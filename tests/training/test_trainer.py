@@ -1,0 +1,89 @@
+"""The trainer: runs, validates per block, resumes after an interruption, and DDP ranks stay in sync."""
+
+from __future__ import annotations
+
+import json
+import os
+import socket
+
+import numpy as np
+import pytest
+import torch
+import torch.multiprocessing as mp
+from tacforcing.server.model import load_checkpoint
+from tacforcing.server.training.optim import lr_at
+from tacforcing.server.training.trainer import Trainer, TrainOptions
+
+pytest.importorskip("tacforcing.sim.dataset")
+from tacforcing.sim.dataset import save_episode, write_manifest  # noqa: E402
+
+
+def write_demo_dir(root, episodes: int = 3, length: int = 30) -> str:
+    rng = np.random.default_rng(0)
+    entries = []
+    for i in range(episodes):
+        arrays = {
+            "images": rng.integers(0, 255, (length, 3, 16, 16, 3), dtype=np.uint8),
+            "proprio": rng.standard_normal((length, 32)).astype(np.float32),
+            "actions": rng.standard_normal((length, 16)).astype(np.float32),
+            "tactile": (rng.random((length, 4, 3, 16, 16)) * 1e-3).astype(np.float32),
+            "instruction": np.array("lift the can"), "success": np.array(True),
+        }
+        rel = f"lift_can/ep_{i}.npz"
+        entries.append({"file": rel, "task": "lift_can", "seed": i, "hidden": {}, "success": True,
+                        "failure": None, "length": length, "sha256": save_episode(root, rel, arrays)})
+    write_manifest(root, {"format": "tacforcing-sim-demos/1", "episodes": entries})
+    return str(root)
+
+
+def options(tmp_path, data, **kw) -> TrainOptions:
+    base = dict(data=data, out=str(tmp_path / "run"), steps=4, batch_size=4, warmup=2, val_every=2, preset="small")
+    return TrainOptions(**{**base, **kw})
+
+
+def test_lr_schedule_warmup_and_cosine():
+    assert lr_at(0, 1.0, 0.1, 10, 100) == pytest.approx(0.1)
+    assert lr_at(9, 1.0, 0.1, 10, 100) == pytest.approx(1.0)
+    assert lr_at(100, 1.0, 0.1, 10, 100) == pytest.approx(0.1)
+    assert lr_at(55, 1.0, 0.1, 10, 100) == pytest.approx(0.55)
+
+
+def test_train_logs_per_block_validation_and_resumes(tmp_path):
+    data = write_demo_dir(tmp_path / "demos")
+    Trainer(options(tmp_path, data)).run()
+    log = [json.loads(line) for line in open(tmp_path / "run" / "log.jsonl")]
+    assert [r["step"] for r in log] == [2, 4]
+    assert len(log[0]["val_per_block"]) == 10 and np.isfinite(log[-1]["val_loss"])
+    resumed = Trainer(options(tmp_path, data, steps=6))
+    assert resumed.step == 4  # picked up the saved state, not from scratch
+    resumed.run()
+    model, norm, meta = load_checkpoint(tmp_path / "run" / "checkpoint")
+    assert meta["step"] == 6 and model.config.image_size == (16, 16) and model.config.action_dim == 16
+    assert norm.action_std.shape == (16,)
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _ddp_worker(rank: int, world: int, port: int, data: str, out: str) -> None:
+    os.environ.update(RANK=str(rank), WORLD_SIZE=str(world), MASTER_ADDR="127.0.0.1", MASTER_PORT=str(port))
+    torch.set_num_threads(1)
+    trainer = Trainer(TrainOptions(data=data, out=out, steps=3, batch_size=2, warmup=1, val_every=3, preset="small"))
+    trainer.run()
+    flat = torch.cat([p.detach().flatten() for p in trainer.model.parameters()])
+    torch.save(flat, f"{out}/params-{rank}.pt")
+    torch.distributed.destroy_process_group()
+
+
+def test_ddp_two_gloo_ranks_stay_in_sync(tmp_path):
+    data = write_demo_dir(tmp_path / "demos")
+    out = str(tmp_path / "ddp")
+    os.makedirs(out)
+    mp.spawn(_ddp_worker, args=(2, _free_port(), data, out), nprocs=2, join=True)
+    a, b = (torch.load(f"{out}/params-{r}.pt") for r in (0, 1))
+    assert torch.equal(a, b)
+    log = [json.loads(line) for line in open(f"{out}/log.jsonl")]
+    assert log[-1]["step"] == 3  # rank 0 alone writes
