@@ -9,7 +9,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field, replace
 
 import numpy as np
-
 from tacforcing.client.protocol.tensors import Jpeg
 
 

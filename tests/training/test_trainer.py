@@ -51,7 +51,7 @@ def test_lr_schedule_warmup_and_cosine():
 def test_train_logs_per_block_validation_and_resumes(tmp_path):
     data = write_demo_dir(tmp_path / "demos")
     Trainer(options(tmp_path, data)).run()
-    log = [json.loads(line) for line in open(tmp_path / "run" / "log.jsonl")]
+    log = [json.loads(line) for line in (tmp_path / "run" / "log.jsonl").read_text().splitlines()]
     assert [r["step"] for r in log] == [2, 4]
     assert len(log[0]["val_per_block"]) == 10 and np.isfinite(log[-1]["val_loss"])
     resumed = Trainer(options(tmp_path, data, steps=6))
@@ -85,5 +85,5 @@ def test_ddp_two_gloo_ranks_stay_in_sync(tmp_path):
     mp.spawn(_ddp_worker, args=(2, _free_port(), data, out), nprocs=2, join=True)
     a, b = (torch.load(f"{out}/params-{r}.pt") for r in (0, 1))
     assert torch.equal(a, b)
-    log = [json.loads(line) for line in open(f"{out}/log.jsonl")]
+    log = [json.loads(line) for line in __import__("pathlib").Path(out, "log.jsonl").read_text().splitlines()]
     assert log[-1]["step"] == 3  # rank 0 alone writes
