@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import os
 import socket
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -85,5 +86,5 @@ def test_ddp_two_gloo_ranks_stay_in_sync(tmp_path):
     mp.spawn(_ddp_worker, args=(2, _free_port(), data, out), nprocs=2, join=True)
     a, b = (torch.load(f"{out}/params-{r}.pt") for r in (0, 1))
     assert torch.equal(a, b)
-    log = [json.loads(line) for line in __import__("pathlib").Path(out, "log.jsonl").read_text().splitlines()]
+    log = [json.loads(line) for line in Path(out, "log.jsonl").read_text().splitlines()]
     assert log[-1]["step"] == 3  # rank 0 alone writes
