@@ -6,6 +6,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
 from tacforcing.sim.dataset import read_manifest, save_episode, sha256, write_manifest
 from tacforcing.sim.spec import CAMERAS
 

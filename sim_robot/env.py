@@ -8,6 +8,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
+
 from tacforcing.sim.physics import Physics
 from tacforcing.sim.spec import ACTION_HIGH, ACTION_LOW, CAMERA_MJCF, CAMERAS, SPEC, sim_spec
 from tacforcing.sim.tasks import make_task

@@ -14,6 +14,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")  # must precede `import mujoco`; osmes
 
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
+
 from tacforcing.sim.spec import (  # noqa: E402
     CONTROL_HZ,
     FINGERTIPS,

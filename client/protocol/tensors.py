@@ -9,6 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
 from tacforcing.client.protocol import policy_pb2 as pb
 
 MAX_DIMS = 8

@@ -1,14 +1,29 @@
-"""The TacForcing model (torch). Import from here; nothing here imports serving or training."""
+"""The TacForcing model (torch). Import from here; nothing here imports serving or training.
 
-from tacforcing.server.model.checkpoint import load_checkpoint, model_id, save_checkpoint
-from tacforcing.server.model.config import MODES, ModelConfig, tiny_config
-from tacforcing.server.model.normalization import NormStats
-from tacforcing.server.model.policy import TacForcingPolicy, fake_observation, random_policy
-from tacforcing.server.model.state import StreamState
-from tacforcing.server.model.tacforcing import ContextInputs, TacForcingModel
+Names load lazily (PEP 562), so light modules such as ``config`` can be imported — e.g. by the CLI's
+argument parsers — without pulling torch in.
+"""
 
-__all__ = [
-    "MODES", "ContextInputs", "ModelConfig", "NormStats", "StreamState", "TacForcingModel",
-    "TacForcingPolicy", "fake_observation", "load_checkpoint", "model_id", "random_policy",
-    "save_checkpoint", "tiny_config",
-]
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+_EXPORTS = {
+    "load_checkpoint": "checkpoint", "model_id": "checkpoint", "save_checkpoint": "checkpoint",
+    "MODES": "config", "ModelConfig": "config", "tiny_config": "config",
+    "NormStats": "normalization",
+    "TacForcingPolicy": "policy", "fake_observation": "policy", "random_policy": "policy",
+    "StreamState": "state",
+    "ContextInputs": "tacforcing", "TacForcingModel": "tacforcing",
+}
+
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str) -> Any:
+    if name not in _EXPORTS:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"{__name__}.{_EXPORTS[name]}"), name)
+    globals()[name] = value
+    return value

@@ -11,6 +11,7 @@ import json
 from pathlib import Path
 
 from safetensors.torch import load_file, save_file
+
 from tacforcing.server.model.config import ModelConfig
 from tacforcing.server.model.normalization import NormStats
 from tacforcing.server.model.tacforcing import TacForcingModel

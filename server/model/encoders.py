@@ -5,8 +5,9 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 
 import torch
-from tacforcing.server.model.config import ModelConfig
 from torch import nn
+
+from tacforcing.server.model.config import ModelConfig
 
 
 def encode_instructions(texts: Sequence[str], max_bytes: int) -> torch.Tensor:

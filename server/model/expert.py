@@ -12,8 +12,9 @@ import math
 
 import torch
 import torch.nn.functional as F
-from tacforcing.server.model.config import ModelConfig
 from torch import nn
+
+from tacforcing.server.model.config import ModelConfig
 
 KV = tuple[torch.Tensor, torch.Tensor]  # (b, heads, tokens, d_head) each
 

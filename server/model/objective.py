@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import torch
+
 from tacforcing.server.model import schedule
 from tacforcing.server.model.config import ModelConfig
 

@@ -11,6 +11,7 @@ from typing import Any
 
 import numpy as np
 import torch
+
 from tacforcing.server.model.config import ModelConfig
 from tacforcing.server.model.encoders import encode_instructions
 from tacforcing.server.model.normalization import NormStats

@@ -9,6 +9,7 @@ With w = K, s_k = 0 and λ_k(n) = min(n / (kS), 1), exactly the paper. Synchrono
 from __future__ import annotations
 
 import torch
+
 from tacforcing.server.model.config import ModelConfig
 
 

@@ -6,6 +6,7 @@ import dataclasses
 from dataclasses import dataclass
 
 import torch
+
 from tacforcing.server.model.expert import KV
 
 

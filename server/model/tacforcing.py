@@ -11,6 +11,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import torch
+from torch import nn
+
 from tacforcing.server.model import schedule
 from tacforcing.server.model.config import ModelConfig
 from tacforcing.server.model.encoders import TactileEncoder, build_context_encoder
@@ -18,7 +20,6 @@ from tacforcing.server.model.expert import KV, StreamingActionExpert
 from tacforcing.server.model.masks import expert_mask
 from tacforcing.server.model.objective import training_targets, unfinished_position_loss
 from tacforcing.server.model.state import StreamState
-from torch import nn
 
 
 @dataclass

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import torch
+
 from tacforcing.server.model import ModelConfig, NormStats
 from tacforcing.server.model.encoders import encode_instructions
 

@@ -16,6 +16,7 @@ from pathlib import Path
 
 import torch
 import torch.distributed as dist
+
 from tacforcing.server.model import ModelConfig, NormStats, TacForcingModel, save_checkpoint
 from tacforcing.server.training.data import (
     ChunkSampler,

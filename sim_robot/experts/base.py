@@ -11,6 +11,7 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+
 from tacforcing.sim.spec import BLOCK, HORIZON
 
 HOME = {"lh": np.array([-0.15, 0.0, 0.25]), "rh": np.array([0.15, 0.0, 0.25])}

@@ -5,6 +5,7 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+
 from tacforcing.sim.experts.base import HAND_SLICE, Expert
 from tacforcing.sim.tasks.insert_peg import GRASP_DZ, SETTLE_CLOSURE
 

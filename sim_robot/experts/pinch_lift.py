@@ -5,6 +5,7 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+
 from tacforcing.sim.experts.base import (
     CONTACT_CLOSURE,
     FINGER_KP,

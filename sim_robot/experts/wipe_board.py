@@ -5,6 +5,7 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+
 from tacforcing.sim.experts.base import CONTACT_CLOSURE, FINGER_KP, HAND_SLICE, Expert, ramp
 from tacforcing.sim.tasks.wipe_board import STROKE, STROKE_START, STROKE_STEPS
 

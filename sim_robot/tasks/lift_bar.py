@@ -8,6 +8,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
 from tacforcing.sim.physics import Physics
 from tacforcing.sim.tasks.base import Outcome, Task, pinch_force, set_mass
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import torch
+
 from tacforcing.server.model import ContextInputs, ModelConfig, TacForcingModel
 
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 import time
 
 import torch
+
 from tacforcing.server.model import ContextInputs, TacForcingModel, tiny_config
 
 AMPLITUDE = 0.6  # correction size in normalised action units

@@ -2,6 +2,7 @@
 
 import pytest
 import torch
+
 from tacforcing.server.model import tiny_config
 from tacforcing.server.model.masks import expert_mask
 

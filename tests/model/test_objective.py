@@ -1,6 +1,7 @@
 """Training targets and the unfinished-position loss on hand-built tensors (paper eq. 5 and 7)."""
 
 import torch
+
 from tacforcing.server.model import tiny_config
 from tacforcing.server.model.objective import training_targets, unfinished_position_loss
 

@@ -4,6 +4,7 @@ from fractions import Fraction
 
 import pytest
 import torch
+
 from tacforcing.server.model import tiny_config
 from tacforcing.server.model.schedule import active_blocks, block_flow_times, next_block, schedule_table
 

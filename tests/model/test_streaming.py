@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 import torch
+
 from tacforcing.server.model import MODES, StreamState, fake_observation, random_policy, tiny_config
 
 from .helpers import make_inputs, make_model, stream_chunk

@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+
 from tacforcing.sim import ACTION_HIGH, ACTION_LOW, SPEC, TASKS, make_env, make_expert
 
 SIZE = 32
@@ -87,6 +88,7 @@ def test_non_finite_actions_are_refused(bad):
 
 def test_gymnasium_ids_are_registered():
     import gymnasium
+
     import tacforcing.sim as sim
 
     for task, gym_id in sim.GYM_IDS.items():

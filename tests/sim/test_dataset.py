@@ -4,6 +4,7 @@ import json
 
 import numpy as np
 import pytest
+
 from tacforcing.sim import SPEC
 from tacforcing.sim.collect import collect
 from tacforcing.sim.dataset import CorruptEpisodeError, open_dataset

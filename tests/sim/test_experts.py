@@ -1,6 +1,7 @@
 """Every task's scripted expert succeeds on a few fixed seeds, and its scene steps without warnings."""
 
 import pytest
+
 from tacforcing.sim import TASKS, make_env, make_expert
 
 SEEDS = (0, 1, 2)

@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+
 from tacforcing.sim import SPEC, make_env
 
 RH_THUMB, RH_INDEX = 2, 3

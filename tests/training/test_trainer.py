@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 import torch
 import torch.multiprocessing as mp
+
 from tacforcing.server.model import load_checkpoint
 from tacforcing.server.training.optim import lr_at
 from tacforcing.server.training.trainer import Trainer, TrainOptions

@@ -1,0 +1,45 @@
+# The policy server on a GPU plus one simulated robot that drives it.
+#   docker compose -f deploy/compose.yaml up --build
+# Without a trained checkpoint, serve an untrained model by overriding the server command:
+#   SERVER_ARGS="--random-init" docker compose -f deploy/compose.yaml up --build
+name: tacforcing
+
+services:
+  server:
+    build:
+      context: ..
+      dockerfile: deploy/Dockerfile
+      target: server
+    image: tacforcing-server:latest
+    command: ${SERVER_ARGS:---checkpoint /models/current}
+    environment:
+      TACFORCING_TOKEN: ${TACFORCING_TOKEN:-}
+    volumes:
+      - ${CHECKPOINTS:-./checkpoints}:/models:ro
+    ports:
+      - "127.0.0.1:50051:50051"
+      - "127.0.0.1:5555:5555"
+    deploy:
+      resources:
+        reservations:
+          devices:
+            - driver: nvidia
+              count: 1
+              capabilities: [gpu]
+    stop_signal: SIGTERM
+    stop_grace_period: 30s
+    restart: unless-stopped
+
+  robot:
+    build:
+      context: ..
+      dockerfile: deploy/Dockerfile
+      target: robot
+    image: tacforcing-robot:latest
+    depends_on:
+      server:
+        condition: service_healthy  # the image's HEALTHCHECK (gRPC health) says SERVING
+    command: ["run", "--task", "lift_can", "--server", "server:50051", "--transport", "grpc"]
+    environment:
+      TACFORCING_TOKEN: ${TACFORCING_TOKEN:-}
+    restart: "no"

@@ -1,0 +1,95 @@
+"""One serving process: one model, one session store, one batcher, gRPC and ZeroMQ over them.
+
+Shutdown (SIGTERM/SIGINT or :meth:`ServingApp.drain`): health turns NOT_SERVING and new sessions
+are refused (UNAVAILABLE) for ``drain_s`` so load balancers move new robots elsewhere; then both
+transports stop taking calls, in-flight calls finish (up to ``grace_s``), the model thread ends.
+"""
+
+from __future__ import annotations
+
+import logging
+import signal
+import threading
+from dataclasses import dataclass
+
+from tacforcing.server.model import TacForcingPolicy
+from tacforcing.server.serving.core import CoreLimits, PolicyCore, new_core
+from tacforcing.server.serving.grpc_service import GrpcOptions, GrpcServer
+from tacforcing.server.serving.sessions import SessionStore
+from tacforcing.server.serving.zmq_service import ZmqOptions, ZmqServer
+
+log = logging.getLogger("tacforcing.serve")
+
+
+@dataclass(frozen=True)
+class AppOptions:
+    grpc: GrpcOptions | None = GrpcOptions()
+    zmq: ZmqOptions | None = ZmqOptions()
+    max_sessions: int = 64
+    session_ttl_s: float = 60.0
+    max_session_age_s: float = 3600.0
+    batching: bool = True
+    max_batch: int = 32
+    max_wait_s: float = 0.002
+    max_message_bytes: int = 4 << 20
+    drain_s: float = 2.0
+    grace_s: float = 10.0
+
+
+class ServingApp:
+    def __init__(self, policy: TacForcingPolicy, opt: AppOptions, store: SessionStore | None = None) -> None:
+        self.opt = opt
+        self.store = store or SessionStore(opt.max_sessions, opt.session_ttl_s, opt.max_session_age_s)
+        self.core: PolicyCore = new_core(policy, self.store, opt.batching, opt.max_batch, opt.max_wait_s,
+                                         CoreLimits(opt.max_message_bytes))
+        self.grpc = GrpcServer(self.core, opt.grpc) if opt.grpc else None
+        self.zmq = ZmqServer(self.core, opt.zmq) if opt.zmq else None
+        self._stopped = threading.Event()
+        self._sweeper = threading.Thread(target=self._sweep, name="session-sweeper", daemon=True)
+        self._sweeper.start()
+        self._log_ready(policy)
+
+    def _log_ready(self, policy: TacForcingPolicy) -> None:
+        cfg = policy.config
+        log.info("model %s (mode %s, K=%d B=%d S=%d, d_a=%d) on %s", policy.model_id, cfg.mode, cfg.num_blocks,
+                 cfg.block_size, cfg.steps_per_block, cfg.action_dim, policy.device)
+        if self.grpc:
+            log.info("gRPC listening on %s (%s%s)", self.grpc.address, "TLS" if self.grpc.tls else "insecure",
+                     ", token auth" if self.opt.grpc.token else "")
+        if self.zmq:
+            log.info("ZeroMQ listening on %s%s", self.zmq.address, " (CURVE)" if self.opt.zmq.curve_secret_key else "")
+        log.info("sessions: max %d, idle TTL %g s, age cap %g s; batching %s", self.opt.max_sessions,
+                 self.opt.session_ttl_s, self.opt.max_session_age_s,
+                 f"on (max {self.opt.max_batch}, wait {self.opt.max_wait_s * 1e3:g} ms)" if self.opt.batching else "off")
+
+    def _sweep(self) -> None:
+        period = max(0.05, min(5.0, self.opt.session_ttl_s / 4))
+        while not self._stopped.wait(period):
+            if (n := self.store.sweep()):
+                log.info("evicted %d expired session(s)", n)
+
+    def drain(self) -> None:
+        """Graceful stop (idempotent)."""
+        if self._stopped.is_set():
+            return
+        log.info("draining: health NOT_SERVING, new sessions refused for %g s", self.opt.drain_s)
+        self.core.begin_drain()
+        if self.grpc:
+            self.grpc.set_serving(False)
+        threading.Event().wait(self.opt.drain_s)
+        if self.grpc:
+            self.grpc.stop(self.opt.grace_s)
+        if self.zmq:
+            self.zmq.stop(self.opt.grace_s)
+        self.core.batcher.stop()
+        self._stopped.set()
+        log.info("stopped")
+
+    def wait(self) -> None:
+        """Block until SIGTERM/SIGINT (main thread only), then drain."""
+        done = threading.Event()
+        for sig in (signal.SIGTERM, signal.SIGINT):
+            signal.signal(sig, lambda *_: done.set())
+        while not done.wait(0.5):
+            pass
+        self.drain()

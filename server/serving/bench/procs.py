@@ -1,0 +1,102 @@
+"""Child processes of the benchmark: the policy server and a raw TCP echo floor (own GIL each)."""
+
+from __future__ import annotations
+
+import contextlib
+import multiprocessing as mp
+import socket
+import struct
+from dataclasses import dataclass
+from multiprocessing.connection import Connection
+
+
+def _rss_bytes() -> int:
+    with open("/proc/self/status") as f:
+        for line in f:
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1]) * 1024
+    return 0
+
+
+def _server_main(conn: Connection, config_name: str, batching: bool, torch_threads: int, max_sessions: int) -> None:
+    import logging
+
+    import torch
+
+    from tacforcing.server.model import ModelConfig, random_policy, tiny_config
+    from tacforcing.server.serving.app import AppOptions, ServingApp
+    from tacforcing.server.serving.grpc_service import GrpcOptions
+    from tacforcing.server.serving.zmq_service import ZmqOptions
+
+    logging.basicConfig(level=logging.WARNING)
+    torch.set_num_threads(torch_threads)
+    policy = random_policy(tiny_config() if config_name == "tiny" else ModelConfig())
+    opts = AppOptions(grpc=GrpcOptions(port=0, max_workers=128), zmq=ZmqOptions(port=0, max_workers=128),
+                      batching=batching, max_sessions=max_sessions, drain_s=0.0, grace_s=2.0)
+    app = ServingApp(policy, opts)
+    conn.send((app.grpc.address, app.zmq.address))
+    while True:
+        cmd = conn.recv()
+        if cmd == "rss":
+            conn.send(_rss_bytes())
+        elif cmd == "stop":
+            app.drain()
+            conn.send("stopped")
+            return
+
+
+def _echo_main(conn: Connection) -> None:
+    srv = socket.socket()
+    srv.bind(("127.0.0.1", 0))
+    srv.listen(1)
+    conn.send(srv.getsockname()[1])
+    peer, _ = srv.accept()
+    peer.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+    while (head := recv_exact(peer, 4)) is not None:
+        body = recv_exact(peer, struct.unpack("!I", head)[0])
+        peer.sendall(head + body)
+
+
+def recv_exact(sock: socket.socket, n: int) -> bytes | None:
+    buf = bytearray()
+    while len(buf) < n:
+        chunk = sock.recv(n - len(buf))
+        if not chunk:
+            return None
+        buf += chunk
+    return bytes(buf)
+
+
+@dataclass
+class Child:
+    process: mp.Process
+    conn: Connection
+    hello: object
+
+    def ask(self, cmd: str) -> object:
+        self.conn.send(cmd)
+        return self.conn.recv()
+
+    def close(self) -> None:
+        if self.process.is_alive():
+            with contextlib.suppress(OSError, EOFError):
+                self.ask("stop")
+            self.process.join(timeout=20)
+        if self.process.is_alive():
+            self.process.terminate()
+
+
+def spawn(target, *args) -> Child:  # noqa: ANN001 - a module-level function
+    ctx = mp.get_context("spawn")
+    parent, child = ctx.Pipe()
+    proc = ctx.Process(target=target, args=(child, *args), daemon=True)
+    proc.start()
+    return Child(proc, parent, parent.recv())
+
+
+def start_server(config_name: str, batching: bool, torch_threads: int = 1, max_sessions: int = 512) -> Child:
+    return spawn(_server_main, config_name, batching, torch_threads, max_sessions)
+
+
+def start_echo() -> Child:
+    return spawn(_echo_main)

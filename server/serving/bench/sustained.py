@@ -1,0 +1,75 @@
+"""Sessions that each need a block every 1/6 s: the p99 wait for the next block as sessions grow."""
+
+from __future__ import annotations
+
+import threading
+import time
+
+import numpy as np
+import zmq
+
+from tacforcing.server.serving.bench.clients import ZmqClient
+
+BLOCK_HZ = 6.0
+
+
+def _robot(address: str, ctx: zmq.Context, obs: dict, tactile: np.ndarray, phase: float, until: float,
+           out: list[float], errors: list[str], start_gate: threading.Barrier) -> None:
+    client = ZmqClient(address, context=ctx, timeout_s=10)
+    try:
+        start_gate.wait()
+        block, seq, period = client.start(obs, tactile, 1, seed=0), 1, 1.0 / BLOCK_HZ
+        tick = time.perf_counter() + phase
+        while tick < until:
+            time.sleep(max(0.0, tick - time.perf_counter()))
+            seq += 1
+            t0 = time.perf_counter()
+            if block.last_block:
+                block = client.start(obs, tactile, seq, session_id=block.session_id, seed=0)
+            else:
+                block = client.push(block.session_id, seq, block.chunk_id, tactile)
+            out.append((time.perf_counter() - t0) * 1e3)
+            tick += period
+        client.end(block.session_id)
+    except Exception as exc:  # noqa: BLE001 - counted, reported
+        errors.append(f"{type(exc).__name__}: {exc}")
+    finally:
+        client.close()
+
+
+def run_level(address: str, sessions: int, seconds: float, obs: dict, tactile: np.ndarray) -> dict:
+    """``sessions`` robots for ``seconds``, ticks spread evenly over the period."""
+    ctx, latencies, errors = zmq.Context(), [], []
+    gate = threading.Barrier(sessions + 1)
+    until = time.perf_counter() + 1.0 + seconds  # 1 s for every robot to start its first chunk
+    threads = [threading.Thread(target=_robot, args=(address, ctx, obs, tactile, 1.0 + i / (sessions * BLOCK_HZ),
+                                                     until, latencies, errors, gate), daemon=True)
+               for i in range(sessions)]
+    for t in threads:
+        t.start()
+    gate.wait()
+    for t in threads:
+        t.join(timeout=seconds + 30)
+    ctx.term()
+    a = np.asarray(latencies) if latencies else np.asarray([np.inf])
+    return {"sessions": sessions, "blocks": len(latencies), "errors": len(errors),
+            "p50_ms": float(np.percentile(a, 50)), "p99_ms": float(np.percentile(a, 99)),
+            "expected_blocks": int(sessions * seconds * BLOCK_HZ)}
+
+
+def capacity(address: str, obs: dict, tactile: np.ndarray, budget_ms: float, seconds: float, max_level: int,
+             log) -> dict:  # noqa: ANN001 - print-like
+    """Grow the session count until p99 exceeds the budget; the largest passing count is the capacity."""
+    levels, best, n = [], 0, 1
+    while n <= max_level:
+        result = run_level(address, n, seconds, obs, tactile)
+        ok = result["p99_ms"] <= budget_ms and result["errors"] == 0
+        result["ok"] = ok
+        levels.append(result)
+        log(f"  {n:3d} sessions: p50 {result['p50_ms']:7.1f} ms  p99 {result['p99_ms']:7.1f} ms  "
+            f"blocks {result['blocks']}/{result['expected_blocks']}  {'ok' if ok else 'over budget'}")
+        if not ok:
+            break
+        best = n
+        n = n * 2 if n < 8 else n + max(4, n // 4)
+    return {"max_sessions_under_budget": best, "levels": levels}

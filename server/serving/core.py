@@ -1,0 +1,189 @@
+"""The transport-free core: ``handle(request, ctx) -> reply`` over a session store and a batcher.
+
+Per session, requests run one at a time under the session's lock; sessions run in parallel and
+meet only in the batcher. Sequence rule: a request must carry a sequence number above the
+session's last; one equal to the last (same kind) gets the cached reply again, with nothing
+recomputed. Nothing is stored unless the model call succeeded, so a failed request leaves the
+session exactly as it was.
+"""
+
+from __future__ import annotations
+
+import secrets
+import threading
+import time
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from tacforcing.client.protocol import PROTOCOL_VERSION
+from tacforcing.server.model import StreamState, TacForcingPolicy
+from tacforcing.server.serving import validation
+from tacforcing.server.serving.batcher import MicroBatcher
+from tacforcing.server.serving.errors import Code, ServingError, precondition
+from tacforcing.server.serving.images import jpeg_supported
+from tacforcing.server.serving.messages import (
+    BlockReply,
+    CallContext,
+    EndSession,
+    EndSessionReply,
+    GetServerInfo,
+    PushTactile,
+    Reply,
+    Request,
+    ServerInfo,
+    StartChunk,
+    Timing,
+)
+from tacforcing.server.serving.sessions import Session, SessionStore
+
+
+@dataclass(frozen=True)
+class CoreLimits:
+    max_message_bytes: int = 4 << 20
+
+
+class PolicyCore:
+    def __init__(self, policy: TacForcingPolicy, store: SessionStore, batcher: MicroBatcher,
+                 limits: CoreLimits | None = None) -> None:
+        self.policy, self.store, self.batcher = policy, store, batcher
+        self.limits = limits or CoreLimits()
+        self.config = policy.config
+        self._draining = threading.Event()
+
+    # ---------------------------------------------------------------- entry point
+    def handle(self, request: Request, ctx: CallContext | None = None) -> Reply:
+        ctx = ctx or CallContext()
+        if isinstance(request, GetServerInfo):
+            return self.server_info()
+        if isinstance(request, StartChunk):
+            return self.start_chunk(request, ctx)
+        if isinstance(request, PushTactile):
+            return self.push_tactile(request, ctx)
+        if isinstance(request, EndSession):
+            return self.end_session(request)
+        raise ServingError(Code.INVALID_ARGUMENT, f"unknown request type {type(request).__name__}")
+
+    def begin_drain(self) -> None:
+        """Refuse new sessions (UNAVAILABLE); live sessions keep being served until stop."""
+        self._draining.set()
+
+    @property
+    def draining(self) -> bool:
+        return self._draining.is_set()
+
+    # ---------------------------------------------------------------- requests
+    def start_chunk(self, req: StartChunk, ctx: CallContext) -> BlockReply:
+        received = time.perf_counter()
+        obs, tactile = validation.validate_start(self.config, req)
+        if req.session_id:
+            return self._start_on(self.store.get(req.session_id), req, obs, tactile, ctx, received)
+        if self.draining:
+            raise ServingError(Code.UNAVAILABLE, "server is draining: open the session elsewhere")
+        session = self.store.open()
+        try:
+            return self._start_on(session, req, obs, tactile, ctx, received)
+        except BaseException:  # the client never learnt this id: do not leave it behind
+            self.store.discard(session.id)
+            raise
+
+    def _start_on(self, session: Session, req: StartChunk, obs: dict, tactile: np.ndarray | None,
+                  ctx: CallContext, received: float) -> BlockReply:
+        with session.lock:
+            replay = self._replay_or_check(session, req.sequence, "start")
+            if replay is not None:
+                return replay
+            seed = secrets.randbits(63) if req.seed is None else req.seed
+            state, block, timing = self.batcher.start(obs, tactile, seed, ctx.deadline)
+            reply = BlockReply(session.id, req.sequence, session.chunk_id + 1, 1, 0, block,
+                               self.config.num_blocks == 1, seed, timing=_total(timing, received))
+            self._commit(session, req.sequence, "start", reply, state)
+            session.chunk_id, session.seed = reply.chunk_id, seed
+        return reply
+
+    def push_tactile(self, req: PushTactile, ctx: CallContext) -> BlockReply:
+        received = time.perf_counter()
+        tactile = validation.validate_push(self.config, req)
+        session = self.store.get(req.session_id)
+        with session.lock:
+            replay = self._replay_or_check(session, req.sequence, "push")
+            if replay is not None:
+                return replay
+            state = self._current_state(session, req.chunk_id)
+            state, block, timing = self.batcher.step(state, tactile, ctx.deadline)
+            k = int(session.last_reply.block_index) + 1
+            reply = BlockReply(session.id, req.sequence, session.chunk_id, k, (k - 1) * self.config.block_size,
+                               block, k == self.config.num_blocks, session.seed, timing=_total(timing, received))
+            self._commit(session, req.sequence, "push", reply, state)
+        return reply
+
+    def end_session(self, req: EndSession) -> EndSessionReply:
+        session = self.store.get(req.session_id)
+        freed = session.nbytes()
+        self.store.end(req.session_id)
+        return EndSessionReply(req.session_id, freed)
+
+    # ---------------------------------------------------------------- helpers
+    def _replay_or_check(self, session: Session, sequence: int, kind: str) -> BlockReply | None:
+        if session.closed:
+            raise ServingError(Code.NOT_FOUND, f"session {session.id!r} was ended or expired")
+        if sequence == session.last_sequence and session.last_reply is not None:
+            if kind != session.last_kind:
+                raise precondition(f"sequence {sequence} was already used by a {session.last_kind} request")
+            return session.last_reply.as_replay()
+        if sequence <= session.last_sequence:
+            raise precondition(f"stale sequence {sequence}: the session is at {session.last_sequence}")
+        return None
+
+    def _current_state(self, session: Session, chunk_id: int) -> StreamState:
+        if session.state is None or session.last_reply is None:
+            raise precondition("no chunk in progress: send StartChunk first")
+        if chunk_id != session.chunk_id:
+            raise precondition(f"chunk_id {chunk_id} is not the current chunk {session.chunk_id}")
+        if session.last_reply.last_block:
+            raise precondition(f"chunk {chunk_id} is finished (all {self.config.num_blocks} blocks sent): "
+                               "send StartChunk")
+        return session.state
+
+    @staticmethod
+    def _commit(session: Session, sequence: int, kind: str, reply: BlockReply, state: StreamState) -> None:
+        if session.closed:  # evicted or ended while the model ran: drop the result
+            raise ServingError(Code.NOT_FOUND, f"session {session.id!r} was ended or expired")
+        session.state, session.last_reply = state, reply
+        session.last_sequence, session.last_kind = sequence, kind
+
+    def in_progress(self) -> int:
+        """Sessions with an unfinished chunk: how many pushes the batcher may expect."""
+        return len(self.store)
+
+    def server_info(self) -> ServerInfo:
+        cfg, store = self.config, self.store
+        return ServerInfo(
+            protocol_version=PROTOCOL_VERSION, model_id=self.policy.model_id, mode=cfg.mode,
+            horizon=cfg.horizon, num_blocks=cfg.num_blocks, block_size=cfg.block_size,
+            steps_per_block=cfg.steps_per_block, action_dim=cfg.action_dim, control_hz=cfg.control_hz,
+            cameras={cam: validation.image_shape(cfg) for cam in cfg.cameras},
+            proprio_shape=(cfg.proprio_dim,), tactile_shape=validation.tactile_shape(cfg),
+            tactile_on_start=cfg.uses_tactile, tactile_on_push=cfg.tactile_source == "refreshed",
+            image_encodings=("raw", "jpeg") if jpeg_supported() else ("raw",),
+            max_message_bytes=self.limits.max_message_bytes, max_sessions=store.max_sessions,
+            session_ttl_s=store.ttl_s, max_session_age_s=store.max_age_s,
+            max_instruction_bytes=cfg.max_instruction_bytes, device=str(self.policy.device),
+            active_sessions=len(store),
+        )
+
+
+def _total(timing: Timing, received: float) -> Timing:
+    return replace(timing, total_us=int((time.perf_counter() - received) * 1e6))
+
+
+def new_core(policy: TacForcingPolicy, store: SessionStore, batching: bool = True, max_batch: int = 32,
+             max_wait_s: float = 0.002, limits: CoreLimits | None = None) -> PolicyCore:
+    """A core with its batcher; the batcher's wait hint is the number of live sessions."""
+    holder: list[PolicyCore] = []
+    batcher = MicroBatcher(policy, max_batch if batching else 1, max_wait_s if batching else 0.0,
+                           busy_hint=lambda: holder[0].in_progress() if holder else 0)
+    core = PolicyCore(policy, store, batcher, limits)
+    holder.append(core)
+    return core
+

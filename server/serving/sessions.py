@@ -1,0 +1,127 @@
+"""The session store: id -> session, with a lock per session, idle TTL, an age cap and a size cap.
+
+A full store refuses new sessions (RESOURCE_EXHAUSTED) instead of evicting a live one: evicting
+would silently lose another robot's state. Expired sessions are swept on every open and by
+:meth:`SessionStore.sweep` (the server calls it periodically). The clock is injectable for tests.
+"""
+
+from __future__ import annotations
+
+import secrets
+import threading
+import time
+from collections import OrderedDict
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+from tacforcing.server.model import StreamState
+from tacforcing.server.serving.errors import Code, ServingError
+from tacforcing.server.serving.messages import BlockReply
+
+Clock = Callable[[], float]
+_TOMBSTONES = 1024  # recently evicted ids remembered, so a client hears "expired", not "unknown"
+
+
+@dataclass
+class Session:
+    """Mutable per-session record; only touched while holding ``lock``."""
+
+    id: str
+    created: float
+    last_used: float
+    lock: threading.Lock = field(default_factory=threading.Lock, repr=False)
+    chunk_id: int = 0
+    seed: int = 0
+    state: StreamState | None = None  # None before the first chunk
+    last_sequence: int = 0
+    last_kind: str = ""  # "start" | "push": which request produced last_reply
+    last_reply: BlockReply | None = None
+    closed: bool = False  # set when evicted or ended while a request waited for the lock
+
+    def nbytes(self) -> int:
+        state = 0 if self.state is None else self.state.nbytes()
+        reply = 0 if self.last_reply is None else self.last_reply.actions.nbytes
+        return state + reply
+
+
+class SessionStore:
+    def __init__(self, max_sessions: int = 64, ttl_s: float = 60.0, max_age_s: float = 3600.0,
+                 clock: Clock = time.monotonic) -> None:
+        self.max_sessions, self.ttl_s, self.max_age_s = max_sessions, ttl_s, max_age_s
+        self.clock = clock
+        self._sessions: dict[str, Session] = {}
+        self._gone: OrderedDict[str, str] = OrderedDict()  # id -> why it went
+        self._lock = threading.Lock()
+
+    def __len__(self) -> int:
+        return len(self._sessions)
+
+    def open(self) -> Session:
+        """A new, empty session (RESOURCE_EXHAUSTED when the store is full of live sessions)."""
+        self.sweep()
+        now = self.clock()
+        with self._lock:
+            if len(self._sessions) >= self.max_sessions:
+                raise ServingError(Code.RESOURCE_EXHAUSTED,
+                                   f"server is at its limit of {self.max_sessions} sessions; retry later")
+            session = Session(id=secrets.token_hex(16), created=now, last_used=now)
+            self._sessions[session.id] = session
+        return session
+
+    def get(self, session_id: str) -> Session:
+        """The live session (NOT_FOUND when unknown, ended or expired); refreshes its idle timer."""
+        now = self.clock()
+        with self._lock:
+            session = self._sessions.get(session_id)
+            why = self._expiry(session, now) if session is not None else None
+            if why is not None:
+                self._remove(session, why)
+            if session is None or why is not None:
+                gone = why or self._gone.get(session_id)
+                # At most 64 characters of a client's string go back to it in a message.
+                raise ServingError(Code.NOT_FOUND, f"session {session_id[:64]!r} " + (gone or "is unknown"))
+            session.last_used = now
+        return session
+
+    def end(self, session_id: str) -> Session:
+        session = self.get(session_id)
+        with self._lock:
+            self._remove(session, "was ended")
+        return session
+
+    def discard(self, session_id: str) -> None:
+        """Drop a session if it is still there (no error when it is not)."""
+        with self._lock:
+            session = self._sessions.get(session_id)
+            if session is not None:
+                self._remove(session, "was discarded")
+
+    def sweep(self) -> int:
+        """Evict idle and over-age sessions; returns how many went."""
+        now = self.clock()
+        with self._lock:
+            expired = [(s, why) for s in self._sessions.values() if (why := self._expiry(s, now))]
+            for session, why in expired:
+                self._remove(session, why)
+        return len(expired)
+
+    def total_bytes(self) -> int:
+        with self._lock:
+            return sum(s.nbytes() for s in self._sessions.values())
+
+    def _expiry(self, session: Session, now: float) -> str | None:
+        if now - session.last_used > self.ttl_s:
+            return f"expired after {self.ttl_s:g} s idle"
+        if now - session.created > self.max_age_s:
+            return f"expired at the {self.max_age_s:g} s age cap"
+        return None
+
+    def _remove(self, session: Session, why: str) -> None:
+        # Caller holds self._lock. The record is dropped; a request already holding the session's
+        # lock finishes on its own copy and sees `closed` before it stores anything.
+        self._sessions.pop(session.id, None)
+        session.closed = True
+        session.state, session.last_reply = None, None
+        self._gone[session.id] = why
+        while len(self._gone) > _TOMBSTONES:
+            self._gone.popitem(last=False)

@@ -1,0 +1,76 @@
+"""Checks every request against the model's config before any model work.
+
+Exact camera set, shapes, dtypes; finite values; instruction size. Raises INVALID_ARGUMENT with a
+message that names the field.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from tacforcing.client.protocol.tensors import Jpeg
+from tacforcing.server.model import ModelConfig
+from tacforcing.server.serving.errors import invalid
+from tacforcing.server.serving.images import decode_jpeg
+from tacforcing.server.serving.messages import PushTactile, StartChunk
+
+
+def check_array(name: str, value: object, dtype: np.dtype, shape: tuple[int, ...]) -> np.ndarray:
+    if not isinstance(value, np.ndarray):
+        raise invalid(f"{name}: expected a {np.dtype(dtype).name} tensor of shape {list(shape)}")
+    if value.dtype != dtype:
+        raise invalid(f"{name}: dtype {value.dtype.name}, expected {np.dtype(dtype).name}")
+    if value.shape != tuple(shape):
+        raise invalid(f"{name}: shape {list(value.shape)}, expected {list(shape)}")
+    if value.dtype.kind == "f" and not np.isfinite(value).all():
+        raise invalid(f"{name}: contains NaN or infinity")
+    return value
+
+
+def tactile_shape(config: ModelConfig) -> tuple[int, ...]:
+    return (config.num_fingertips, config.tactile_channels, *config.tactile_size)
+
+
+def image_shape(config: ModelConfig) -> tuple[int, int, int]:
+    return (*config.image_size, 3)
+
+
+def _tactile(config: ModelConfig, value: np.ndarray | None, required: bool) -> np.ndarray | None:
+    if value is None:
+        if required:
+            raise invalid(f"tactile: required by mode {config.mode!r}")
+        return None
+    return check_array("tactile", value, np.dtype(np.float32), tactile_shape(config))
+
+
+def _image(config: ModelConfig, name: str, value: object) -> np.ndarray:
+    if isinstance(value, Jpeg):
+        value = decode_jpeg(value, name)
+    return check_array(f"images[{name!r}]", value, np.dtype(np.uint8), image_shape(config))
+
+
+def check_sequence(sequence: int) -> None:
+    if sequence < 1:
+        raise invalid("sequence: must be >= 1 (and increase with every request of the session)")
+
+
+def validate_start(config: ModelConfig, req: StartChunk) -> tuple[dict, np.ndarray | None]:
+    """The model-ready observation dict and tactile frame of a StartChunk."""
+    check_sequence(req.sequence)
+    if set(req.images) != set(config.cameras):
+        raise invalid(f"images: cameras {sorted(req.images)}, expected exactly {sorted(config.cameras)}")
+    images = {cam: _image(config, cam, req.images[cam]) for cam in config.cameras}
+    proprio = check_array("proprio", req.proprio, np.dtype(np.float32), (config.proprio_dim,))
+    if len(req.instruction.encode("utf-8")) > config.max_instruction_bytes:
+        raise invalid(f"instruction: longer than {config.max_instruction_bytes} UTF-8 bytes")
+    if req.seed is not None and not 0 <= req.seed < 1 << 63:
+        raise invalid("seed: must be in [0, 2**63)")
+    tactile = _tactile(config, req.tactile, required=config.uses_tactile)
+    return {"images": images, "proprio": proprio, "instruction": req.instruction}, tactile
+
+
+def validate_push(config: ModelConfig, req: PushTactile) -> np.ndarray | None:
+    check_sequence(req.sequence)
+    required = config.tactile_source == "refreshed"
+    tactile = _tactile(config, req.tactile, required)
+    return tactile if required else None

@@ -1,0 +1,53 @@
+"""Fixtures: a tiny random policy, a serving app on port 0 (both transports), clients of each."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import pytest
+
+from tacforcing.server.model import random_policy, tiny_config
+from tacforcing.server.serving.app import AppOptions, ServingApp
+from tacforcing.server.serving.bench.clients import GrpcClient, ZmqClient
+from tacforcing.server.serving.grpc_service import GrpcOptions
+from tacforcing.server.serving.zmq_service import ZmqOptions
+
+
+@pytest.fixture(scope="session")
+def policy():
+    return random_policy(tiny_config(), seed=0)
+
+
+@pytest.fixture
+def make_app(policy):
+    apps: list[ServingApp] = []
+
+    def make(token: str | None = None, max_message_bytes: int = 1 << 20, **options) -> ServingApp:
+        opts = AppOptions(grpc=GrpcOptions(port=0, token=token, max_message_bytes=max_message_bytes, max_workers=16),
+                          zmq=ZmqOptions(port=0, token=token, max_message_bytes=max_message_bytes, max_workers=16),
+                          max_message_bytes=max_message_bytes, drain_s=0.0, grace_s=2.0)
+        app = ServingApp(policy, dataclasses.replace(opts, **options))
+        apps.append(app)
+        return app
+
+    yield make
+    for app in apps:
+        app.drain()
+
+
+@pytest.fixture
+def app(make_app):
+    return make_app()
+
+
+def connect(app: ServingApp, transport: str, token: str | None = None):
+    if transport == "grpc":
+        return GrpcClient(app.grpc.address, token=token)
+    return ZmqClient(app.zmq.address, token=token)
+
+
+@pytest.fixture(params=["grpc", "zmq"])
+def client(request, app):
+    c = connect(app, request.param)
+    yield c
+    c.close()

@@ -1,0 +1,32 @@
+"""Shared helpers of the serving tests: episode inputs, the offline reference, streaming a chunk."""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from tacforcing.server.model import fake_observation
+
+
+def episode_inputs(config, seed: int):
+    """A start observation and K tactile frames (frame 0 at the start, frame k-1 before block k)."""
+    rng = np.random.default_rng(seed)
+    obs, _ = fake_observation(config, rng)
+    frames = [fake_observation(config, rng)[1] for _ in range(config.num_blocks)]
+    return obs, frames
+
+
+def reference_chunk(policy, obs, frames, seed: int) -> np.ndarray:
+    """The model's offline reference for one chunk, in robot units: (H, d_a)."""
+    frames_t = torch.from_numpy(np.stack(frames))[None]
+    ref = policy.model.sample_reference(policy.context_inputs([obs]), frames_t, policy.initial_noise([seed]))
+    return policy.norm.unnormalize_actions(ref[0].numpy())
+
+
+def stream_chunk(client, obs, frames, seed: int, session_id: str = "", first_sequence: int = 1):
+    """start + K-1 pushes; returns the blocks received."""
+    blocks = [client.start(obs, frames[0], first_sequence, session_id=session_id, seed=seed)]
+    for k in range(1, len(frames)):
+        b = blocks[-1]
+        blocks.append(client.push(b.session_id, b.sequence + 1, b.chunk_id, frames[k]))
+    return blocks
