@@ -49,3 +49,38 @@ def register_train(subparsers: argparse._SubParsersAction) -> None:
         return 0
 
     p.set_defaults(func=run)
+
+
+def register_eval(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser("eval", help="closed-loop success of a checkpoint on the simulator's tasks")
+    p.add_argument("--checkpoint", required=True, help="checkpoint folder (model.safetensors, config.json, …)")
+    p.add_argument("--task", default="all", help="a task name (lift_can, …) or all")
+    p.add_argument("--episodes", type=int, default=50, help="episodes per task")
+    p.add_argument("--transport", default="inproc", choices=["inproc", "grpc", "zmq"])
+    p.add_argument("--seed0", type=int, default=None, help="first evaluation seed (default: disjoint from demos)")
+    p.add_argument("--json", help="write per-episode results and the summary here")
+    p.add_argument("--device", default="cpu")
+
+    def run(args: argparse.Namespace) -> int:
+        from tacforcing.server.evaluation.commands import eval_command
+
+        return eval_command(args)
+
+    p.set_defaults(func=run)
+
+
+def register_demo(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser("demo", help="shipped checkpoint + in-process gRPC server + simulated robots + Rerun")
+    p.add_argument("--checkpoint", default=None, help="default: the checkpoint shipped in the package")
+    p.add_argument("--task", default="all", help="a task name or all")
+    p.add_argument("--episodes", type=int, default=2, help="episodes per task")
+    p.add_argument("--transport", default="grpc", choices=["inproc", "grpc", "zmq"])
+    p.add_argument("--rerun", default="tacforcing_demo.rrd", help="recording file, or none")
+    p.add_argument("--device", default="cpu")
+
+    def run(args: argparse.Namespace) -> int:
+        from tacforcing.server.evaluation.demo import demo_command
+
+        return demo_command(args)
+
+    p.set_defaults(func=run)

@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
+
 from tacforcing.server.model import (
     ModelConfig,
     StreamState,

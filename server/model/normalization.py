@@ -9,12 +9,19 @@ import numpy as np
 
 @dataclass(frozen=True)
 class NormStats:
-    """z-score statistics: x_norm = (x − mean) / std (std floored so constant dims stay finite)."""
+    """z-score statistics: x_norm = (x − mean) / std (std floored so constant dims stay finite).
+
+    ``action_min``/``action_max``: the demonstrated range. Un-normalised actions are clipped to it, so
+    a policy never asks the robot for more than the demonstrations did (a robot's safety layer
+    rejects out-of-limit blocks outright). ±inf (no clipping) when unknown.
+    """
 
     action_mean: np.ndarray
     action_std: np.ndarray
     proprio_mean: np.ndarray
     proprio_std: np.ndarray
+    action_min: np.ndarray | None = None
+    action_max: np.ndarray | None = None
 
     @staticmethod
     def identity(action_dim: int, proprio_dim: int) -> NormStats:
@@ -28,7 +35,8 @@ class NormStats:
             x = np.asarray(x, np.float64).reshape(-1, x.shape[-1])
             return x.mean(0).astype(np.float32), np.maximum(x.std(0), min_std).astype(np.float32)
 
-        return NormStats(*stats(actions), *stats(proprio))
+        flat = np.asarray(actions, np.float32).reshape(-1, actions.shape[-1])
+        return NormStats(*stats(actions), *stats(proprio), action_min=flat.min(0), action_max=flat.max(0))
 
     def normalize_proprio(self, proprio: np.ndarray) -> np.ndarray:
         return ((proprio - self.proprio_mean) / self.proprio_std).astype(np.float32)
@@ -37,12 +45,15 @@ class NormStats:
         return ((actions - self.action_mean) / self.action_std).astype(np.float32)
 
     def unnormalize_actions(self, actions: np.ndarray) -> np.ndarray:
-        return (actions * self.action_std + self.action_mean).astype(np.float32)
+        out = actions * self.action_std + self.action_mean
+        if self.action_min is not None and self.action_max is not None:
+            out = np.clip(out, self.action_min, self.action_max)
+        return out.astype(np.float32)
 
     def to_dict(self) -> dict[str, list[float]]:
-        return {k: np.asarray(v).tolist() for k, v in self.__dict__.items()}
+        return {k: np.asarray(v).tolist() for k, v in self.__dict__.items() if v is not None}
 
     @staticmethod
     def from_dict(data: dict[str, list[float]]) -> NormStats:
-        return NormStats(**{k: np.asarray(data[k], np.float32) for k in
-                            ("action_mean", "action_std", "proprio_mean", "proprio_std")})
+        keys = ("action_mean", "action_std", "proprio_mean", "proprio_std", "action_min", "action_max")
+        return NormStats(**{k: np.asarray(data[k], np.float32) for k in keys if k in data})

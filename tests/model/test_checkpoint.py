@@ -42,3 +42,12 @@ def test_missing_file_and_unknown_key_are_clear_errors(tmp_path):
     (tmp_path / "config.json").write_text(json.dumps(data))
     with pytest.raises(ValueError, match="bogus"):
         load_checkpoint(tmp_path)
+
+
+def test_actions_are_clipped_to_the_demonstrated_range():
+    norm = NormStats.fit(np.array([[0.0, -1.0], [1.0, 1.0]]), np.zeros((2, 1)))
+    out = norm.unnormalize_actions(np.array([[100.0, -100.0], [0.0, 0.0]], np.float32))
+    assert out[0].tolist() == [1.0, -1.0]
+    assert NormStats.from_dict(norm.to_dict()).action_max.tolist() == [1.0, 1.0]
+    legacy = {k: v for k, v in norm.to_dict().items() if k not in ("action_min", "action_max")}
+    assert NormStats.from_dict(legacy).action_min is None  # old checkpoints: no clipping

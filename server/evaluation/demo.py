@@ -1,0 +1,51 @@
+"""`tacforcing demo`: the shipped checkpoint behind a real gRPC server, simulated robots as clients.
+
+Starts the server in this process on 127.0.0.1 (a free port), runs a few episodes of every task with
+the robot client over gRPC, prints success and timings, and records the sessions to a Rerun file.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from importlib import resources
+from pathlib import Path
+
+from tacforcing.server.evaluation.report import markdown_table, summarise
+from tacforcing.server.evaluation.rollout import EVAL_SEED0, EvalPlan, evaluate, load_policy
+
+
+def shipped_checkpoint() -> Path:
+    """The small checkpoint in the package (trained by our own `tacforcing train`; see its meta.json)."""
+    return Path(str(resources.files("tacforcing.server.assets") / "demo_checkpoint"))
+
+
+def demo_command(args: argparse.Namespace) -> int:
+    from tacforcing.sim import TASKS
+
+    checkpoint = args.checkpoint or shipped_checkpoint()
+    policy = load_policy(str(checkpoint), args.device)
+    cfg = policy.config
+    print(f"TacForcing demo — checkpoint {checkpoint} (model {policy.model_id}, mode {cfg.mode}, "
+          f"K={cfg.num_blocks} B={cfg.block_size} S={cfg.steps_per_block}), transport {args.transport}")
+    viz = None
+    if args.rerun != "none":
+        from tacforcing.client.viz import SessionViz
+
+        viz = SessionViz(save=args.rerun)
+    tasks = list(TASKS) if args.task == "all" else [args.task]
+    t0 = time.perf_counter()
+    try:
+        results = evaluate(policy, EvalPlan(tasks, args.episodes, EVAL_SEED0, args.transport),
+                           observer_for=(lambda task, seed: viz) if viz else None)
+    finally:
+        if viz:
+            viz.close()
+    wall = time.perf_counter() - t0
+    print(markdown_table(summarise(results), cfg.mode))
+    steps = sum(r.steps for r in results)
+    print(f"{len(results)} episodes, {steps} control steps in {wall:.1f} s "
+          f"({steps / cfg.control_hz / wall:.1f}× real time, including the network round trips)")
+    if viz:
+        print(f"Rerun recording: {Path(args.rerun).resolve()} — open it with `.venv/bin/rerun {args.rerun}`")
+    return 0

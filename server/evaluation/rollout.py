@@ -1,0 +1,96 @@
+"""Closed-loop evaluation: simulator episodes through the same client–server path a robot uses.
+
+``inproc`` calls the server core directly (fast sweeps); ``grpc`` and ``zmq`` start the real
+services on 127.0.0.1 in this process and connect the robot client over the network stack. The
+same seeds give the same episodes on every transport. Evaluation seeds start at ``EVAL_SEED0``,
+far from the demonstration seeds (0 … episodes−1), so no evaluated scene was demonstrated.
+"""
+
+from __future__ import annotations
+
+import contextlib
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass
+
+from tacforcing.client.api import PolicyTransport
+from tacforcing.client.loop import LoopObserver, LoopOptions, run_episode
+from tacforcing.client.policy_client import ClientOptions, PolicyClient
+from tacforcing.client.robots.sim import SimRobot
+from tacforcing.server.evaluation.inproc import InProcessTransport
+from tacforcing.server.evaluation.report import EpisodeResult
+from tacforcing.server.model import TacForcingPolicy, load_checkpoint, model_id
+from tacforcing.server.serving.app import AppOptions, ServingApp
+from tacforcing.server.serving.core import new_core
+from tacforcing.server.serving.grpc_service import GrpcOptions
+from tacforcing.server.serving.sessions import SessionStore
+from tacforcing.server.serving.zmq_service import ZmqOptions
+from tacforcing.server.training.progress import Progress
+
+EVAL_SEED0 = 100_000
+
+
+def load_policy(checkpoint: str, device: str = "cpu") -> TacForcingPolicy:
+    model, norm, _ = load_checkpoint(checkpoint, device)
+    return TacForcingPolicy(model, norm, device, model_id=model_id(checkpoint))
+
+
+@contextlib.contextmanager
+def transport_factory(policy: TacForcingPolicy, transport: str) -> Iterator[Callable[[], PolicyTransport]]:
+    """A connect function for the robot client, backed by a server that lives for the ``with`` block."""
+    if transport == "inproc":
+        core = new_core(policy, SessionStore(max_sessions=64, ttl_s=60.0, max_age_s=3600.0))
+        try:
+            yield lambda: InProcessTransport(core)
+        finally:
+            core.batcher.stop()
+        return
+    from tacforcing.client.grpc_transport import GrpcTransport
+    from tacforcing.client.zmq_transport import ZmqTransport
+
+    if transport not in ("grpc", "zmq"):
+        raise ValueError(f"transport must be inproc, grpc or zmq, got {transport!r}")
+    app = ServingApp(policy, AppOptions(grpc=GrpcOptions(port=0) if transport == "grpc" else None,
+                                        zmq=ZmqOptions(port=0) if transport == "zmq" else None,
+                                        drain_s=0.0, grace_s=1.0))
+    try:
+        if transport == "grpc":
+            yield lambda: GrpcTransport(f"127.0.0.1:{app.grpc.port}")
+        else:
+            yield lambda: ZmqTransport(app.zmq.address)
+    finally:
+        app.drain()
+
+
+@dataclass
+class EvalPlan:
+    tasks: Sequence[str]
+    episodes: int
+    seed0: int = EVAL_SEED0
+    transport: str = "inproc"
+
+
+def evaluate(policy: TacForcingPolicy, plan: EvalPlan, progress: bool = True,
+             observer_for: Callable[[str, int], LoopObserver | None] | None = None) -> list[EpisodeResult]:
+    """Run ``plan.episodes`` seeded episodes of every task; one robot per task, one session per episode."""
+    image_size = policy.config.image_size[0]
+    results: list[EpisodeResult] = []
+    bar = Progress(len(plan.tasks) * plan.episodes, enabled=progress, unit="ep")
+    with transport_factory(policy, plan.transport) as connect:
+        for task in plan.tasks:
+            robot = SimRobot(task, image_size=image_size)
+            for i in range(plan.episodes):
+                seed = plan.seed0 + i
+                robot.reset(seed=seed)
+                client = PolicyClient(connect, ClientOptions(timeout_s=30.0, budget_s=60.0))
+                stats = run_episode(robot, client, LoopOptions(seed=seed),
+                                    observer=observer_for(task, seed) if observer_for else None)
+                client.close()
+                results.append(EpisodeResult(
+                    task=task, seed=seed, success=bool(stats.success),
+                    failure=stats.failure or ("aborted" if stats.aborted else None),
+                    steps=stats.steps, mean_stall_ms=1e3 * sum(stats.stall_s) / max(1, len(stats.stall_s)),
+                    rtt_ms=[1e3 * x for x in stats.rtt_s], holds=stats.hold_ticks))
+                wins = sum(r.success for r in results)
+                bar.update(1, f"{task} seed {seed}: {'success' if stats.success else stats.failure} | {wins}/{len(results)}")
+    bar.close()
+    return results
