@@ -84,3 +84,21 @@ def register_demo(subparsers: argparse._SubParsersAction) -> None:
         return demo_command(args)
 
     p.set_defaults(func=run)
+
+
+def register_bench_train(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser("train", help="training samples/s, s per 1000 steps, evaluation episodes/min")
+    p.add_argument("--json", help="also write the figures to this JSON file")
+    p.add_argument("--steps", type=int, default=30)
+    p.add_argument("--batch-size", type=int, default=64)
+    p.add_argument("--image-size", type=int, default=32)
+    p.add_argument("--preset", default="small", choices=["small", "default"])
+    p.add_argument("--checkpoint", default=None, help="for the evaluation figure (default: the shipped one)")
+    p.add_argument("--eval-episodes", type=int, default=2, help="per task")
+
+    def run(args: argparse.Namespace) -> int:
+        from tacforcing.server.benchmarks.train_bench import bench_train_command
+
+        return bench_train_command(args)
+
+    p.set_defaults(func=run)

@@ -15,13 +15,13 @@ from tacforcing.server.model import ContextInputs, TacForcingModel, tiny_config
 AMPLITUDE = 0.6  # correction size in normalised action units
 
 
-def synthetic_batch(config, batch: int, g: torch.Generator) -> dict[str, torch.Tensor]:
-    """Touch frame k encodes c_k ∈ [−1, 1] as contact depth; block k+1's actions are AMPLITUDE·c_k."""
+def synthetic_batch(config, batch: int, g: torch.Generator, amplitude: float = AMPLITUDE) -> dict[str, torch.Tensor]:
+    """Touch frame k encodes c_k ∈ [−1, 1] as contact depth; block k+1's actions are amplitude·c_k."""
     k, m, c, (h, w) = config.num_blocks, config.num_fingertips, config.tactile_channels, config.tactile_size
     codes = torch.rand(batch, k, generator=g) * 2 - 1
     frames = torch.zeros(batch, k, m, c, h, w)
     frames[:, :, :, 0] = ((codes + 1.2) * 2e-4).view(batch, k, 1, 1, 1)  # depth in metres
-    actions = (AMPLITUDE * codes).repeat_interleave(config.block_size, dim=1)
+    actions = (amplitude * codes).repeat_interleave(config.block_size, dim=1)
     actions = actions.unsqueeze(-1).expand(batch, config.horizon, config.action_dim).contiguous()
     ih, iw = config.image_size
     return {"images": torch.rand(batch, len(config.cameras), 3, ih, iw, generator=g),
@@ -30,25 +30,25 @@ def synthetic_batch(config, batch: int, g: torch.Generator) -> dict[str, torch.T
             "actions": actions, "tactile": frames}
 
 
-def train(mode: str, steps: int, seed: int = 0) -> TacForcingModel:
+def train(mode: str, steps: int, seed: int = 0, amplitude: float = AMPLITUDE, **config) -> TacForcingModel:
     cfg = tiny_config(mode=mode, num_blocks=4, block_size=2, steps_per_block=2, action_dim=2, d_model=64,
-                      expert_layers=2)
+                      expert_layers=2, **config)
     torch.manual_seed(seed)
     model = TacForcingModel(cfg)
     opt = torch.optim.AdamW(model.parameters(), lr=2e-3)
     g = torch.Generator().manual_seed(seed)
     for _ in range(steps):
-        loss, _ = model.compute_loss(synthetic_batch(cfg, 64, g), generator=g)
+        loss, _ = model.compute_loss(synthetic_batch(cfg, 64, g, amplitude), generator=g)
         opt.zero_grad()
         loss.backward()
         opt.step()
     return model.eval()
 
 
-def per_block_error(model: TacForcingModel, episodes: int = 256) -> torch.Tensor:
+def per_block_error(model: TacForcingModel, episodes: int = 256, amplitude: float = AMPLITUDE) -> torch.Tensor:
     """Closed-loop streaming: push frame k−1 before block k; mean squared error per block."""
     cfg = model.config
-    batch = synthetic_batch(cfg, episodes, torch.Generator().manual_seed(123))
+    batch = synthetic_batch(cfg, episodes, torch.Generator().manual_seed(123), amplitude)
     ctx = ContextInputs(batch["images"], batch["proprio"], batch["instruction"])
     noise = torch.randn(episodes, cfg.horizon, cfg.action_dim, generator=torch.Generator().manual_seed(7))
     state, block = model.start(ctx, batch["tactile"][:, 0], noise)

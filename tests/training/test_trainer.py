@@ -14,28 +14,14 @@ import torch.multiprocessing as mp
 
 from tacforcing.server.model import load_checkpoint
 from tacforcing.server.training.optim import lr_at
+from tacforcing.server.training.random_demos import write_random_demos
 from tacforcing.server.training.trainer import Trainer, TrainOptions
 
 pytest.importorskip("tacforcing.sim.dataset")
-from tacforcing.sim.dataset import save_episode, write_manifest  # noqa: E402
 
 
 def write_demo_dir(root, episodes: int = 3, length: int = 30) -> str:
-    rng = np.random.default_rng(0)
-    entries = []
-    for i in range(episodes):
-        arrays = {
-            "images": rng.integers(0, 255, (length, 3, 16, 16, 3), dtype=np.uint8),
-            "proprio": rng.standard_normal((length, 32)).astype(np.float32),
-            "actions": rng.standard_normal((length, 16)).astype(np.float32),
-            "tactile": (rng.random((length, 4, 3, 16, 16)) * 1e-3).astype(np.float32),
-            "instruction": np.array("lift the can"), "success": np.array(True),
-        }
-        rel = f"lift_can/ep_{i}.npz"
-        entries.append({"file": rel, "task": "lift_can", "seed": i, "hidden": {}, "success": True,
-                        "failure": None, "length": length, "sha256": save_episode(root, rel, arrays)})
-    write_manifest(root, {"format": "tacforcing-sim-demos/1", "episodes": entries})
-    return str(root)
+    return write_random_demos(root, episodes, length)
 
 
 def options(tmp_path, data, **kw) -> TrainOptions:

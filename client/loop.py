@@ -1,0 +1,263 @@
+"""The control loop: start a chunk, play its blocks on the robot's clock, push touch between them.
+
+One chunk = K blocks of B actions. After a block's last action the loop reads the touch felt during
+that block and pushes it; the reply is the next block. The server needs that touch to plan the next
+block, so this push cannot be sent earlier, and each block boundary costs at least one round trip
+(the *stall*, measured per block). On a real robot, keep the round trip short (same LAN, a GPU
+server, batching off) rather than pre-fetching: a pre-fetched block would not have felt the touch.
+
+Whenever no safe block is available (missed deadline, dead server, a rejected block) the robot holds
+its last commanded target at the very next tick, never extrapolating. The loop then reconnects with
+backoff and starts a fresh chunk. ``realtime=True`` paces ticks at ``control_hz`` and holds on every
+tick a reply is late (requests run on a worker thread); ``realtime=False`` runs as fast as the robot
+steps (for simulation: the simulated world waits while the request is out).
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import TimeoutError as FutureTimeout
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from tacforcing.client.api import (
+    FAILED_PRECONDITION,
+    INCOMPATIBLE,
+    INVALID_ARGUMENT,
+    NOT_FOUND,
+    UNAUTHENTICATED,
+    Block,
+    PolicyError,
+    ServerInfo,
+)
+from tacforcing.client.policy_client import PolicyClient
+from tacforcing.client.robots.base import Robot, RobotSpec
+from tacforcing.client.safety import SafetyLimits, check_block
+from tacforcing.client.stats import EpisodeStats
+
+log = logging.getLogger("tacforcing.client.loop")
+FATAL = (INCOMPATIBLE, UNAUTHENTICATED, INVALID_ARGUMENT)  # retrying cannot help
+NO_RECONNECT = (FAILED_PRECONDITION, NOT_FOUND)  # the server is fine: just start a fresh chunk
+
+
+@dataclass(frozen=True)
+class LoopOptions:
+    max_steps: int | None = None  # control ticks; None = until the robot reports done
+    realtime: bool = False
+    seed: int | None = None  # chunk c uses noise seed seed + c; None = the server draws
+    max_faults: int = 10  # consecutive faults/rejections before the episode is aborted
+    recover_timeout_s: float = 10.0  # give up reconnecting after this long
+    reconnect_backoff_s: float = 0.05
+    max_reconnect_backoff_s: float = 1.0
+    end_session: bool = True
+
+
+class LoopObserver(Protocol):
+    """Hooks for visualisation/recording (see :class:`tacforcing.client.viz.SessionViz`)."""
+
+    def on_start(self, info: ServerInfo | None, spec: RobotSpec) -> None: ...
+
+    def on_tick(self, step: int, robot: Robot, action: np.ndarray, held: bool) -> None: ...
+
+    def on_block(self, step: int, block: Block, stall_s: float) -> None: ...
+
+    def on_event(self, step: int, kind: str, detail: str) -> None: ...
+
+
+class ControlLoop:
+    def __init__(self, robot: Robot, client: PolicyClient, options: LoopOptions | None = None,
+                 safety: SafetyLimits | None = None, observer: LoopObserver | None = None) -> None:
+        self.robot, self.client = robot, client
+        self.opt = options or LoopOptions()
+        self.safety = safety or SafetyLimits.from_spec(robot.spec)
+        self.observer = observer
+        self.stats = EpisodeStats()
+        self.period = 1.0 / robot.spec.control_hz
+        self._pool = ThreadPoolExecutor(1, thread_name_prefix="policy-rpc") if self.opt.realtime else None
+        self._tick_started = time.monotonic()
+        self._consecutive = 0
+        self._retries_before = client.retries
+
+    # ---------------------------------------------------------------- episode
+    def run(self) -> EpisodeStats:
+        """Play one episode (the robot already reset). Raises PolicyError(INCOMPATIBLE) before moving."""
+        started = time.monotonic()
+        info = self.client.check(self.robot.spec)
+        if self.observer is not None:
+            self.observer.on_start(info, self.robot.spec)
+        try:
+            self._episode()
+        finally:
+            self._finish(started)
+        return self.stats
+
+    def _episode(self) -> None:
+        need_start = True
+        while not self._over():
+            try:
+                block, stall = self._fetch(need_start)
+            except PolicyError as exc:
+                need_start = True
+                if not self._fault(exc.code, exc.message) or not self._recover(exc.code):
+                    return
+                continue
+            block_size = self.client.info.block_size if self.client.info else len(block.actions)
+            verdict = check_block(block.actions, self.robot.last_target(), self.safety, block_size)
+            if not verdict.ok:
+                self.stats.rejected[verdict.reason] += 1
+                need_start = True
+                if not self._fault("REJECTED", f"{verdict.reason}: {verdict.detail}", count=False):
+                    return
+                continue
+            self._consecutive = 0
+            self._record_block(block, stall)
+            self._play(block)
+            need_start = block.last_block
+
+    def _over(self) -> bool:
+        s = self.robot.status()
+        return s.done or (self.opt.max_steps is not None and self.stats.steps >= self.opt.max_steps)
+
+    # ---------------------------------------------------------------- requests
+    def _fetch(self, start: bool) -> tuple[Block, float]:
+        """The next block and the stall it cost; holds on every tick it is late (realtime)."""
+        due = time.monotonic()
+        call = self._start_call() if start else self._push_call()
+        block = call() if self._pool is None else self._wait_holding(self._pool.submit(call))
+        return block, time.monotonic() - due
+
+    def _start_call(self):  # noqa: ANN202 - a zero-argument callable returning a Block
+        obs, tactile = self.robot.observe(), self.robot.read_tactile()
+        seed = None if self.opt.seed is None else self.opt.seed + self.stats.chunks_started
+        self.stats.chunks_started += 1
+        return lambda: self.client.start_chunk(obs, tactile, seed)
+
+    def _push_call(self):  # noqa: ANN202
+        tactile = self.robot.read_tactile()
+        return lambda: self.client.push_tactile(tactile)
+
+    def _wait_holding(self, future) -> Block:  # noqa: ANN001 - a concurrent.futures.Future
+        # A reply within one period is played at once (the servos keep the last target meanwhile);
+        # after that the robot holds tick by tick, each hold lasting its own period.
+        timeout = self.period
+        while True:
+            try:
+                return future.result(timeout=timeout)
+            except FutureTimeout:
+                timeout = 0.0 if self._hold() else self.period  # a held tick already took its period
+
+    # ---------------------------------------------------------------- robot
+    def _play(self, block: Block) -> None:
+        for action in block.actions:
+            if self._over():
+                return
+            self._tick(np.asarray(action, np.float32), held=False)
+        self.stats.blocks_played += 1
+
+    def _hold(self) -> bool:
+        if self.robot.status().done:
+            return False
+        self._tick(self.robot.last_target(), held=True)
+        return True
+
+    def _tick(self, action: np.ndarray, held: bool) -> None:
+        self._tick_started = time.monotonic()
+        if held:
+            self.robot.hold()
+            self.stats.hold_ticks += 1
+        else:
+            self.robot.apply(action)
+            self.stats.actions_played += 1
+        if self.observer is not None:
+            self.observer.on_tick(self.stats.steps, self.robot, action, held)
+        self.stats.steps += 1
+        self._pace()
+
+    def _pace(self) -> None:
+        # Each tick lasts one period from its command; a late tick is not made up by a burst.
+        if self.opt.realtime:
+            time.sleep(max(0.0, self._tick_started + self.period - time.monotonic()))
+
+    # ---------------------------------------------------------------- faults
+    def _fault(self, code: str, message: str, count: bool = True) -> bool:
+        """Hold at once, log and count; False when the episode must stop."""
+        self._hold()
+        if count:
+            self.stats.faults[code] += 1
+        self._event("fault", f"{code}: {message}")
+        log.warning("step %d: %s: %s -> holding", self.stats.steps, code, message)
+        self._consecutive += 1
+        if code in FATAL:
+            self.stats.aborted = f"{code}: {message}"
+        elif self._consecutive >= self.opt.max_faults:
+            self.stats.aborted = f"{self._consecutive} consecutive faults, last {code}: {message}"
+        return self.stats.aborted is None
+
+    def _recover(self, code: str) -> bool:
+        """Reconnect with backoff (holding meanwhile) until the server answers and still fits."""
+        if code in NO_RECONNECT:
+            return True
+        give_up, pause = time.monotonic() + self.opt.recover_timeout_s, self.opt.reconnect_backoff_s
+        while time.monotonic() < give_up and not self._over():
+            try:
+                self.client.reconnect()
+                self.stats.reconnects += 1
+                self.client.check(self.robot.spec)
+                self._event("reconnected", self.client.info.model_id if self.client.info else "")
+                return True
+            except PolicyError as exc:
+                if exc.code in FATAL:
+                    self.stats.aborted = f"{exc.code}: {exc.message}"
+                    return False
+                self._sleep_holding(pause)
+                pause = min(2 * pause, self.opt.max_reconnect_backoff_s)
+        self.stats.aborted = self.stats.aborted or "server did not come back"
+        return False
+
+    def _sleep_holding(self, seconds: float) -> None:
+        """Wait ``seconds``; the robot holds on every tick (realtime) or once (simulation speed)."""
+        if not self.opt.realtime:
+            self._hold()
+            time.sleep(seconds)
+            return
+        end = time.monotonic() + seconds
+        while time.monotonic() < end and not self._over():
+            self._hold()
+
+    # ---------------------------------------------------------------- bookkeeping
+    def _record_block(self, block: Block, stall: float) -> None:
+        s = self.stats
+        s.blocks_received += 1
+        s.replayed_blocks += int(block.replayed)
+        s.stall_s.append(stall)
+        s.rtt_s.append(block.rtt_s)
+        s.server_ms.append(block.timing.total_us / 1e3)
+        if self.observer is not None:
+            self.observer.on_block(s.steps, block, stall)
+
+    def _event(self, kind: str, detail: str) -> None:
+        if self.observer is not None:
+            self.observer.on_event(self.stats.steps, kind, detail)
+
+    def _finish(self, started: float) -> None:
+        s, status = self.stats, self.robot.status()
+        s.done, s.success, s.failure = status.done, status.success, status.failure
+        s.retries = self.client.retries - self._retries_before
+        if self.opt.end_session:
+            try:
+                self.client.end_session()
+            except PolicyError as exc:  # the server may be gone; its TTL frees the session
+                log.info("end_session failed: %s", exc)
+        if self._pool is not None:
+            self._pool.shutdown(wait=False)
+        s.wall_s = time.monotonic() - started
+
+
+def run_episode(robot: Robot, client: PolicyClient, options: LoopOptions | None = None,
+                safety: SafetyLimits | None = None, observer: LoopObserver | None = None) -> EpisodeStats:
+    """One episode of ``robot`` driven by ``client``'s server; see :class:`ControlLoop`."""
+    return ControlLoop(robot, client, options, safety, observer).run()

@@ -1,0 +1,86 @@
+"""The MuJoCo simulator (``tacforcing.sim``) as a :class:`~tacforcing.client.robots.base.Robot`.
+
+``tacforcing.sim`` (and with it MuJoCo) is imported when a :class:`SimRobot` is made, never when
+this module is imported, so the light client install can import it without the ``sim`` extra.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from tacforcing.client.robots.base import Observation, RobotSpec, RobotStatus
+
+MAX_STEP_FRACTION = 0.25  # of each action dimension's range per control tick
+
+
+def sim_robot_spec(image_size: int, max_step_fraction: float = MAX_STEP_FRACTION) -> RobotSpec:
+    from tacforcing.sim import sim_spec
+
+    s = sim_spec(image_size)
+    low, high = np.asarray(s.action_low, np.float32), np.asarray(s.action_high, np.float32)
+    return RobotSpec(
+        cameras={cam: (image_size, image_size, 3) for cam in s.cameras}, proprio_shape=(s.proprio_dim,),
+        tactile_shape=tuple(s.tactile_shape), action_dim=s.action_dim, control_hz=float(s.control_hz),
+        action_low=low, action_high=high, max_step=(high - low) * max_step_fraction,
+        action_names=tuple(s.action_names),
+    )
+
+
+class SimRobot:
+    """One simulated episode at a time: :meth:`reset` starts one; ``apply``/``hold`` step the physics."""
+
+    def __init__(self, task: str, image_size: int = 64, render: bool = True,
+                 max_step_fraction: float = MAX_STEP_FRACTION) -> None:
+        from tacforcing.sim import make_env
+
+        self.task = task
+        self.env = make_env(task, image_size=image_size, render=render)
+        self.spec = sim_robot_spec(image_size, max_step_fraction)
+        self._obs: dict[str, Any] | None = None
+        self._status = RobotStatus()
+        self._target: np.ndarray | None = None
+        self.info: dict[str, Any] = {}
+
+    def reset(self, seed: int | None = None) -> None:
+        self._obs, self.info = self.env.reset(seed=seed)
+        self._status, self._target = RobotStatus(), None
+
+    def _current(self) -> dict[str, Any]:
+        if self._obs is None:
+            raise RuntimeError("call reset() before using the robot")
+        return self._obs
+
+    def observe(self) -> Observation:
+        obs = self._current()
+        return Observation(obs["images"], obs["proprio"], obs["instruction"])
+
+    def read_tactile(self) -> np.ndarray:
+        return self._current()["tactile"]
+
+    def measured_position(self) -> np.ndarray:
+        """Joint positions in the action layout (proprio: per hand 8 positions, then 8 velocities)."""
+        p = self._current()["proprio"]
+        pos = np.concatenate([p[0:8], p[16:24]]).astype(np.float32)
+        return np.clip(pos, self.spec.action_low, self.spec.action_high)
+
+    def last_target(self) -> np.ndarray:
+        return self.measured_position() if self._target is None else self._target.copy()
+
+    def apply(self, action: np.ndarray) -> None:
+        action = np.asarray(action, np.float32)
+        self._obs, _, terminated, truncated, self.info = self.env.step(action)
+        self._target = action.copy()
+        if terminated or truncated:
+            self._status = RobotStatus(True, bool(self.info.get("success")), self.info.get("failure"))
+
+    def hold(self) -> None:
+        # Position servos: re-commanding the last target keeps the hand where it was sent.
+        self.apply(self.last_target())
+
+    def status(self) -> RobotStatus:
+        return self._status
+
+    def close(self) -> None:
+        self.env.close()

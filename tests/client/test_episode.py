@@ -1,0 +1,73 @@
+"""End to end: simulator episodes through an in-process server over both transports."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+
+from tacforcing.client import ClientOptions, LoopOptions, PolicyError, connect, run_episode
+from tacforcing.client.robots.base import RobotSpec
+from tests.client.conftest import B, K, address
+from tests.client.helpers import RecordingRobot
+
+
+@pytest.mark.parametrize("transport", ["grpc", "zmq"])
+def test_episode_over_transport(app, sim_robot, transport):
+    sim_robot.reset(seed=0)
+    robot = RecordingRobot(sim_robot)
+    client = connect(address(app, transport), transport)
+    stats = run_episode(robot, client, LoopOptions(max_steps=2 * K * B + 3, seed=1))
+    assert stats.steps == 2 * K * B + 3 and robot.kinds() == "a" * stats.steps
+    assert stats.chunks_started == 3 and stats.blocks_received == 2 * K + 1
+    assert not stats.faults and not stats.rejected and stats.aborted is None
+    assert len(stats.stall_s) == stats.blocks_received and min(stats.rtt_s) > 0
+    assert client.sequence == stats.blocks_received and client.session_id == ""  # ended
+    assert len(app.store) == 0
+    lo, hi = sim_robot.spec.action_low, sim_robot.spec.action_high
+    played = np.stack([a for _, a in robot.ticks])
+    assert ((played >= lo) & (played <= hi)).all()
+
+
+def test_same_seed_same_actions(app, sim_robot):
+    runs = []
+    for transport in ("grpc", "zmq"):
+        sim_robot.reset(seed=3)
+        robot = RecordingRobot(sim_robot)
+        run_episode(robot, connect(address(app, transport), transport), LoopOptions(max_steps=B, seed=7))
+        runs.append(np.stack([a for _, a in robot.ticks]))
+    np.testing.assert_array_equal(runs[0], runs[1])
+
+
+def test_realtime_paces_at_control_rate(app, sim_robot):
+    sim_robot.reset(seed=0)
+    steps = 12
+    t0 = time.monotonic()
+    stats = run_episode(sim_robot, connect(address(app, "grpc"), "grpc"), LoopOptions(max_steps=steps, realtime=True))
+    wall = time.monotonic() - t0
+    assert stats.steps == steps and not stats.faults
+    assert wall >= (steps - 1) / sim_robot.spec.control_hz  # never faster than 30 Hz
+    assert stats.hold_ticks <= 2  # a tiny model answers well within one tick
+
+
+def test_incompatible_server_refused_before_moving(app, sim_robot):
+    sim_robot.reset(seed=0)
+    robot = RecordingRobot(sim_robot)
+    spec = sim_robot.spec
+    robot.spec = RobotSpec({"top": (32, 32, 3)}, spec.proprio_shape, spec.tactile_shape, 7, 50.0,
+                           spec.action_low, spec.action_high, spec.max_step)
+    with pytest.raises(PolicyError) as err:
+        run_episode(robot, connect(address(app, "zmq"), "zmq", options=ClientOptions(timeout_s=1.0)))
+    assert err.value.code == "INCOMPATIBLE"
+    assert "cameras" in err.value.message and "action_dim" in err.value.message and "control_hz" in err.value.message
+    assert robot.ticks == []
+
+
+@pytest.mark.parametrize("transport", ["grpc", "zmq"])
+def test_jpeg_images(app, sim_robot, transport):
+    pytest.importorskip("cv2")
+    sim_robot.reset(seed=0)
+    client = connect(address(app, transport), transport, options=ClientOptions(image_encoding="jpeg"))
+    stats = run_episode(sim_robot, client, LoopOptions(max_steps=B + 1, seed=0))
+    assert stats.blocks_received == 2 and not stats.faults

@@ -1,0 +1,98 @@
+"""Safety under faults: a dead server, a late reply, a lost reply, NaN and out-of-limit blocks."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from tacforcing.client import ClientOptions, LoopOptions, PolicyClient, run_episode
+from tacforcing.client.grpc_transport import GrpcTransport
+from tacforcing.client.zmq_transport import ZmqTransport
+from tacforcing.server.serving.grpc_service import GrpcOptions
+from tacforcing.server.serving.zmq_service import ZmqOptions
+from tests.client.conftest import B, address
+from tests.client.helpers import MeddlingTransport, RecordingRobot, lost_reply, with_actions
+
+FAST = ClientOptions(timeout_s=0.3, budget_s=0.6, retries=2, backoff_s=0.01)
+
+
+def transport_for(app, transport: str):
+    cls = GrpcTransport if transport == "grpc" else ZmqTransport
+    return lambda: cls(address(app, transport))
+
+
+def assert_held_in_place(robot: RecordingRobot, tick: int) -> None:
+    """Tick ``tick`` (0-based) is a hold at exactly the target of the tick before it."""
+    kind, target = robot.ticks[tick]
+    assert kind == "hold"
+    np.testing.assert_array_equal(target, robot.ticks[tick - 1][1])
+
+
+@pytest.mark.parametrize("transport", ["grpc", "zmq"])
+def test_server_killed_mid_chunk_robot_holds_then_recovers(make_app, sim_robot, transport):
+    apps = [make_app()]
+    ports = (apps[0].grpc.port, apps[0].zmq.port)
+
+    def kill(tick: int) -> None:
+        if tick == B + 2:  # during block 2 of the first chunk
+            apps[0].drain()
+
+    def revive(holds: int) -> None:
+        if holds == 2:  # the server comes back on the same port while the robot holds
+            apps.append(make_app(grpc=GrpcOptions(port=ports[0], reflection=False), zmq=ZmqOptions(port=ports[1])))
+
+    sim_robot.reset(seed=0)
+    robot = RecordingRobot(sim_robot, on_apply=kill, on_hold=revive)
+    client = PolicyClient(transport_for(apps[0], transport), FAST)
+    stats = run_episode(robot, client, LoopOptions(max_steps=6 * B, seed=0, reconnect_backoff_s=0.05))
+    assert robot.kinds().startswith("a" * 2 * B + "H")  # the push after block 2 failed: hold at once
+    assert_held_in_place(robot, 2 * B)
+    assert stats.faults and set(stats.faults) <= {"UNAVAILABLE", "DEADLINE_EXCEEDED"}
+    assert stats.reconnects >= 2 and stats.aborted is None
+    assert stats.steps == 6 * B and robot.kinds().endswith("a" * B)  # playing again after recovery
+    assert stats.chunks_started == 2 and len(apps) == 2 and len(apps[1].store) == 0  # fresh chunk, new session
+
+
+@pytest.mark.parametrize("reason, corrupt", [
+    ("non_finite", lambda a: a.__setitem__((2, 3), np.nan)),
+    ("out_of_limits", lambda a: a.__setitem__((0, 6), 1.0)),  # thumb closure limit is 0.07 m
+    ("step_too_large", lambda a: a.__setitem__((4, 0), a[3, 0] + 0.2)),
+])
+def test_bad_block_rejected_robot_held(app, sim_robot, reason, corrupt):
+    meddle = lambda n, block: with_actions(block, corrupt) if n == 2 else block  # noqa: E731
+    client = PolicyClient(lambda: MeddlingTransport(GrpcTransport(address(app, "grpc")), meddle), FAST)
+    sim_robot.reset(seed=0)
+    robot = RecordingRobot(sim_robot)
+    stats = run_episode(robot, client, LoopOptions(max_steps=3 * B, seed=0))
+    assert dict(stats.rejected) == {reason: 1} and not stats.faults
+    assert robot.kinds() == "a" * B + "H" + "a" * (2 * B - 1)  # none of the bad block played
+    assert_held_in_place(robot, B)
+    assert stats.chunks_started == 2 and stats.aborted is None
+
+
+def test_lost_reply_retried_with_same_sequence(app, sim_robot):
+    meddle = lambda n, block: lost_reply(block) if n == 2 else block  # noqa: E731
+    client = PolicyClient(lambda: MeddlingTransport(ZmqTransport(address(app, "zmq")), meddle), FAST)
+    sim_robot.reset(seed=0)
+    stats = run_episode(sim_robot, client, LoopOptions(max_steps=3 * B, seed=0))
+    assert stats.retries == 1 and stats.replayed_blocks == 1  # the server answered from its cache
+    assert not stats.faults and stats.hold_ticks == 0 and stats.blocks_received == 3
+    assert client.sequence == 3  # the retry reused sequence 2
+
+
+def test_late_reply_holds_tick_by_tick_in_realtime(app, sim_robot):
+    import time
+
+    def slow(n, block):
+        if n == 2:
+            time.sleep(0.15)  # about 4.5 ticks at 30 Hz
+        return block
+
+    client = PolicyClient(lambda: MeddlingTransport(GrpcTransport(address(app, "grpc")), slow), FAST)
+    sim_robot.reset(seed=0)
+    robot = RecordingRobot(sim_robot)
+    stats = run_episode(robot, client, LoopOptions(max_steps=2 * B + 6, seed=0, realtime=True))
+    assert not stats.faults and 3 <= stats.hold_ticks <= 6
+    assert robot.kinds().startswith("a" * B + "H" * stats.hold_ticks + "a" * B)
+    assert_held_in_place(robot, B)
+    assert max(stats.stall_s) >= 0.15
