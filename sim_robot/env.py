@@ -74,6 +74,11 @@ class TacForcingEnv(gym.Env):
     def _images(self) -> dict[str, np.ndarray]:
         if not self.render_images:  # render=False: black frames of the right shape (fast data paths)
             return {c: np.zeros((self.image_size, self.image_size, 3), np.uint8) for c in CAMERAS}
+        return self.camera_frames()
+
+    def camera_frames(self) -> dict[str, np.ndarray]:
+        """Render every camera now, whatever ``render`` says: for callers that need frames only
+        now and then (a policy looks at the cameras once per chunk, not every control step)."""
         return self.physics.render(CAMERA_MJCF, self.image_size)
 
     def _info(self, outcome: Any) -> dict[str, Any]:

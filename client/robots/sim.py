@@ -36,7 +36,10 @@ class SimRobot:
         from tacforcing.sim import make_env
 
         self.task = task
-        self.env = make_env(task, image_size=image_size, render=render)
+        # Frames are rendered only when observe() asks (once per chunk), not on every physics tick:
+        # rendering three cameras costs more than the physics itself.
+        self.render = render
+        self.env = make_env(task, image_size=image_size, render=False)
         self.spec = sim_robot_spec(image_size, max_step_fraction)
         self._obs: dict[str, Any] | None = None
         self._status = RobotStatus()
@@ -54,7 +57,8 @@ class SimRobot:
 
     def observe(self) -> Observation:
         obs = self._current()
-        return Observation(obs["images"], obs["proprio"], obs["instruction"])
+        images = self.env.unwrapped.camera_frames() if self.render else obs["images"]
+        return Observation(images, obs["proprio"], obs["instruction"])
 
     def read_tactile(self) -> np.ndarray:
         return self._current()["tactile"]

@@ -96,3 +96,13 @@ def test_gymnasium_ids_are_registered():
         env = gymnasium.make(gym_id, render=False)
         assert env.unwrapped.task.name == task
         env.close()
+
+
+def test_camera_frames_on_demand_equal_per_step_rendering():
+    eager, lazy = make_env("lift_can", seed=3, image_size=32), make_env("lift_can", seed=3, image_size=32, render=False)
+    obs_eager, _ = eager.reset(seed=3)
+    lazy.reset(seed=3)
+    frames = lazy.camera_frames()
+    for cam, image in obs_eager["images"].items():
+        np.testing.assert_array_equal(frames[cam], image)
+    assert frames["top"].max() > 0  # a real picture, not the black placeholder
