@@ -12,7 +12,10 @@ import numpy as np
 
 from tacforcing.client.robots.base import Observation, RobotSpec, RobotStatus
 
-MAX_STEP_FRACTION = 0.25  # of each action dimension's range per control tick
+# Of each action dimension's range per control tick. The scripted experts move a finger target by up to
+# 0.285 of its range in one tick (open → pre-shape at the first step, measured on data/demos32), so the
+# bound sits well above that and still refuses a policy that jumps across half the workspace.
+MAX_STEP_FRACTION = 0.5
 
 
 def sim_robot_spec(image_size: int, max_step_fraction: float = MAX_STEP_FRACTION) -> RobotSpec:

@@ -78,6 +78,6 @@ def address(app: ServingApp, transport: str) -> str:
 def sim_robot():
     from tacforcing.client.robots.sim import SimRobot
 
-    robot = SimRobot("lift_can", image_size=IMAGE)
+    robot = SimRobot("lift_can", image_size=IMAGE, max_step_fraction=0.25)  # tight, so the tests can exceed it
     yield robot
     robot.close()

@@ -1,0 +1,63 @@
+"""Collect ``eval-<config>-s<seed>.json`` files into the ablation table (one row per configuration).
+
+    python -m tacforcing.server.evaluation.ablation_report runs/ablation
+
+Per task: success % pooled over seeds (with the 95 % Wilson interval of the pooled episodes) and,
+where there are several seeds, the per-seed rates; the average column is the mean over tasks.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from collections import defaultdict
+from pathlib import Path
+
+from tacforcing.server.evaluation.report import wilson_interval
+
+ORDER = ["base", "fixed_tactile", "no_eata", "tacforcing"]
+
+
+def load_runs(root: Path) -> dict[str, list[dict]]:
+    runs: dict[str, list[dict]] = defaultdict(list)
+    for path in sorted(root.glob("eval-*.json")):
+        data = json.loads(path.read_text())
+        name = path.stem.removeprefix("eval-").rsplit("-s", 1)[0]
+        runs[name].append(data)
+    return runs
+
+
+def _cell(runs: list[dict], task: str) -> tuple[str, float]:
+    wins = sum(r["summary"][task]["successes"] for r in runs)
+    n = sum(r["summary"][task]["episodes"] for r in runs)
+    lo, hi = wilson_interval(wins, n)
+    text = f"{100 * wins / n:.0f} [{100 * lo:.0f}–{100 * hi:.0f}]"
+    if len(runs) > 1:
+        text += " (" + "/".join(f"{100 * r['summary'][task]['success_rate']:.0f}" for r in runs) + ")"
+    return text, wins / n
+
+
+def ablation_table(root: Path) -> str:
+    runs = load_runs(root)
+    if not runs:
+        raise SystemExit(f"no eval-*.json under {root}")
+    tasks = [t for t in next(iter(runs.values()))[0]["summary"] if t != "all"]
+    names = sorted(runs, key=lambda n: (ORDER.index(n) if n in ORDER else len(ORDER), n))
+    lines = ["| configuration | seeds | " + " | ".join(tasks) + " | average |",
+             "|---|---|" + "---|" * (len(tasks) + 1)]
+    for name in names:
+        cells = [_cell(runs[name], t) for t in tasks]
+        avg = 100 * sum(rate for _, rate in cells) / len(cells)
+        lines.append(f"| {name} | {len(runs[name])} | " + " | ".join(c for c, _ in cells) + f" | {avg:.0f} |")
+    return "\n".join(lines)
+
+
+def main() -> None:
+    root = Path(sys.argv[1] if len(sys.argv) > 1 else "runs/ablation")
+    table = ablation_table(root)
+    (root / "table.md").write_text(table + "\n")
+    print(table)
+
+
+if __name__ == "__main__":
+    main()
