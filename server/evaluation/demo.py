@@ -7,6 +7,7 @@ the robot client over gRPC, prints success and timings, and records the sessions
 from __future__ import annotations
 
 import argparse
+import sys
 import time
 from importlib import resources
 from pathlib import Path
@@ -47,5 +48,6 @@ def demo_command(args: argparse.Namespace) -> int:
     print(f"{len(results)} episodes, {steps} control steps in {wall:.1f} s "
           f"({steps / cfg.control_hz / wall:.1f}× real time, including the network round trips)")
     if viz:
-        print(f"Rerun recording: {Path(args.rerun).resolve()} — open it with `.venv/bin/rerun {args.rerun}`")
+        viewer = Path(sys.executable).parent / "rerun"
+        print(f"Rerun recording: {Path(args.rerun).resolve()} — open it with `{viewer} {Path(args.rerun).resolve()}`")
     return 0
