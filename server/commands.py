@@ -45,7 +45,10 @@ def register_train(subparsers: argparse._SubParsersAction) -> None:
 
         fields = TrainOptions.__dataclass_fields__
         opts = TrainOptions(**{k: v for k, v in vars(args).items() if k in fields})
-        print(f"checkpoint: {Trainer(opts).run()}")
+        trainer = Trainer(opts)
+        path = trainer.run()
+        if trainer.rank == 0:
+            print(f"checkpoint: {path}")
         return 0
 
     p.set_defaults(func=run)
