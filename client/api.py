@@ -1,9 +1,8 @@
 """The client's public vocabulary: server info, blocks, errors and the transport protocol.
 
-Plain dataclasses with the same field names as the server core's messages
-(``tacforcing.server.serving.messages``), so any transport, including an in-process one that calls
-``PolicyCore.handle`` directly, converts with ``ServerInfo(**asdict(info))`` and
-``Block(**{**asdict(reply), "timing": Timing(**asdict(reply.timing))})``.
+Plain dataclasses. The server core uses ``ServerInfo`` and ``Timing`` from here as they are (one
+definition for both sides of the wire); its ``BlockReply`` has ``Block``'s fields but ``rtt_s``, so an
+in-process transport that calls ``PolicyCore.handle`` directly converts field by field.
 """
 
 from __future__ import annotations

@@ -7,11 +7,11 @@ wire are skipped, so evaluation sweeps run at simulator speed and match the netw
 from __future__ import annotations
 
 import time
-from dataclasses import asdict
+from dataclasses import fields
 
 import numpy as np
 
-from tacforcing.client.api import Block, PolicyError, ServerInfo, StartRequest, Timing
+from tacforcing.client.api import Block, PolicyError, ServerInfo, StartRequest
 from tacforcing.server.serving import messages as m
 from tacforcing.server.serving.core import PolicyCore
 from tacforcing.server.serving.errors import ServingError
@@ -28,11 +28,11 @@ class InProcessTransport:
             raise PolicyError(exc.code.value, exc.message) from None
 
     def _block(self, reply: m.BlockReply, sent: float) -> Block:
-        fields = {**asdict(reply), "timing": Timing(**asdict(reply.timing))}
-        return Block(**fields, rtt_s=time.perf_counter() - sent)
+        shallow = {f.name: getattr(reply, f.name) for f in fields(reply)}  # timing stays a Timing
+        return Block(**shallow, rtt_s=time.perf_counter() - sent)
 
     def server_info(self, timeout_s: float) -> ServerInfo:
-        return ServerInfo(**asdict(self._call(m.GetServerInfo(), timeout_s)))
+        return self._call(m.GetServerInfo(), timeout_s)  # the core's ServerInfo is the client's type
 
     def start_chunk(self, request: StartRequest, timeout_s: float) -> Block:
         sent = time.perf_counter()

@@ -10,6 +10,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from tacforcing.client.api import ServerInfo, Timing  # one definition for both sides of the wire
 from tacforcing.client.protocol.tensors import Jpeg
 
 
@@ -50,14 +51,6 @@ class EndSession:
 
 
 @dataclass(frozen=True)
-class Timing:
-    queue_us: int = 0
-    compute_us: int = 0
-    total_us: int = 0
-    batch_size: int = 0
-
-
-@dataclass(frozen=True)
 class BlockReply:
     session_id: str
     sequence: int
@@ -78,32 +71,6 @@ class BlockReply:
 class EndSessionReply:
     session_id: str
     freed_bytes: int
-
-
-@dataclass(frozen=True)
-class ServerInfo:
-    protocol_version: str
-    model_id: str
-    mode: str
-    horizon: int
-    num_blocks: int
-    block_size: int
-    steps_per_block: int
-    action_dim: int
-    control_hz: float
-    cameras: dict[str, tuple[int, int, int]]  # name -> (h, w, 3) uint8
-    proprio_shape: tuple[int, ...]
-    tactile_shape: tuple[int, ...]
-    tactile_on_start: bool
-    tactile_on_push: bool
-    image_encodings: tuple[str, ...]  # "raw", "jpeg"
-    max_message_bytes: int
-    max_sessions: int
-    session_ttl_s: float
-    max_session_age_s: float
-    max_instruction_bytes: int
-    device: str
-    active_sessions: int
 
 
 Request = GetServerInfo | StartChunk | PushTactile | EndSession

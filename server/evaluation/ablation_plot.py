@@ -1,0 +1,64 @@
+"""The ablation as a picture: success per task and configuration with 95 % intervals (OpenCV only).
+
+    python -m tacforcing.server.evaluation.ablation_plot runs/ablation deploy/results/ablation.png
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from tacforcing.server.evaluation.ablation_report import ORDER, load_runs
+from tacforcing.server.evaluation.report import wilson_interval
+
+COLOURS = [(180, 180, 180), (120, 170, 230), (90, 200, 250), (60, 120, 240), (80, 190, 120), (60, 150, 90),
+           (40, 110, 60)]  # BGR
+
+
+def pooled(runs: list[dict], task: str) -> tuple[float, float, float]:
+    wins = sum(r["summary"][task]["successes"] for r in runs)
+    n = sum(r["summary"][task]["episodes"] for r in runs)
+    lo, hi = wilson_interval(wins, n)
+    return wins / n, lo, hi
+
+
+def draw(root: Path, out: Path) -> None:
+    import cv2
+
+    runs = load_runs(root)
+    names = sorted(runs, key=lambda n: (ORDER.index(n) if n in ORDER else len(ORDER), n))
+    tasks = list(next(iter(runs.values()))[0]["summary"])  # includes "all"
+    w, h, left, top, bottom = 220 * len(tasks) + 80, 460, 60, 40, 110
+    img = np.full((h, w, 3), 255, np.uint8)
+    plot_h = h - top - bottom
+    for pct in range(0, 101, 25):
+        y = top + int(plot_h * (1 - pct / 100))
+        cv2.line(img, (left, y), (w - 10, y), (225, 225, 225), 1)
+        cv2.putText(img, f"{pct}", (15, y + 5), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (90, 90, 90), 1, cv2.LINE_AA)
+    group, bar = 220, max(8, 180 // len(names))
+    for t, task in enumerate(tasks):
+        x0 = left + 10 + t * group
+        cv2.putText(img, task, (x0, h - bottom + 25), cv2.FONT_HERSHEY_SIMPLEX, 0.55, (0, 0, 0), 1, cv2.LINE_AA)
+        for i, name in enumerate(names):
+            rate, lo, hi = pooled(runs[name], task)
+            x = x0 + i * bar
+            y = top + int(plot_h * (1 - rate))
+            cv2.rectangle(img, (x, y), (x + bar - 3, top + plot_h), COLOURS[i % len(COLOURS)], -1)
+            cx = x + (bar - 3) // 2
+            cv2.line(img, (cx, top + int(plot_h * (1 - hi))), (cx, top + int(plot_h * (1 - lo))), (0, 0, 0), 1)
+    for i, name in enumerate(names):  # legend
+        x, y = left + 10 + (i % 4) * 230, h - 55 + (i // 4) * 22
+        cv2.rectangle(img, (x, y - 12), (x + 16, y + 2), COLOURS[i % len(COLOURS)], -1)
+        seeds = len(runs[name])
+        cv2.putText(img, f"{name} ({seeds} seed{'s' if seeds > 1 else ''})", (x + 22, y),
+                    cv2.FONT_HERSHEY_SIMPLEX, 0.5, (0, 0, 0), 1, cv2.LINE_AA)
+    cv2.putText(img, "closed-loop success % (95% Wilson interval, episodes pooled over seeds)", (left, 25),
+                cv2.FONT_HERSHEY_SIMPLEX, 0.55, (0, 0, 0), 1, cv2.LINE_AA)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    cv2.imwrite(str(out), img)
+
+
+if __name__ == "__main__":
+    draw(Path(sys.argv[1]), Path(sys.argv[2]))
