@@ -9,16 +9,13 @@ from __future__ import annotations
 import argparse
 import sys
 import time
-from importlib import resources
 from pathlib import Path
 
+from tacforcing.server.assets import demo_checkpoint
 from tacforcing.server.evaluation.report import markdown_table, summarise
 from tacforcing.server.evaluation.rollout import EVAL_SEED0, EvalPlan, evaluate, load_policy
 
-
-def shipped_checkpoint() -> Path:
-    """The small checkpoint in the package (trained by our own `tacforcing train`; see its meta.json)."""
-    return Path(str(resources.files("tacforcing.server.assets") / "demo_checkpoint"))
+shipped_checkpoint = demo_checkpoint
 
 
 def demo_command(args: argparse.Namespace) -> int:

@@ -8,8 +8,9 @@ from pathlib import Path
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser("serve", help="run the policy server (gRPC + ZeroMQ)")
-    src = p.add_mutually_exclusive_group(required=True)
-    src.add_argument("--checkpoint", type=Path, help="checkpoint folder (model.safetensors + config.json + ...)")
+    src = p.add_mutually_exclusive_group()
+    src.add_argument("--checkpoint", type=Path,
+                     help="checkpoint folder (model.safetensors + config.json + ...); default: the shipped demo one")
     src.add_argument("--random-init", action="store_true", help="serve an untrained model (tests, benchmarks)")
     p.add_argument("--config", choices=("tiny", "default"), default="default", help="config for --random-init")
     p.add_argument("--mode", default=None, help="ablation mode for --random-init (default: the config's)")

@@ -25,9 +25,15 @@ def load_policy(args: argparse.Namespace):  # noqa: ANN201 - TacForcingPolicy (t
 
     if args.torch_threads:
         torch.set_num_threads(args.torch_threads)
-    if args.checkpoint is not None:
-        model, norm, _ = load_checkpoint(args.checkpoint, args.device)
-        return TacForcingPolicy(model, norm, args.device, model_id=model_id(args.checkpoint))
+    if not args.random_init:
+        checkpoint = args.checkpoint
+        if checkpoint is None:
+            from tacforcing.server.assets import demo_checkpoint
+
+            checkpoint = demo_checkpoint()
+            logging.getLogger("tacforcing.serve").info("no --checkpoint: serving the shipped demo checkpoint %s", checkpoint)
+        model, norm, _ = load_checkpoint(checkpoint, args.device)
+        return TacForcingPolicy(model, norm, args.device, model_id=model_id(checkpoint))
     config = tiny_config() if args.config == "tiny" else ModelConfig()
     if args.mode:
         config = config.replace(mode=args.mode)
