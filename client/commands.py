@@ -14,7 +14,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--transport", choices=("grpc", "zmq"), default="grpc")
     p.add_argument("--episodes", type=int, default=1)
     p.add_argument("--seed", type=int, default=0, help="episode i resets the simulator with seed+i")
-    p.add_argument("--image-size", type=int, default=64, help="camera size; must match the served model")
+    p.add_argument("--image-size", type=int, default=None,
+                   help="camera size (default: what the server's model declares); must match it")
     p.add_argument("--max-steps", type=int, default=None, help="cap on control ticks per episode")
     p.add_argument("--realtime", action="store_true", help="pace the loop at the control rate (30 Hz)")
     p.add_argument("--timeout", type=float, default=1.0, help="deadline of one request attempt, seconds")

@@ -77,10 +77,12 @@ def _episodes(args: argparse.Namespace, episodes: list[EpisodeStats]) -> None:
     from tacforcing.client.robots.sim import SimRobot
 
     with ExitStack() as stack:
-        robot = SimRobot(args.task, image_size=args.image_size)
-        stack.callback(robot.close)
         client = _client(args)
         stack.callback(client.close)
+        # Cameras as the served model wants them, unless told otherwise (then the check may refuse).
+        image_size = args.image_size or next(iter(client.server_info().cameras.values()))[0]
+        robot = SimRobot(args.task, image_size=image_size)
+        stack.callback(robot.close)
         viz = _viz(args, stack)
         for i in range(args.episodes):
             robot.reset(seed=args.seed + i)

@@ -60,4 +60,5 @@ sys.exit(0 if s.status == h.HealthCheckResponse.SERVING else 1)"
 # SIGTERM drains (health NOT_SERVING, finish in-flight calls); give it time: docker stop -t 30.
 STOPSIGNAL SIGTERM
 ENTRYPOINT ["tacforcing", "serve", "--host", "0.0.0.0", "--device", "cuda"]
-CMD ["--checkpoint", "/models/current"]
+# No CMD arguments: the shipped demo checkpoint. Your own: docker run ... tacforcing-server --checkpoint /models/current
+CMD []

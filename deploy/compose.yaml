@@ -1,7 +1,7 @@
 # The policy server on a GPU plus one simulated robot that drives it.
 #   docker compose -f deploy/compose.yaml up --build
-# Without a trained checkpoint, serve an untrained model by overriding the server command:
-#   SERVER_ARGS="--random-init" docker compose -f deploy/compose.yaml up --build
+# By default the server serves the demo checkpoint shipped in the package; to serve your own:
+#   SERVER_ARGS="--checkpoint /models/current" CHECKPOINTS=/srv/ckpt docker compose -f deploy/compose.yaml up --build
 name: tacforcing
 
 services:
@@ -11,7 +11,7 @@ services:
       dockerfile: deploy/Dockerfile
       target: server
     image: tacforcing-server:latest
-    command: ${SERVER_ARGS:---checkpoint /models/current}
+    command: ${SERVER_ARGS:---max-sessions 64}  # no --checkpoint: the shipped demo checkpoint
     environment:
       TACFORCING_TOKEN: ${TACFORCING_TOKEN:-}
     volumes:
