@@ -66,6 +66,7 @@ class ServerInfo:
     max_instruction_bytes: int
     device: str = ""
     active_sessions: int = 0
+    schedule_window: int = 0  # w; 0 = not reported (an older server: the paper schedule, w = K)
 
 
 @dataclass(frozen=True)

@@ -117,6 +117,7 @@ def info_from_proto(m: pb.ServerInfo) -> ServerInfo:
         max_message_bytes=lim.max_message_bytes, max_sessions=lim.max_sessions,
         session_ttl_s=lim.session_ttl_s, max_session_age_s=lim.max_session_age_s,
         max_instruction_bytes=lim.max_instruction_bytes, device=m.device, active_sessions=m.active_sessions,
+        schedule_window=m.schedule_window,
     )
 
 

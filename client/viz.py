@@ -30,12 +30,14 @@ DEFAULT_FINGERTIPS = ("lh_thumb", "lh_index", "rh_thumb", "rh_index")
 
 
 def flow_times(info: ServerInfo, block_index: int) -> np.ndarray:
-    """Flow time of every block of the chunk once block ``block_index`` has been sent, assuming the
-    paper's schedule (w = K: block j is at min(k / j, 1)); synchronous modes finish every block at start."""
+    """Flow time of every block of the chunk once block ``block_index`` has been sent: block j is
+    denoised over block-progress [max(0, j − w), j], w = the server's schedule window (K, the paper's
+    schedule, when not reported); synchronous modes finish every block at the start."""
     k_all = np.arange(1, info.num_blocks + 1, dtype=np.float64)
     if info.mode in ("base", "fixed_tactile"):
         return np.ones_like(k_all)
-    return np.minimum(block_index / k_all, 1.0)
+    start = np.maximum(0.0, k_all - (info.schedule_window or info.num_blocks))
+    return np.clip((block_index - start) / (k_all - start), 0.0, 1.0)
 
 
 class SessionViz:

@@ -143,6 +143,7 @@ def info_from_map(r: dict) -> ServerInfo:
             max_sessions=lim["max_sessions"], session_ttl_s=lim["session_ttl_s"],
             max_session_age_s=lim["max_session_age_s"], max_instruction_bytes=lim["max_instruction_bytes"],
             device=r.get("device", ""), active_sessions=r.get("active_sessions", 0),
+            schedule_window=r.get("schedule_window", 0),
         )
     except (KeyError, TypeError) as exc:
         raise PolicyError(INTERNAL, f"malformed server info: {exc!r}") from None

@@ -169,7 +169,7 @@ class PolicyCore:
             max_message_bytes=self.limits.max_message_bytes, max_sessions=store.max_sessions,
             session_ttl_s=store.ttl_s, max_session_age_s=store.max_age_s,
             max_instruction_bytes=cfg.max_instruction_bytes, device=str(self.policy.device),
-            active_sessions=len(store),
+            active_sessions=len(store), schedule_window=cfg.effective_window,
         )
 
 

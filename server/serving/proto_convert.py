@@ -81,5 +81,5 @@ def info_to_proto(info: ServerInfo) -> pb.ServerInfo:
         limits=pb.Limits(max_message_bytes=info.max_message_bytes, max_sessions=info.max_sessions,
                          session_ttl_s=info.session_ttl_s, max_session_age_s=info.max_session_age_s,
                          max_instruction_bytes=info.max_instruction_bytes),
-        device=info.device, active_sessions=info.active_sessions,
+        device=info.device, active_sessions=info.active_sessions, schedule_window=info.schedule_window,
     )

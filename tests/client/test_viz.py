@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from tacforcing.client import LoopOptions, connect, run_episode
@@ -39,3 +41,10 @@ def test_session_recording_reads_back(app, sim_robot, tmp_path):
 def test_flow_times_follow_the_paper_schedule(app):
     info = connect(address(app, "grpc"), "grpc").server_info()
     np.testing.assert_allclose(flow_times(info, 2), [1.0, 1.0, 2 / 3, 0.5])
+
+
+def test_flow_times_follow_the_reported_window(app):
+    info = connect(address(app, "zmq"), "zmq").server_info()
+    assert info.schedule_window == info.num_blocks  # the served model uses the paper schedule
+    windowed = replace(info, schedule_window=1)
+    np.testing.assert_allclose(flow_times(windowed, 2), [1.0, 1.0, 0.0, 0.0])
