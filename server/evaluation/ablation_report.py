@@ -37,10 +37,21 @@ def _cell(runs: list[dict], task: str) -> tuple[str, float]:
     return text, wins / n
 
 
+def best_window(root: Path) -> str | None:
+    """The windowed run with the highest pooled success on the validation seeds (``root/val``)."""
+    val = load_runs(root / "val") if (root / "val").is_dir() else {}
+    scores = {name: sum(r["summary"]["all"]["successes"] for r in rs) / sum(r["summary"]["all"]["episodes"] for r in rs)
+              for name, rs in val.items() if "_w" in name}
+    return max(sorted(scores), key=scores.get) if scores else None
+
+
 def ablation_table(root: Path) -> str:
     runs = load_runs(root)
     if not runs:
         raise SystemExit(f"no eval-*.json under {root}")
+    chosen = best_window(root)
+    if chosen in runs:  # the fifth row of issue 7: the window picked on validation seeds, on the test seeds
+        runs[f"{chosen} (chosen on validation)"] = runs.pop(chosen)
     tasks = [t for t in next(iter(runs.values()))[0]["summary"] if t != "all"]
     names = sorted(runs, key=lambda n: (ORDER.index(n) if n in ORDER else len(ORDER), n))
     lines = ["| configuration | seeds | " + " | ".join(tasks) + " | average |",
