@@ -14,7 +14,7 @@ root=runs/ablation
 data=data/demos32
 EPISODES=${EPISODES:-50}; STEPS=${STEPS:-1500}; SEEDS=${SEEDS:-"0 1 2"}
 EVAL_EPISODES=${EVAL_EPISODES:-50}; VAL_EPISODES=${VAL_EPISODES:-20}
-CONFIGS=${CONFIGS:-"tacforcing base fixed_tactile no_eata"}; WINDOWS=${WINDOWS:-"1 2 5"}
+CONFIGS=${CONFIGS:-"tacforcing base fixed_tactile no_eata"}; WINDOWS=${WINDOWS-"1 2 5"}  # set WINDOWS="" for none
 VAL_SEED0=200000  # validation scenes; test scenes start at 100000; demonstrations use 0..EPISODES-1
 mkdir -p "$root"
 
