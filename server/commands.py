@@ -29,6 +29,8 @@ def register_train(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--config", dest="mode", default="tacforcing", choices=sorted(MODES), help="ablation configuration")
     p.add_argument("--preset", default="small", choices=["small", "default"], help="network size")
     p.add_argument("--window", type=int, default=None, help="schedule window w (1..K); default K = paper schedule")
+    p.add_argument("--progress-power", type=float, default=1.0,
+                   help="train on progress p = u**POWER (1 = the paper; >1 trains the first blocks more)")
     p.add_argument("--steps", type=int, default=3000)
     p.add_argument("--batch-size", type=int, default=64)
     p.add_argument("--lr", type=float, default=1e-3)

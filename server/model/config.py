@@ -32,6 +32,10 @@ class ModelConfig:
     steps_per_block: int = 2  # S
     window: int | None = None  # w; None means K (paper schedule)
     strict_isolation: bool = False  # far blocks also masked from the next block's tokens
+    # Training progress p = u**progress_power, u ~ U[0, 1). 1 is the paper. Under the paper's schedule
+    # block k is trained only while p < k/K, so block 1 — the one executed first — sees 1/K of the
+    # samples; a power > 1 moves samples towards early progress (2: block 1 gets √(1/K) of them).
+    progress_power: float = 1.0
     # observation
     action_dim: int = 16
     proprio_dim: int = 16
@@ -63,6 +67,8 @@ class ModelConfig:
                 raise ValueError(f"{name} must be >= 1")
         if self.window is not None and not 1 <= self.window <= self.num_blocks:
             raise ValueError(f"window must be in 1..K={self.num_blocks}, got {self.window}")
+        if self.progress_power <= 0:
+            raise ValueError("progress_power must be > 0")
         if self.d_model % self.num_heads:
             raise ValueError("d_model must be divisible by num_heads")
         if len(self.tactile_scales) != self.tactile_channels:

@@ -76,7 +76,7 @@ class TacForcingModel(nn.Module):
         """
         cfg, actions = self.config, batch["actions"]
         b, dev = actions.shape[0], actions.device
-        p = torch.rand(b, generator=generator, device=dev)
+        p = torch.rand(b, generator=generator, device=dev) ** cfg.progress_power
         noise = torch.randn(actions.shape, generator=generator, device=dev)
         t = training_targets(cfg, actions, noise, p)
         touch = self._training_touch(batch.get("tactile"), t.k_star)

@@ -42,6 +42,7 @@ class TrainOptions:
     mode: str = "tacforcing"
     preset: str = "small"
     window: int | None = None
+    progress_power: float = 1.0
     steps: int = 3000
     batch_size: int = 64
     lr: float = 1e-3
@@ -60,7 +61,7 @@ def build_config(episodes: list[Episode], opts: TrainOptions) -> ModelConfig:
 
     ep = episodes[0]
     return ModelConfig(
-        mode=opts.mode, window=opts.window, num_blocks=SPEC.horizon // SPEC.block, block_size=SPEC.block,
+        mode=opts.mode, window=opts.window, progress_power=opts.progress_power, num_blocks=SPEC.horizon // SPEC.block, block_size=SPEC.block,
         action_dim=ep.actions.shape[1], proprio_dim=ep.proprio.shape[1], cameras=CAMERAS[: ep.images.shape[1]],
         image_size=tuple(ep.images.shape[2:4]), num_fingertips=ep.tactile.shape[1],
         tactile_channels=ep.tactile.shape[2], tactile_size=tuple(ep.tactile.shape[3:5]),

@@ -57,3 +57,14 @@ def test_compute_loss_uses_the_frame_of_k_star_and_gradients_flow():
     # the selected frame is frames[k* − 1]
     picked = model._training_touch(frames, torch.tensor([1, 3, 4, 2]))
     torch.testing.assert_close(picked, frames[torch.arange(4), torch.tensor([0, 2, 3, 1])])
+
+
+def test_progress_power_shifts_training_towards_the_first_blocks():
+    torch.manual_seed(0)
+    u = torch.rand(20000)
+    cfg = tiny_config(num_blocks=10)
+    paper = training_targets(cfg, torch.zeros(20000, cfg.horizon, 3), torch.zeros(20000, cfg.horizon, 3), u)
+    skewed = training_targets(cfg, torch.zeros(20000, cfg.horizon, 3), torch.zeros(20000, cfg.horizon, 3), u**2)
+    first = slice(0, cfg.block_size)
+    assert abs(paper.active[:, first].mean().item() - 0.1) < 0.01  # block 1 trains on 1/K of the samples
+    assert abs(skewed.active[:, first].mean().item() - 0.1**0.5) < 0.02
