@@ -63,6 +63,8 @@ def register_eval(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--episodes", type=int, default=50, help="episodes per task")
     p.add_argument("--transport", default="inproc", choices=["inproc", "grpc", "zmq"])
     p.add_argument("--seed0", type=int, default=None, help="first evaluation seed (default: disjoint from demos)")
+    p.add_argument("--steps-per-block", type=int, default=None,
+                   help="sample with S steps per block instead of the checkpoint's (training does not fix S)")
     p.add_argument("--json", help="write per-episode results and the summary here")
     p.add_argument("--device", default="cpu")
 

@@ -19,6 +19,8 @@ def eval_command(args: argparse.Namespace) -> int:
     if unknown:
         raise SystemExit(f"unknown task {unknown[0]!r}; tasks: {', '.join(TASKS)}")
     policy = load_policy(args.checkpoint, args.device)
+    if args.steps_per_block:  # p is continuous in training, so any S is a valid sampler of the same model
+        policy.model.config = policy.config.replace(steps_per_block=args.steps_per_block)
     plan = EvalPlan(tasks, args.episodes, EVAL_SEED0 if args.seed0 is None else args.seed0, args.transport)
     results = evaluate(policy, plan)
     summary = summarise(results)
@@ -27,7 +29,7 @@ def eval_command(args: argparse.Namespace) -> int:
     if args.json:
         Path(args.json).write_text(json.dumps({
             "checkpoint": str(args.checkpoint), "model_id": policy.model_id, "mode": policy.config.mode,
-            "window": policy.config.window, "plan": asdict(plan), "summary": summary,
+            "window": policy.config.window, "steps_per_block": policy.config.steps_per_block, "plan": asdict(plan), "summary": summary,
             "episodes": [asdict(r) for r in results]}, indent=2))
         print(f"wrote {args.json}")
     return 0
