@@ -14,6 +14,7 @@ import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
+import numpy as np
 import torch
 import torch.distributed as dist
 
@@ -69,6 +70,19 @@ def build_config(episodes: list[Episode], opts: TrainOptions) -> ModelConfig:
     )
 
 
+def within_robot_limits(norm: NormStats) -> NormStats:
+    """Served actions are clipped to the demonstrated range; the scripted experts sometimes ask for a
+    little more than the robot's limits (the simulator clips), so intersect the range with them."""
+    from dataclasses import replace
+
+    from tacforcing.sim.spec import ACTION_HIGH, ACTION_LOW
+
+    if norm.action_min is None or len(norm.action_min) != len(ACTION_LOW):
+        return norm
+    return replace(norm, action_min=np.maximum(norm.action_min, ACTION_LOW),
+                   action_max=np.minimum(norm.action_max, ACTION_HIGH))
+
+
 def _distributed() -> tuple[int, int]:
     if int(os.environ.get("WORLD_SIZE", "1")) > 1 and not dist.is_initialized():
         dist.init_process_group("nccl" if torch.cuda.is_available() else "gloo")
@@ -94,7 +108,7 @@ class Trainer:
         self.rank, self.world = _distributed()
         episodes = load_episodes(opts.data)
         train_eps, val_eps = split_episodes(episodes, 0.1, opts.seed)
-        self.norm: NormStats = fit_norm_stats(train_eps)
+        self.norm: NormStats = within_robot_limits(fit_norm_stats(train_eps))
         self.config = build_config(episodes, opts)
         torch.manual_seed(opts.seed)  # identical initial weights on every rank
         self.model = TacForcingModel(self.config).to(opts.device).train()
