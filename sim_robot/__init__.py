@@ -36,11 +36,12 @@ def make_env(
     return TacForcingEnv(task, seed=seed, image_size=image_size, render=render, tactile=tactile)
 
 
-def make_expert(task: str, env: Any, reactive: bool = True) -> Any:
-    """The scripted expert for `task` on `env` (privileged state); `reactive=False` is its nominal plan."""
+def make_expert(task: str, env: Any, reactive: bool = True, plan: dict[str, float] | None = None) -> Any:
+    """The scripted expert for `task` on `env` (privileged state); `reactive=False` never reacts to
+    touch and follows the constant plan `plan` (defaults: the expert's `default_plan`)."""
     from tacforcing.sim.experts import make_expert as _make
 
-    return _make(task, env, reactive=reactive)
+    return _make(task, env, reactive=reactive, plan=plan)
 
 
 register_gym_ids()

@@ -10,8 +10,9 @@ import numpy as np
 from gymnasium import spaces
 
 from tacforcing.sim.physics import Physics
+from tacforcing.sim.registry import make_task
 from tacforcing.sim.spec import ACTION_HIGH, ACTION_LOW, CAMERA_MJCF, CAMERAS, SPEC, sim_spec
-from tacforcing.sim.tasks import make_task
+from tacforcing.sim.tasks import Outcome
 
 
 class TacForcingEnv(gym.Env):
@@ -47,6 +48,7 @@ class TacForcingEnv(gym.Env):
     def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[dict, dict]:
         super().reset(seed=seed if seed is not None else self._seed)
         self._seed = None  # the constructor's seed applies to the first reset only
+        self.physics.restore_nominal()  # the seed alone decides the episode, not the ones before it
         self.task.reset(self.physics, self.np_random)
         self._step = 0
         return self._obs(), self._info(None)
@@ -59,6 +61,9 @@ class TacForcingEnv(gym.Env):
             raise ValueError("action contains NaN or inf")
         self.physics.control_step(np.clip(action, ACTION_LOW, ACTION_HIGH))
         outcome = self.task.evaluate(self.physics, self._step)
+        unstable = self.physics.unstable()
+        if unstable is not None:  # never a silent reset: the episode fails with its own reason
+            outcome = Outcome(failure="unstable_" + unstable.removeprefix("mjWARN_").lower())
         self._step += 1
         truncated = not outcome.done and self._step >= self.task.max_steps
         return self._obs(), float(outcome.success), outcome.done, truncated, self._info(outcome)

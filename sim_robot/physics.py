@@ -2,7 +2,9 @@
 
 `Physics` owns one MjModel/MjData pair: it steps the 600 Hz physics under 30 Hz position targets that are
 interpolated inside each control period, accumulates the fingertip tactile maps over that period and
-reads proprioception, contacts and camera images.
+reads proprioception, contacts and camera images. Hidden physical parameters are written through
+`set_mass` / `set_com` / `set_friction` / `set_pose`, always from the XML's nominal values (an episode
+never inherits the previous one's), and `reset` recomputes what MuJoCo derives from them.
 """
 
 from __future__ import annotations
@@ -15,16 +17,17 @@ os.environ.setdefault("MUJOCO_GL", "egl")  # must precede `import mujoco`; osmes
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 
-from tacforcing.sim.spec import (  # noqa: E402
-    CONTROL_HZ,
-    FINGERTIPS,
-    HAND_ACTION_NAMES,
-    HANDS,
-    TACTILE_RES,
-)
+from tacforcing.sim.spec import CONTROL_HZ, FINGERTIPS, HAND_ACTION_NAMES, HANDS  # noqa: E402
+from tacforcing.sim.tactile import PadSensor  # noqa: E402
 
 ASSETS = Path(__file__).resolve().parent / "assets"
 _JOINTS = tuple(f"{h}_{n}" for h in HANDS for n in HAND_ACTION_NAMES)
+# Model fields a task may change per episode; restored from the XML's values at every reset.
+_HIDDEN_FIELDS = ("body_mass", "body_inertia", "body_ipos", "body_sameframe", "body_pos", "body_quat",
+                  "geom_friction")
+# Warnings that mean the physics is no longer trustworthy (MuJoCo may even have reset the state).
+UNSTABLE_WARNINGS = ("mjWARN_INERTIA", "mjWARN_CONTACTFULL", "mjWARN_CNSTRFULL", "mjWARN_BADQPOS",
+                     "mjWARN_BADQVEL", "mjWARN_BADQACC", "mjWARN_BADCTRL")
 
 
 class Physics:
@@ -35,17 +38,44 @@ class Physics:
         self.data = mujoco.MjData(self.model)
         self.substeps = round(1.0 / (CONTROL_HZ * self.model.opt.timestep))
         self.tactile_enabled = tactile
-        if not tactile:
-            self.model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_SENSOR
         self._qadr = np.array([self.model.joint(j).qposadr[0] for j in _JOINTS])
         self._vadr = np.array([self.model.joint(j).dofadr[0] for j in _JOINTS])
         self._act = np.array([self.model.actuator(j).id for j in _JOINTS])
-        self._sadr = [self.model.sensor(f"{f}_tactile").adr[0] for f in FINGERTIPS]
-        self._tactile = np.zeros((len(FINGERTIPS), 3, TACTILE_RES, TACTILE_RES), dtype=np.float32)
+        self.sensor = PadSensor(self.model, [self.model.geom(f"{f}_pad").id for f in FINGERTIPS])
+        self._tactile = self.sensor.maps.copy()
+        self._nominal = {f: getattr(self.model, f).copy() for f in _HIDDEN_FIELDS}
         self._renderer: mujoco.Renderer | None = None
 
     # ---- state -------------------------------------------------------------------------------
+    def restore_nominal(self) -> None:
+        """Every hidden parameter back to the XML's value (called before a task samples new ones)."""
+        for f, value in self._nominal.items():
+            getattr(self.model, f)[:] = value
+
+    def set_mass(self, body: str, mass: float) -> None:
+        """Mass and inertia (same shape, new density) from the nominal values, never the current ones."""
+        bid = self.model.body(body).id
+        self.model.body_mass[bid] = mass
+        self.model.body_inertia[bid] = self._nominal["body_inertia"][bid] * mass / self._nominal["body_mass"][bid]
+
+    def set_com(self, body: str, offset: np.ndarray) -> None:
+        """Move the centre of mass in the body frame (the body's frame no longer coincides with it)."""
+        bid = self.model.body(body).id
+        self.model.body_ipos[bid] = self._nominal["body_ipos"][bid] + np.asarray(offset)
+        self.model.body_sameframe[bid] = 0  # else MuJoCo ignores body_ipos
+
+    def set_friction(self, geom: str, sliding: float) -> None:
+        self.model.geom_friction[self.model.geom(geom).id, 0] = sliding
+
+    def set_pose(self, body: str, pos: np.ndarray, quat: np.ndarray | None = None) -> None:
+        bid = self.model.body(body).id
+        self.model.body_pos[bid] = pos
+        if quat is not None:
+            self.model.body_quat[bid] = quat
+
     def reset(self) -> None:
+        """Start state; recomputes the constants MuJoCo derives from the (possibly changed) model."""
+        mujoco.mj_setConst(self.model, self.data)  # mass matrix, invweights: else gravity and inertia disagree
         mujoco.mj_resetData(self.model, self.data)
         self.data.ctrl[:] = 0.0
         mujoco.mj_forward(self.model, self.data)
@@ -72,27 +102,18 @@ class Physics:
     def control_step(self, target: np.ndarray) -> None:
         """Advance one control period towards `target` (ramped linearly: held steps cause slip spikes)."""
         start = self.data.ctrl[self._act].copy()
-        acc = np.zeros_like(self.data.sensordata)
+        self.sensor.begin_period()
         for k in range(1, self.substeps + 1):
             self.data.ctrl[self._act] = start + (target - start) * (k / self.substeps)
             mujoco.mj_step(self.model, self.data)
-            if self.tactile_enabled:
-                acc += self.data.sensordata
+            if self.tactile_enabled:  # every step: a last-sample read misses slip events and chatters
+                self.sensor.sample(self.data)
         if self.tactile_enabled:
-            # Slip and normal velocity: mean over the period (a last-sample read misses slip events);
-            # depth: the final sample (the state the next action starts from).
-            mean = self._split(acc / self.substeps)
-            mean[:, 0] = self._split(self.data.sensordata)[:, 0]
-            self._tactile[:] = mean
-
-    def _split(self, sensordata: np.ndarray) -> np.ndarray:
-        n = TACTILE_RES * TACTILE_RES
-        maps = [sensordata[a : a + 3 * n].reshape(3, TACTILE_RES, TACTILE_RES) for a in self._sadr]
-        return np.stack(maps)
+            self._tactile[:] = self.sensor.end_period()
 
     # ---- readouts ----------------------------------------------------------------------------
     def tactile(self) -> np.ndarray:
-        """(4, 3, 16, 16) float32: depth (m), |slip| (m/s), |normal velocity| (m/s), period-averaged."""
+        """(4, 5, 16, 16) float32, period-averaged: normal, shear x, shear y (N), slip x, y (m/s)."""
         return self._tactile.copy()
 
     def proprio(self) -> np.ndarray:
@@ -105,9 +126,6 @@ class Physics:
 
     def body_mat(self, name: str) -> np.ndarray:
         return self.data.xmat[self.model.body(name).id].reshape(3, 3).copy()
-
-    def site_pos(self, name: str) -> np.ndarray:
-        return self.data.site_xpos[self.model.site(name).id].copy()
 
     def contact_force(self, geoms_a: set[int], geoms_b: set[int]) -> float:
         """Total normal force (N) over the contacts between two sets of geom ids."""
@@ -125,6 +143,11 @@ class Physics:
     def body_geom_ids(self, body: str) -> set[int]:
         bid = self.model.body(body).id
         return {g for g in range(self.model.ngeom) if self.model.geom_bodyid[g] == bid}
+
+    def unstable(self) -> str | None:
+        """The first physics warning raised so far that invalidates the episode, or None."""
+        raised = self.warnings()
+        return next((w for w in UNSTABLE_WARNINGS if w in raised), None)
 
     def warnings(self) -> dict[str, int]:
         """MuJoCo warnings raised so far (instability, contact buffer, bad qacc ...), by name."""

@@ -1,9 +1,74 @@
-"""Task names and their gymnasium ids (import-light: strings only)."""
+"""The task registry: each task module registers its class with `@register_task`, each expert module its
+expert with `@register_expert`; both packages are discovered, so adding a task touches only its scene,
+task and expert files. Import-light: task and expert modules import numpy, never MuJoCo.
+"""
 
 from __future__ import annotations
 
-TASKS: tuple[str, ...] = ("lift_can", "insert_peg", "wipe_board", "lift_bar")
-GYM_IDS: dict[str, str] = {t: "tacforcing/" + "".join(p.title() for p in t.split("_")) + "-v0" for t in TASKS}
+import importlib
+import pkgutil
+from typing import Any, TypeVar
+
+T = TypeVar("T")
+_TASKS: dict[str, type] = {}
+_EXPERTS: dict[str, type] = {}
+
+
+def register_task(name: str):  # noqa: ANN201 - a class decorator
+    """Class decorator for a `Task` subclass; the scene file is `assets/scene_<cls.scene>.xml`."""
+
+    def add(cls: type[T]) -> type[T]:
+        if name in _TASKS and _TASKS[name] is not cls:
+            raise ValueError(f"task {name!r} registered twice")
+        _TASKS[name] = cls
+        return cls
+
+    return add
+
+
+def register_expert(name: str):  # noqa: ANN201 - a class decorator
+    """Class decorator for the scripted `Expert` of task `name`."""
+
+    def add(cls: type[T]) -> type[T]:
+        _EXPERTS[name] = cls
+        return cls
+
+    return add
+
+
+def _discover(package: str) -> None:
+    pkg = importlib.import_module(package)
+    for info in pkgutil.iter_modules(pkg.__path__):
+        if info.name != "base":
+            importlib.import_module(f"{package}.{info.name}")
+
+
+def task_classes() -> dict[str, type]:
+    _discover("tacforcing.sim.tasks")
+    return dict(sorted(_TASKS.items()))
+
+
+def expert_class(task: str) -> type:
+    _discover("tacforcing.sim.experts")
+    if task not in _EXPERTS:
+        raise ValueError(f"no expert for task {task!r}; tasks with experts: {sorted(_EXPERTS)}")
+    return _EXPERTS[task]
+
+
+def gym_id(task: str) -> str:
+    return "tacforcing/" + "".join(p.title() for p in task.split("_")) + "-v0"
+
+
+TASKS: tuple[str, ...] = tuple(task_classes())
+GYM_IDS: dict[str, str] = {t: gym_id(t) for t in TASKS}
+
+
+def make_task(name: str) -> Any:
+    """A fresh task object for `name` (one of TASKS)."""
+    classes = task_classes()
+    if name not in classes:
+        raise ValueError(f"unknown task {name!r}; choose one of {sorted(classes)}")
+    return classes[name]()
 
 
 def register_gym_ids() -> None:
@@ -12,6 +77,6 @@ def register_gym_ids() -> None:
         import gymnasium
     except ModuleNotFoundError:  # the sim extra is not installed: nothing to register
         return
-    for task, gym_id in GYM_IDS.items():
-        if gym_id not in gymnasium.registry:
-            gymnasium.register(gym_id, entry_point="tacforcing.sim.env:TacForcingEnv", kwargs={"task": task})
+    for task, gid in GYM_IDS.items():
+        if gid not in gymnasium.registry:
+            gymnasium.register(gid, entry_point="tacforcing.sim.env:TacForcingEnv", kwargs={"task": task})

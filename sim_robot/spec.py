@@ -11,8 +11,10 @@ CAMERAS = ("top", "left_wrist", "right_wrist")
 # MuJoCo camera name for each observation key.
 CAMERA_MJCF = {"top": "top", "left_wrist": "lh_wrist", "right_wrist": "rh_wrist"}
 FINGERTIPS = ("lh_thumb", "lh_index", "rh_thumb", "rh_index")
-TACTILE_CHANNELS = ("depth_m", "slip_mps", "normal_velocity_mps")
+# Per fingertip: normal force, shear x/y (N per taxel), slip x/y (m/s); sim_robot/tactile.py says how.
+TACTILE_CHANNELS = ("normal_n", "shear_x_n", "shear_y_n", "slip_x_mps", "slip_y_mps")
 TACTILE_RES = 16
+TACTILE_PITCH = 1.25e-3  # m: 16 taxels cover the 20 mm pad edge to edge
 CONTROL_HZ = 30
 PHYSICS_HZ = 600
 BLOCK = 5  # B: actions per block; experts react only at block boundaries.

@@ -1,4 +1,4 @@
-<!-- Shared physics options, table, lights, cameras and the tactile plate mesh. Included by every scene. -->
+<!-- Shared physics options, table, lights and cameras. Included by every scene. -->
 <mujoco>
   <!-- 600 Hz physics; elliptic cone + impratio 10 keeps a pinch from creeping (DESIGN.md section 8). -->
   <option timestep="0.0016666667" integrator="implicitfast" cone="elliptic" impratio="10"/>
@@ -8,8 +8,6 @@
     <headlight ambient="0.5 0.5 0.5" diffuse="0.4 0.4 0.4" specular="0 0 0"/>
   </visual>
   <asset>
-    <!-- 16x16 taxels over a 20 mm pad: 1.25 mm pitch. The plate lies on the geom's -z face. -->
-    <mesh name="tactile_plate" builtin="plate" params="16 16" scale="0.01 0.01 0.002"/>
     <material name="table" rgba="0.55 0.45 0.35 1" reflectance="0"/>
     <material name="hand" rgba="0.25 0.25 0.28 1" reflectance="0"/>
     <material name="pad" rgba="0.9 0.6 0.2 1" reflectance="0"/>

@@ -8,10 +8,9 @@
       <geom contype="2" conaffinity="1" condim="3" material="hand" friction="0.3 0.005 0.0001"
             solref="0.004 1" solimp="0.95 0.99 0.001"/>
       <default class="lh_pad">
-        <geom material="pad" friction="0.3 0.005 0.0001"/>
-      </default>
-      <default class="lh_sensor">
-        <geom type="mesh" mesh="tactile_plate" contype="0" conaffinity="0" group="3" mass="0"/>
+        <!-- The sensing skin (sim_robot/tactile.py): a softer contact than the links, so a sliding
+             pad does not chatter between contact and no contact. -->
+        <geom material="pad" friction="0.3 0.005 0.0001" solref="0.008 1" solimp="0.9 0.99 0.001"/>
       </default>
     </default>
   </default>
@@ -29,13 +28,11 @@
         <joint name="lh_thumb" type="slide" axis="0 1 0" range="0 0.07" damping="2"/>
         <geom name="lh_thumb_link" type="box" size="0.008 0.004 0.035" pos="0 0 -0.035" mass="0.03"/>
         <geom name="lh_thumb_pad" class="lh_pad" type="box" size="0.01 0.002 0.01" pos="0 0.006 -0.06" mass="0.005"/>
-        <geom name="lh_thumb_tactile" class="lh_sensor" pos="0 0.006 -0.06" xyaxes="1 0 0 0 0 1"/>
       </body>
       <body name="lh_index" pos="0 0.06 -0.01" gravcomp="1">
         <joint name="lh_index" type="slide" axis="0 -1 0" range="0 0.07" damping="2"/>
         <geom name="lh_index_link" type="box" size="0.008 0.004 0.035" pos="0 0 -0.035" mass="0.03"/>
         <geom name="lh_index_pad" class="lh_pad" type="box" size="0.01 0.002 0.01" pos="0 -0.006 -0.06" mass="0.005"/>
-        <geom name="lh_index_tactile" class="lh_sensor" pos="0 -0.006 -0.06" xyaxes="-1 0 0 0 0 1"/>
       </body>
     </body>
   </worldbody>
@@ -49,8 +46,4 @@
     <position name="lh_thumb" joint="lh_thumb" kp="500" kv="10" ctrlrange="0 0.07" forcerange="-25 25"/>
     <position name="lh_index" joint="lh_index" kp="500" kv="10" ctrlrange="0 0.07" forcerange="-25 25"/>
   </actuator>
-  <sensor>
-    <tactile name="lh_thumb_tactile" geom="lh_thumb_tactile" mesh="tactile_plate"/>
-    <tactile name="lh_index_tactile" geom="lh_index_tactile" mesh="tactile_plate"/>
-  </sensor>
 </mujoco>

@@ -2,17 +2,19 @@
 
 An expert follows a time-indexed nominal plan and may change it only at block boundaries (every B = 5
 control steps), from the observation the policy also gets there: an expert that reacts every step is
-not learnable by a block-streaming policy (DESIGN.md §6). The non-reactive variant may change its plan
-only at chunk starts (every H = 50 steps): the nominal plan fixed at chunk start.
+not learnable by a block-streaming policy (DESIGN.md §6). `reactive=False` is a touch-free plan: it
+never reacts, and `plan_params` choose which constant plan (`touch_free_grid()` lists the candidates a
+user trying hard would search; `expert_eval` picks the best on its own seeds).
 """
 
 from __future__ import annotations
 
-from typing import Any
+import copy
+from typing import Any, ClassVar
 
 import numpy as np
 
-from tacforcing.sim.spec import BLOCK, HORIZON
+from tacforcing.sim.spec import BLOCK
 
 HOME = {"lh": np.array([-0.15, 0.0, 0.25]), "rh": np.array([0.15, 0.0, 0.25])}
 HAND_SLICE = {"lh": slice(0, 8), "rh": slice(8, 16)}
@@ -20,27 +22,57 @@ TIP_BELOW_PALM = 0.07  # m from the palm centre down to the fingertip pads' cent
 CONTACT_CLOSURE = 0.052  # closure (m) at which a pad touches the plane y = 0 of the hand
 FINGER_KP = 500.0  # N/m: the finger servo gain (see lh_hand.xml)
 SLIP_THRESHOLD = 0.005  # m/s: detected every slip onset with no false positive (DESIGN.md §8)
-TACTILE_INDEX = {"lh": (0, 1), "rh": (2, 3)}
 
 
 class Expert:
-    """Subclasses implement `setup()` (read the privileged state), `react(obs)` and `plan(t)`."""
+    """Subclasses implement `setup()` (read the privileged state), `react(obs)` and `plan(t)`, and
+    declare their touch-free plan parameters in `default_plan` / `touch_free_grid`."""
 
-    def __init__(self, env: Any, reactive: bool = True) -> None:
+    default_plan: ClassVar[dict[str, float]] = {}
+
+    def __init__(self, env: Any, reactive: bool = True, plan: dict[str, float] | None = None) -> None:
+        unknown = set(plan or {}) - set(self.default_plan)
+        if unknown:
+            raise ValueError(f"unknown plan parameters {sorted(unknown)}; known: {sorted(self.default_plan)}")
         self.env, self.reactive = env, reactive
-        self.period = BLOCK if reactive else HORIZON
+        self.params = {**self.default_plan, **(plan or {})}
         self.t = 0
+        self.corrections: list[tuple[np.ndarray, np.ndarray]] | None = None  # set to a list to record
+
+    @classmethod
+    def touch_free_grid(cls) -> list[dict[str, float]]:
+        """Candidate constant plans for the touch-free baseline (override per task)."""
+        return [dict(cls.default_plan)]
 
     def reset(self) -> None:
         self.t = 0
         self.setup()
 
     def act(self, obs: dict[str, Any]) -> np.ndarray:
-        if self.t % self.period == 0:
-            self.react(obs)
+        if self.reactive and self.t % BLOCK == 0:
+            if self.corrections is None:
+                self.react(obs)
+            else:
+                self._react_recorded(obs)
         action = self.plan(self.t)
         self.t += 1
         return np.asarray(action, dtype=np.float32)
+
+    def _react_recorded(self, obs: dict[str, Any]) -> None:
+        """React, and record (touch, the block's change of plan) against the plan without reacting."""
+        before = self._twin()
+        self.react(obs)
+        after = self._twin()
+        unchanged = np.array([before.plan(self.t + i) for i in range(BLOCK)])
+        changed = np.array([after.plan(self.t + i) for i in range(BLOCK)])
+        self.corrections.append((obs["tactile"].copy(), (changed - unchanged).mean(axis=0)))
+
+    def _twin(self) -> Expert:
+        twin = copy.copy(self)
+        for key, value in vars(self).items():
+            if key not in ("env", "corrections"):
+                setattr(twin, key, copy.deepcopy(value))
+        return twin
 
     def setup(self) -> None:
         raise NotImplementedError
@@ -57,10 +89,6 @@ def hand_action(
 ) -> np.ndarray:
     """One hand's 8 action values for a palm-centre position in world coordinates."""
     return np.concatenate([wrist_world - HOME[hand], rpy, [closure, closure]])
-
-
-def max_slip(obs: dict[str, Any], hand: str) -> float:
-    return float(max(obs["tactile"][i, 1].max() for i in TACTILE_INDEX[hand]))
 
 
 def ramp(t: float, t0: float, t1: float) -> float:

@@ -7,12 +7,14 @@ from typing import Any
 import numpy as np
 
 from tacforcing.sim.experts.base import HAND_SLICE, Expert
+from tacforcing.sim.registry import register_expert
 from tacforcing.sim.tasks.insert_peg import GRASP_DZ, SETTLE_CLOSURE
 
 DESCENT = 0.002  # m per step
 CONTACT_FORCE = 0.5  # N: rim contact (the pads feel it as the peg tilts / is pushed up in the grip)
 
 
+@register_expert("insert_peg")
 class InsertPegExpert(Expert):
     def setup(self) -> None:
         self.dz, self.dy, self.backoff_until = GRASP_DZ, 0.0, 0

@@ -1,8 +1,12 @@
-"""Grasp-and-lift experts (lift_can, lift_bar): start with a light pinch, tighten on slip."""
+"""Grasp-and-lift experts (lift_can, lift_bar): start with a light pinch, tighten on slip.
+
+The plan (where to grasp) uses privileged object poses; the reaction uses only touch: at a block
+boundary, a hand whose pads report slip faster than SLIP_THRESHOLD tightens its grip by GRIP_GAIN and
+the lift pauses for a block while the grip catches up."""
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -15,39 +19,48 @@ from tacforcing.sim.experts.base import (
     TIP_BELOW_PALM,
     Expert,
     hand_action,
-    max_slip,
     ramp,
 )
+from tacforcing.sim.registry import register_expert
 from tacforcing.sim.spec import BLOCK
+from tacforcing.sim.tasks.lift_bar import GRASP_X
+from tacforcing.sim.touch import slip_speed
 
 T_APPROACH, T_CLOSE = 12, 18  # steps: reach the grasp pose, then finish closing
 LIFT_RATE = 0.004  # m per control step
 LIFT_TOP = 0.11
-GRIP_START = 2.0  # N per finger: safe for the lightest object
-GRIP_GAIN = 1.7  # grip multiplier per block with slip
+GRIP_START = 0.4  # N per finger: below what the lightest object needs to be crushed
+GRIP_GAIN = 1.5  # grip multiplier per block with slip: below every object's crush / hold ratio
+GRIP_MAX = 24.0  # N: the finger servos' force limit
 
 
 class PinchLiftExpert(Expert):
-    """Subclasses give `grasp_points()` (world xyz per hand), `half_width` and the crush limit."""
+    """Subclasses give `grasp_points()` (world xyz per hand) and `half_width`. Touch-free: a constant
+    grip `grip` (N per finger) for the whole episode."""
 
     half_width = 0.03
+    default_plan: ClassVar[dict[str, float]] = {"grip": GRIP_START}
+
+    @classmethod
+    def touch_free_grid(cls) -> list[dict[str, float]]:
+        return [{"grip": float(g)} for g in np.geomspace(0.4, 20.0, 18)]
 
     def grasp_points(self) -> dict[str, np.ndarray]:
         raise NotImplementedError
 
     def setup(self) -> None:
         self.points = self.grasp_points()
-        self.crush = float(self.env.privileged()["crush_limit"])
-        self.grip = dict.fromkeys(self.points, GRIP_START)
+        self.grip = dict.fromkeys(self.points, GRIP_START if self.reactive else self.params["grip"])
         self.lift, self.hold_until = 0.0, 0
 
     def react(self, obs: dict[str, Any]) -> None:
         if self.t <= T_CLOSE:
             return
         for hand in self.points:
-            if max_slip(obs, hand) > SLIP_THRESHOLD:
-                self.grip[hand] = min(self.grip[hand] * GRIP_GAIN, 0.8 * self.crush)
+            if slip_speed(obs["tactile"], hand) > SLIP_THRESHOLD:
+                self.grip[hand] = min(self.grip[hand] * GRIP_GAIN, GRIP_MAX)
                 self.hold_until = self.t + BLOCK  # pause the lift while the grip catches up
+                self.lift = max(self.lift - LIFT_RATE * BLOCK, 0.0)  # back to where the object is
 
     def plan(self, t: int) -> np.ndarray:
         if t >= T_CLOSE and t >= self.hold_until:
@@ -66,6 +79,7 @@ class PinchLiftExpert(Expert):
         return action
 
 
+@register_expert("lift_can")
 class LiftCanExpert(PinchLiftExpert):
     half_width = 0.03
 
@@ -74,9 +88,10 @@ class LiftCanExpert(PinchLiftExpert):
         return {"rh": can + np.array([0.0, 0.0, 0.01])}
 
 
+@register_expert("lift_bar")
 class LiftBarExpert(PinchLiftExpert):
     half_width = 0.015
 
     def grasp_points(self) -> dict[str, np.ndarray]:
         bar = self.env.privileged()["bar_pos"]
-        return {"lh": bar + np.array([-0.12, 0.0, 0.0]), "rh": bar + np.array([0.12, 0.0, 0.0])}
+        return {"lh": bar + np.array([-GRASP_X, 0.0, 0.0]), "rh": bar + np.array([GRASP_X, 0.0, 0.0])}

@@ -7,6 +7,7 @@ from typing import Any
 import numpy as np
 
 from tacforcing.sim.experts.base import CONTACT_CLOSURE, FINGER_KP, HAND_SLICE, Expert, ramp
+from tacforcing.sim.registry import register_expert
 from tacforcing.sim.tasks.wipe_board import STROKE, STROKE_START, STROKE_STEPS
 
 WIPE_DZ = -0.12  # wrist height offset that puts the pads at the board's mid height
@@ -14,6 +15,7 @@ TARGET_FORCE = 3.5  # N, middle of the band
 NOMINAL_CLOSURE = CONTACT_CLOSURE + TARGET_FORCE / FINGER_KP  # face at y = 0 (nominal board)
 
 
+@register_expert("wipe_board")
 class WipeBoardExpert(Expert):
     def setup(self) -> None:
         self.closure, self.forces = NOMINAL_CLOSURE, []

@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from tacforcing.sim.physics import Physics
+if TYPE_CHECKING:  # task modules stay import-light (no MuJoCo) so the registry can list them
+    from tacforcing.sim.physics import Physics
 
 
 @dataclass
@@ -42,14 +44,6 @@ class Task:
     def privileged(self, physics: Physics) -> dict[str, np.ndarray | float]:
         """State only the scripted expert may use."""
         return {}
-
-
-def set_mass(physics: Physics, body: str, mass: float) -> None:
-    """Set a body's mass and scale its inertia with it (same shape, new density)."""
-    bid = physics.model.body(body).id
-    scale = mass / physics.model.body_mass[bid]
-    physics.model.body_mass[bid] = mass
-    physics.model.body_inertia[bid] *= scale
 
 
 def pinch_force(physics: Physics, hand: str, object_geoms: set[int]) -> float:

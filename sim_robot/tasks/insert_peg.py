@@ -7,11 +7,15 @@ for long jams the peg (the insertion has a deadline, as a real cycle time would)
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from tacforcing.sim.physics import Physics
+from tacforcing.sim.registry import register_task
 from tacforcing.sim.tasks.base import Outcome, Task
+
+if TYPE_CHECKING:
+    from tacforcing.sim.physics import Physics
 
 NOMINAL_HOLE = np.array([0.15, 0.0])
 HOLE_TOP = 0.03
@@ -23,6 +27,7 @@ GRASP_CLOSURE = 0.047
 SETTLE_CLOSURE = GRASP_CLOSURE + 10.0 / 500.0  # 10 N per finger
 
 
+@register_task("insert_peg")
 @dataclass
 class InsertPeg(Task):
     name: str = "insert_peg"

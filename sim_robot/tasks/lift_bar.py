@@ -1,28 +1,48 @@
-"""Lift a long bar with both hands, level, while its mass, friction and centre of mass are hidden.
+"""Lift a long bar with both hands, level, while its weight, friction and centre of mass are hidden.
 
-The hidden centre of mass loads one hand more than the other: only that hand's touch says it must
-tighten. This is the bimanual task."""
+The centre of mass sits anywhere within ±7 cm of the middle, so one hand carries 21-79 % of the
+weight: each hand needs its own grip, and only that hand's touch (slip, and the shear of its share of
+the weight) says so. Like the can, the bar dents under a grip far beyond what its weight needs. A hand
+that slips lets its end sag: the bar tilts. This is the bimanual task.
+"""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from tacforcing.sim.physics import Physics
-from tacforcing.sim.tasks.base import Outcome, Task, pinch_force, set_mass
+from tacforcing.sim.registry import register_task
+from tacforcing.sim.tasks.base import Outcome, Task, pinch_force
+
+if TYPE_CHECKING:
+    from tacforcing.sim.physics import Physics
 
 REST_Z = 0.02
 LIFT_GOAL = 0.08
 HOLD_STEPS = 10
-MAX_TILT = 0.3  # rad about the grasp axis
+MAX_TILT = 0.15  # rad about the grasp axis
+GRASP_X = 0.12  # m: each hand's grasp point from the bar's middle
+MASS_RANGE = (0.12, 2.0)  # kg, log-uniform
+FRICTION_RANGE = (0.6, 1.0)
+COM_RANGE = 0.07  # m, uniform ±
+CRUSH_RATIO = 1.2  # per-finger crush force / bar weight
+GRAVITY = 9.81
 
 
 def crush_limit(mass: float) -> float:
-    """Per-finger crush force (N); rises with mass for the same reason as the can's (DESIGN.md §8)."""
-    return 4.0 + 16.0 * mass
+    """Per-finger crush force (N), the same at both ends."""
+    return CRUSH_RATIO * mass * GRAVITY
 
 
+def load_share(com: float, hand: str) -> float:
+    """Fraction of the weight the hand carries (lever rule about the two grasp points)."""
+    right = 0.5 + com / (2 * GRASP_X)
+    return right if hand == "rh" else 1.0 - right
+
+
+@register_task("lift_bar")
 @dataclass
 class LiftBar(Task):
     name: str = "lift_bar"
@@ -31,11 +51,11 @@ class LiftBar(Task):
     max_steps: int = 120
 
     def reset(self, physics: Physics, rng: np.random.Generator) -> None:
-        mass, friction, com = rng.uniform(0.2, 1.0), rng.uniform(0.3, 1.0), rng.uniform(-0.08, 0.08)
-        bid = physics.model.body("bar").id
-        set_mass(physics, "bar", mass)
-        physics.model.body_ipos[bid] = [com, 0.0, 0.0]
-        physics.model.geom_friction[physics.model.geom("bar").id, 0] = friction
+        mass = float(np.exp(rng.uniform(*np.log(MASS_RANGE))))
+        friction, com = float(rng.uniform(*FRICTION_RANGE)), float(rng.uniform(-COM_RANGE, COM_RANGE))
+        physics.set_mass("bar", mass)
+        physics.set_com("bar", [com, 0.0, 0.0])
+        physics.set_friction("bar", friction)
         physics.reset()
         adr = physics.model.joint("bar").qposadr[0]
         physics.data.qpos[adr : adr + 3] = [rng.uniform(-0.01, 0.01), rng.uniform(-0.01, 0.01), REST_Z]
@@ -45,6 +65,7 @@ class LiftBar(Task):
             "friction": friction,
             "com_offset": com,
             "crush_limit": crush_limit(mass),
+            **{f"required_grip_{h}": load_share(com, h) * mass * GRAVITY / (2 * friction) for h in ("lh", "rh")},
         }
         self._peak, self._held = 0.0, 0
 

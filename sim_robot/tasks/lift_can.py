@@ -1,25 +1,45 @@
-"""Lift a can whose mass and friction are hidden, without letting it slip and without crushing it."""
+"""Lift a can whose weight (fill) and surface friction are hidden, without letting it slip or crushing it.
+
+The can's wall strength scales with its fill: a nearly empty can dents under a grip a full one needs
+(crush limit per finger = CRUSH_RATIO x its weight). The grip that holds it without slipping is
+weight / (2 x friction) per finger; the two ends of the band differ by 2.4-4x, while the required
+grip itself spans about 40x across episodes: no constant grip fits most cans. Touch says which:
+slip appears along the pads as soon as the lift starts with too light a grip, shear shows the weight.
+"""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from tacforcing.sim.physics import Physics
-from tacforcing.sim.tasks.base import Outcome, Task, pinch_force, set_mass
+from tacforcing.sim.registry import register_task
+from tacforcing.sim.tasks.base import Outcome, Task, pinch_force
+
+if TYPE_CHECKING:
+    from tacforcing.sim.physics import Physics
 
 REST_Z = 0.05
 LIFT_GOAL = 0.08  # m above rest
 HOLD_STEPS = 10
+MASS_RANGE = (0.06, 1.5)  # kg, log-uniform
+FRICTION_RANGE = (0.6, 1.0)
+CRUSH_RATIO = 2.0  # per-finger crush force / can weight
+GRAVITY = 9.81
 
 
 def crush_limit(mass: float) -> float:
-    """Per-finger force (N) that crushes the can. It rises with mass (a heavier can is sturdier); with a
-    constant limit one strong grip would win every episode and touch would not matter (DESIGN.md §8)."""
-    return 4.0 + 18.0 * mass
+    """Per-finger force (N) that dents the can."""
+    return CRUSH_RATIO * mass * GRAVITY
 
 
+def required_grip(mass: float, friction: float) -> float:
+    """Per-finger normal force (N) at which the can just stops slipping (two pads share the weight)."""
+    return mass * GRAVITY / (2.0 * friction)
+
+
+@register_task("lift_can")
 @dataclass
 class LiftCan(Task):
     name: str = "lift_can"
@@ -28,15 +48,21 @@ class LiftCan(Task):
     max_steps: int = 120
 
     def reset(self, physics: Physics, rng: np.random.Generator) -> None:
-        mass, friction = rng.uniform(0.1, 0.8), rng.uniform(0.3, 1.2)
+        mass = float(np.exp(rng.uniform(*np.log(MASS_RANGE))))
+        friction = float(rng.uniform(*FRICTION_RANGE))
         xy = np.array([0.15, 0.0]) + rng.uniform(-0.01, 0.01, size=2)
-        set_mass(physics, "can", mass)
-        physics.model.geom_friction[physics.model.geom("can").id, 0] = friction
+        physics.set_mass("can", mass)
+        physics.set_friction("can", friction)
         physics.reset()
         adr = physics.model.joint("can").qposadr[0]
         physics.data.qpos[adr : adr + 3] = [xy[0], xy[1], REST_Z]
         physics.forward()
-        self.hidden = {"mass": mass, "friction": friction, "crush_limit": crush_limit(mass)}
+        self.hidden = {
+            "mass": mass,
+            "friction": friction,
+            "crush_limit": crush_limit(mass),
+            "required_grip": required_grip(mass, friction),
+        }
         self._peak, self._held = 0.0, 0
 
     def evaluate(self, physics: Physics, step: int) -> Outcome:

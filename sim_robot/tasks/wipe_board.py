@@ -6,11 +6,15 @@ by up to ±13 mm, so a fixed finger target leaves the band; the index pad's touc
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from tacforcing.sim.physics import Physics
+from tacforcing.sim.registry import register_task
 from tacforcing.sim.tasks.base import Outcome, Task
+
+if TYPE_CHECKING:
+    from tacforcing.sim.physics import Physics
 
 BOARD_X = 0.15
 FORCE_BAND = (1.5, 6.0)  # N on the index pad
@@ -20,6 +24,7 @@ MIN_IN_BAND = 0.85  # fraction of stroke steps
 SMOOTH = 5  # steps in the force average
 
 
+@register_task("wipe_board")
 @dataclass
 class WipeBoard(Task):
     name: str = "wipe_board"
