@@ -12,6 +12,7 @@ from gymnasium import spaces
 from tacforcing.sim.physics import Physics
 from tacforcing.sim.registry import make_task
 from tacforcing.sim.spec import ACTION_HIGH, ACTION_LOW, CAMERA_MJCF, CAMERAS, SPEC, sim_spec
+from tacforcing.sim.tactile import add_noise
 from tacforcing.sim.tasks import Outcome
 
 
@@ -28,6 +29,7 @@ class TacForcingEnv(gym.Env):
         image_size: int = 64,
         render: bool = True,
         tactile: bool = True,
+        tactile_noise: bool = True,
     ) -> None:
         self.task = make_task(task)
         self.physics = Physics(self.task.scene, tactile=tactile)
@@ -39,11 +41,12 @@ class TacForcingEnv(gym.Env):
             {
                 "images": spaces.Dict({c: img for c in CAMERAS}),
                 "proprio": spaces.Box(-np.inf, np.inf, (SPEC.proprio_dim,), dtype=np.float32),
-                "tactile": spaces.Box(0.0, np.inf, SPEC.tactile_shape, dtype=np.float32),
+                "tactile": spaces.Box(-np.inf, np.inf, SPEC.tactile_shape, dtype=np.float32),
                 "instruction": spaces.Text(max_length=256, charset=string.printable),
             }
         )
         self._seed, self._step = seed, 0
+        self.tactile_noise = tactile_noise and tactile
 
     def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[dict, dict]:
         super().reset(seed=seed if seed is not None else self._seed)
@@ -72,9 +75,15 @@ class TacForcingEnv(gym.Env):
         return {
             "images": self._images(),
             "proprio": self.physics.proprio(),
-            "tactile": self.physics.tactile(),
+            "tactile": self._touch(),
             "instruction": self.task.instruction,
         }
+
+    def _touch(self) -> np.ndarray:
+        maps = self.physics.tactile()
+        if self.tactile_noise:  # drawn from the episode's generator: the seed still decides everything
+            add_noise(maps, self.np_random)
+        return maps
 
     def _images(self) -> dict[str, np.ndarray]:
         if not self.render_images:  # render=False: black frames of the right shape (fast data paths)

@@ -1,36 +1,79 @@
-"""Peg insertion: descend at the nominal hole; on rim contact, back off and shift by the true offset."""
+"""Peg insertion: descend at the nominal hole; on rim contact, felt by touch, back off and shift.
+
+The trigger is touch alone: when the rim stops the peg, the pads' shear along the finger turns from
+carrying the peg's weight (negative) to pushing it up (positive). The shift is the hole's true offset
+(privileged): the pads' asymmetric shear and pressure centroids carry it (`touch_study` measures how
+well). Touch-free plans never react: they descend at a chosen aim, optionally wiggling along the
+grasp axis, or peck — descend, retract, move to the next aim — across the range (blind searches).
+"""
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
 from tacforcing.sim.experts.base import HAND_SLICE, Expert
 from tacforcing.sim.registry import register_expert
 from tacforcing.sim.tasks.insert_peg import GRASP_DZ, SETTLE_CLOSURE
+from tacforcing.sim.touch import PADS_OF_HAND, pad_summary
 
 DESCENT = 0.002  # m per step
-CONTACT_FORCE = 0.5  # N: rim contact (the pads feel it as the peg tilts / is pushed up in the grip)
+RIM_SHEAR = 0.5  # N: the pads' summed shear along the finger above this means the rim pushes back
+BACKOFF = 0.008  # m: lift off the rim before shifting (friction there would hold the peg back)
+
+
+def rim_contact(tactile: np.ndarray) -> bool:
+    s = pad_summary(tactile)
+    return float(sum(s[p, 2] for p in PADS_OF_HAND["rh"])) > RIM_SHEAR
 
 
 @register_expert("insert_peg")
 class InsertPegExpert(Expert):
+    default_plan: ClassVar[dict[str, float]] = {"aim_y": 0.0, "wiggle": 0.0, "period": 10.0, "pecks": 1.0}
+
+    @classmethod
+    def touch_free_grid(cls) -> list[dict[str, float]]:
+        base = dict(cls.default_plan)
+        aims = [{**base, "aim_y": float(y)} for y in np.linspace(-0.004, 0.004, 11)]
+        wiggles = [{**base, "wiggle": a, "period": p} for a in (0.002, 0.004) for p in (6.0, 12.0, 24.0)]
+        pecks = [
+            {**base, "pecks": n, "wiggle": a, "period": p}
+            for n in (2.0, 3.0) for a in (0.0015, 0.0025) for p in (12.0, 16.0)
+        ]
+        return aims + wiggles + pecks
+
     def setup(self) -> None:
-        self.dz, self.dy, self.backoff_until = GRASP_DZ, 0.0, 0
+        self.dz, self.dy, self.backoff_until, self.shifted = GRASP_DZ, 0.0, 0, False
 
     def react(self, obs: dict[str, Any]) -> None:
-        state = self.env.privileged()
-        if state["rim_force"] > CONTACT_FORCE and self.dy == 0.0:
-            self.dy = float(state["hole_offset_y"])  # privileged: the search converges in one move
-            self.dz += 0.008  # lift off the rim: friction there would hold the peg back
-            self.backoff_until = self.t + 4
+        if not self.shifted and rim_contact(obs["tactile"]):
+            self.dy = float(self.env.privileged()["hole_offset_y"])  # one move: the search converges
+            self.dz += BACKOFF
+            self.backoff_until, self.shifted = self.t + 4, True
 
     def plan(self, t: int) -> np.ndarray:
-        if t >= self.backoff_until:
-            self.dz -= DESCENT
-        action = np.zeros(16, dtype=np.float32)
+        if self.reactive or self.params["pecks"] <= 1:
+            if t >= self.backoff_until:
+                self.dz -= DESCENT
+            y = self.dy if self.reactive else self._wiggle(t)
+        else:
+            y = self._peck(t)
         hand = np.zeros(8)
-        hand[1], hand[2], hand[6:8] = self.dy, self.dz, SETTLE_CLOSURE
+        hand[1], hand[2], hand[6:8] = y, self.dz, SETTLE_CLOSURE
+        action = np.zeros(16, dtype=np.float32)
         action[HAND_SLICE["rh"]] = hand
         return action
+
+    def _wiggle(self, t: int) -> float:
+        p = self.params
+        return p["aim_y"] + p["wiggle"] * np.sin(2 * np.pi * t / p["period"])
+
+    def _peck(self, t: int) -> float:
+        """Attempt i of n at aim -w .. +w: descend for `period` - 3 steps, then 3 steps back up."""
+        p = self.params
+        n, length = int(p["pecks"]), int(p["period"])
+        attempt, phase = min(t // length, n - 1), t % length
+        retracting = phase >= length - 3 and t // length < n - 1
+        self.dz = self.dz + DESCENT * (length - 3) / 3 if retracting else self.dz - DESCENT
+        return p["aim_y"] + float(np.linspace(-p["wiggle"], p["wiggle"], n)[attempt])

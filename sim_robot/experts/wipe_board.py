@@ -1,35 +1,48 @@
-"""Wiping: straddle the board, press the index pad, stroke along x, trim the press every block."""
+"""Wiping: straddle the board, press the index pad, stroke along x, trim the press every block.
+
+The trim uses touch alone: the index pad's total normal force in the frame at the block boundary
+(the same frame a policy gets), fed back proportionally towards the middle of the force band.
+Touch-free plans press at one constant closure for the whole stroke.
+"""
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
 from tacforcing.sim.experts.base import CONTACT_CLOSURE, FINGER_KP, HAND_SLICE, Expert, ramp
 from tacforcing.sim.registry import register_expert
-from tacforcing.sim.tasks.wipe_board import STROKE, STROKE_START, STROKE_STEPS
+from tacforcing.sim.tasks.wipe_board import FACE_Y, STROKE, STROKE_START, STROKE_STEPS
+from tacforcing.sim.touch import pad_force
 
 WIPE_DZ = -0.12  # wrist height offset that puts the pads at the board's mid height
-TARGET_FORCE = 3.5  # N, middle of the band
-NOMINAL_CLOSURE = CONTACT_CLOSURE + TARGET_FORCE / FINGER_KP  # face at y = 0 (nominal board)
+TARGET_FORCE = 3.75  # N, middle of the band
+NOMINAL_CLOSURE = CONTACT_CLOSURE - FACE_Y + TARGET_FORCE / FINGER_KP  # the nominal board's face
+TRIM_GAIN = 0.8  # of the force error, per block
+CONTACT_FORCE = 0.2  # N: below this the pad has lost the board; search forward faster
+SEARCH_STEP = 0.004  # m of closure per block while out of contact
 
 
 @register_expert("wipe_board")
 class WipeBoardExpert(Expert):
-    def setup(self) -> None:
-        self.closure, self.forces = NOMINAL_CLOSURE, []
+    default_plan: ClassVar[dict[str, float]] = {"press": 0.0}
 
-    def act(self, obs: dict[str, Any]) -> np.ndarray:
-        self.forces = (self.forces + [float(self.env.privileged()["index_force"])])[-5:]
-        return super().act(obs)
+    @classmethod
+    def touch_free_grid(cls) -> list[dict[str, float]]:
+        return [{"press": float(p)} for p in np.linspace(-0.012, 0.012, 25)]
+
+    def setup(self) -> None:
+        self.closure = NOMINAL_CLOSURE + (0.0 if self.reactive else self.params["press"])
 
     def react(self, obs: dict[str, Any]) -> None:
         if self.t < STROKE_START:
             return
-        force = float(np.mean(self.forces))  # the block's mean: single samples chatter while sliding
-        # Proportional trim towards the band's middle (the index servo is a spring of FINGER_KP).
-        self.closure += 0.8 * (TARGET_FORCE - force) / FINGER_KP
+        force = pad_force(obs["tactile"], "rh_index")
+        if force < CONTACT_FORCE:
+            self.closure += SEARCH_STEP  # no contact: the spring law says nothing about the distance
+        else:  # proportional trim towards the band's middle (the index servo is a spring of FINGER_KP)
+            self.closure += TRIM_GAIN * (TARGET_FORCE - force) / FINGER_KP
 
     def plan(self, t: int) -> np.ndarray:
         x = STROKE[0] + (STROKE[1] - STROKE[0]) * ramp(t, STROKE_START, STROKE_START + STROKE_STEPS)

@@ -1,6 +1,6 @@
 """Insert a peg held in the right hand into a hole whose offset along the grasp axis is hidden.
 
-The offset (up to 3 mm) is below what a 64-pixel camera resolves; touching the rim reveals it. The
+The offset (up to 4 mm) is below what a 64-pixel camera resolves; touching the rim reveals it. The
 peg starts in the hand, so the first contact comes early in the first chunk; pushing on the rim
 for long jams the peg (the insertion has a deadline, as a real cycle time would)."""
 
@@ -21,6 +21,7 @@ NOMINAL_HOLE = np.array([0.15, 0.0])
 HOLE_TOP = 0.03
 INSERT_DEPTH = 0.015  # success: peg bottom this far below the hole's top
 JAM_FORCE = 40.0  # N between peg and hole block
+OFFSET_RANGE = 0.004  # m: hidden hole offset along the grasp axis, uniform ±
 PEG_HALF = 0.03
 GRASP_DZ = -0.105  # right wrist height offset that holds the peg 1.5 cm above the hole
 GRASP_CLOSURE = 0.047
@@ -33,10 +34,10 @@ class InsertPeg(Task):
     name: str = "insert_peg"
     scene: str = "insert_peg"
     instruction: str = "insert the peg into the hole"
-    max_steps: int = 60
+    max_steps: int = 36  # the cycle time: one informed attempt fits, a blind search does not
 
     def reset(self, physics: Physics, rng: np.random.Generator) -> None:
-        offset = rng.uniform(-0.003, 0.003)
+        offset = rng.uniform(-OFFSET_RANGE, OFFSET_RANGE)
         physics.model.body_pos[physics.model.body("hole").id, :2] = NOMINAL_HOLE + [0.0, offset]
         physics.reset()
         q = np.zeros(16)

@@ -1,7 +1,7 @@
 """Wipe a standing board with the right index fingertip, keeping the contact force inside a band.
 
-The board's face position (±8 mm) and yaw tilt (±4°) are hidden: along the 14 cm stroke the face moves
-by up to ±13 mm, so a fixed finger target leaves the band; the index pad's touch tracks it."""
+The board's face position (±10 mm) and yaw tilt (±5°) are hidden: along the 14 cm stroke the face moves
+by up to ±16 mm, so a fixed finger target leaves the band; the index pad's touch tracks it."""
 
 from __future__ import annotations
 
@@ -17,11 +17,14 @@ if TYPE_CHECKING:
     from tacforcing.sim.physics import Physics
 
 BOARD_X = 0.15
+FACE_Y = 0.006  # m: the nominal face (index side) position; the board is 1 cm thick
 FORCE_BAND = (1.5, 6.0)  # N on the index pad
 STROKE = (-0.07, 0.07)  # m along x, relative to the board centre
 STROKE_START, STROKE_STEPS = 20, 60
 MIN_IN_BAND = 0.85  # fraction of stroke steps
 SMOOTH = 5  # steps in the force average
+FACE_RANGE = 0.010  # m: hidden face position along y, uniform ±
+TILT_RANGE_DEG = 5.0  # hidden yaw tilt, uniform ±
 
 
 @register_task("wipe_board")
@@ -33,10 +36,9 @@ class WipeBoard(Task):
     max_steps: int = STROKE_START + STROKE_STEPS + 5
 
     def reset(self, physics: Physics, rng: np.random.Generator) -> None:
-        offset, tilt = rng.uniform(-0.008, 0.008), np.deg2rad(rng.uniform(-4.0, 4.0))
-        bid = physics.model.body("board").id
-        physics.model.body_pos[bid] = [BOARD_X, -0.005 + offset, 0.04]
-        physics.model.body_quat[bid] = [np.cos(tilt / 2), 0.0, 0.0, np.sin(tilt / 2)]
+        offset = rng.uniform(-FACE_RANGE, FACE_RANGE)
+        tilt = np.deg2rad(rng.uniform(-TILT_RANGE_DEG, TILT_RANGE_DEG))
+        physics.set_pose("board", [BOARD_X, FACE_Y - 0.005 + offset, 0.04], [np.cos(tilt / 2), 0.0, 0.0, np.sin(tilt / 2)])
         physics.reset()
         self.hidden = {"face_offset_y": offset, "tilt_rad": tilt}
         self._in_band, self._counted, self._high, self._recent = 0, 0, 0, []
