@@ -153,7 +153,8 @@ class PolicyCore:
         session.last_sequence, session.last_kind = sequence, kind
 
     def in_progress(self) -> int:
-        """Sessions with an unfinished chunk: how many pushes the batcher may expect."""
+        """Live sessions in the store (finished chunks and idle ones included): the batcher's upper
+        bound on how many pushes may arrive together."""
         return len(self.store)
 
     def server_info(self) -> ServerInfo:
