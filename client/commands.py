@@ -6,12 +6,14 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from tacforcing.client.transports import DEFAULT_TRANSPORT, TRANSPORTS
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser("run", help="run simulator episodes through a live policy server")
     p.add_argument("--task", required=True, help="simulator task, e.g. lift_can")
     p.add_argument("--server", required=True, help="HOST:PORT of the server's gRPC or ZeroMQ endpoint")
-    p.add_argument("--transport", choices=("grpc", "zmq"), default="grpc")
+    p.add_argument("--transport", choices=sorted(TRANSPORTS), default=DEFAULT_TRANSPORT)
     p.add_argument("--episodes", type=int, default=1)
     p.add_argument("--seed", type=int, default=0, help="episode i resets the simulator with seed+i")
     p.add_argument("--image-size", type=int, default=None,

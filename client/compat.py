@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from tacforcing.client.api import INCOMPATIBLE, PolicyError, ServerInfo
+from tacforcing.client.api import Code, PolicyError, ServerInfo
 from tacforcing.client.protocol import PROTOCOL_VERSION
 from tacforcing.client.robots.base import RobotSpec
 
@@ -33,4 +33,4 @@ def check_compatible(info: ServerInfo, spec: RobotSpec, image_encoding: str = "r
     """Raise :class:`PolicyError` (code ``INCOMPATIBLE``) naming every mismatch."""
     problems = mismatches(info, spec, image_encoding)
     if problems:
-        raise PolicyError(INCOMPATIBLE, f"model {info.model_id!r} does not fit this robot: " + "; ".join(problems))
+        raise PolicyError(Code.INCOMPATIBLE, f"model {info.model_id!r} does not fit this robot: " + "; ".join(problems))

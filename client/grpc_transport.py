@@ -2,25 +2,22 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any, TypeVar
 
 import grpc
 import numpy as np
 
-from tacforcing.client.api import INTERNAL, Block, PolicyError, ServerInfo, StartRequest, Timing
+from tacforcing.client.api import Block, PolicyError, ServerInfo, StartRequest
 from tacforcing.client.protocol import policy_pb2 as pb
 from tacforcing.client.protocol import policy_pb2_grpc as pb_grpc
-from tacforcing.client.protocol.tensors import (
-    DTYPE_NAMES,
-    Jpeg,
-    TensorError,
-    from_proto,
-    jpeg_to_proto,
-    to_proto,
-)
+from tacforcing.client.protocol import proto_codec as codec
+from tacforcing.client.protocol.errors import Code
+from tacforcing.client.protocol.messages import EndSession, PushTactile
 
-_ENCODINGS = {pb.ENCODING_RAW: "raw", pb.ENCODING_JPEG: "jpeg"}
+T = TypeVar("T")
 
 
 @dataclass(frozen=True)
@@ -61,74 +58,35 @@ class GrpcTransport:
         self._stub = pb_grpc.PolicyServiceStub(self._channel)
         self._metadata = (("authorization", f"Bearer {sec.token}"),) if sec.token else None
 
-    def _call(self, method: str, request: object, timeout_s: float) -> object:
+    def _call(self, method: str, request: object, timeout_s: float, decode: Callable[[Any], T]) -> T:
         try:
-            return getattr(self._stub, method)(request, timeout=timeout_s, metadata=self._metadata)
+            reply = getattr(self._stub, method)(request, timeout=timeout_s, metadata=self._metadata)
         except grpc.RpcError as exc:
             code = exc.code() if hasattr(exc, "code") else None
-            raise PolicyError(code.name if code else INTERNAL, (exc.details() or "") if code else str(exc)) from None
+            if code is None:
+                raise PolicyError(Code.INTERNAL, str(exc)) from None
+            known = Code.parse(code.name)
+            detail = exc.details() or ""
+            raise PolicyError(known, detail if known.value == code.name else f"{code.name}: {detail}") from None
+        try:
+            return decode(reply)
+        except PolicyError as exc:  # the server sent something this client cannot use
+            raise PolicyError(Code.INTERNAL, f"reply: {exc.message}") from None
 
     def server_info(self, timeout_s: float) -> ServerInfo:
-        return info_from_proto(self._call("GetServerInfo", pb.GetServerInfoRequest(), timeout_s))
+        return self._call("GetServerInfo", pb.GetServerInfoRequest(), timeout_s, codec.info_from_proto)
 
     def start_chunk(self, request: StartRequest, timeout_s: float) -> Block:
-        msg = pb.StartChunkRequest(session_id=request.session_id, sequence=request.sequence,
-                                   instruction=request.instruction, seed=request.seed)
-        for cam, image in request.images.items():
-            if isinstance(image, Jpeg):
-                jpeg_to_proto(image.data, image.shape, msg.images[cam])
-            else:
-                to_proto(image, msg.images[cam])
-        to_proto(np.asarray(request.proprio, np.float32), msg.proprio)
-        if request.tactile is not None:
-            to_proto(np.asarray(request.tactile, np.float32), msg.tactile)
-        return block_from_proto(self._call("StartChunk", msg, timeout_s))
+        return self._call("StartChunk", codec.start_to_proto(request), timeout_s, codec.block_from_proto)
 
     def push_tactile(self, session_id: str, sequence: int, chunk_id: int, tactile: np.ndarray | None,
                      timeout_s: float) -> Block:
-        msg = pb.PushTactileRequest(session_id=session_id, sequence=sequence, chunk_id=chunk_id)
-        if tactile is not None:
-            to_proto(np.asarray(tactile, np.float32), msg.tactile)
-        return block_from_proto(self._call("PushTactile", msg, timeout_s))
+        msg = codec.push_to_proto(PushTactile(session_id, sequence, chunk_id, tactile))
+        return self._call("PushTactile", msg, timeout_s, codec.block_from_proto)
 
     def end_session(self, session_id: str, timeout_s: float) -> int:
-        return int(self._call("EndSession", pb.EndSessionRequest(session_id=session_id), timeout_s).freed_bytes)
+        msg = codec.end_to_proto(EndSession(session_id))
+        return self._call("EndSession", msg, timeout_s, codec.end_reply_from_proto).freed_bytes
 
     def close(self) -> None:
         self._channel.close()
-
-
-def _shape(spec: pb.TensorSpec, dtype: str) -> tuple[int, ...]:
-    if DTYPE_NAMES.get(spec.dtype) != dtype:
-        raise PolicyError(INTERNAL, f"server info: expected {dtype} tensor spec, got dtype {spec.dtype}")
-    return tuple(int(d) for d in spec.shape)
-
-
-def info_from_proto(m: pb.ServerInfo) -> ServerInfo:
-    lim = m.limits
-    return ServerInfo(
-        protocol_version=m.protocol_version, model_id=m.model_id, mode=m.mode, horizon=m.horizon,
-        num_blocks=m.num_blocks, block_size=m.block_size, steps_per_block=m.steps_per_block,
-        action_dim=m.action_dim, control_hz=m.control_hz,
-        cameras={c.name: _shape(c.image, "uint8") for c in m.cameras},
-        proprio_shape=_shape(m.proprio, "float32"), tactile_shape=_shape(m.tactile, "float32"),
-        tactile_on_start=m.tactile_on_start, tactile_on_push=m.tactile_on_push,
-        image_encodings=tuple(_ENCODINGS.get(e, str(e)) for e in m.image_encodings),
-        max_message_bytes=lim.max_message_bytes, max_sessions=lim.max_sessions,
-        session_ttl_s=lim.session_ttl_s, max_session_age_s=lim.max_session_age_s,
-        max_instruction_bytes=lim.max_instruction_bytes, device=m.device, active_sessions=m.active_sessions,
-        schedule_window=m.schedule_window,
-    )
-
-
-def block_from_proto(m: pb.BlockReply) -> Block:
-    try:
-        actions = from_proto(m.actions)
-    except TensorError as exc:
-        raise PolicyError(INTERNAL, f"reply actions: {exc}") from None
-    if not isinstance(actions, np.ndarray):
-        raise PolicyError(INTERNAL, "reply actions: not a RAW tensor")
-    t = m.timing
-    return Block(m.session_id, m.sequence, m.chunk_id, m.block_index, m.first_step, actions, m.last_block,
-                 m.seed, m.replayed, Timing(t.queue_us, t.compute_us, t.total_us, t.batch_size))
-

@@ -24,24 +24,15 @@ from typing import Protocol
 
 import numpy as np
 
-from tacforcing.client.api import (
-    FAILED_PRECONDITION,
-    INCOMPATIBLE,
-    INVALID_ARGUMENT,
-    NOT_FOUND,
-    UNAUTHENTICATED,
-    Block,
-    PolicyError,
-    ServerInfo,
-)
+from tacforcing.client.api import Block, Code, PolicyError, ServerInfo
 from tacforcing.client.policy_client import PolicyClient
 from tacforcing.client.robots.base import Robot, RobotSpec
 from tacforcing.client.safety import SafetyLimits, check_block
 from tacforcing.client.stats import EpisodeStats
 
 log = logging.getLogger("tacforcing.client.loop")
-FATAL = (INCOMPATIBLE, UNAUTHENTICATED, INVALID_ARGUMENT)  # retrying cannot help
-NO_RECONNECT = (FAILED_PRECONDITION, NOT_FOUND)  # the server is fine: just start a fresh chunk
+FATAL = (Code.INCOMPATIBLE, Code.UNAUTHENTICATED, Code.INVALID_ARGUMENT)  # retrying cannot help
+NO_RECONNECT = (Code.FAILED_PRECONDITION, Code.NOT_FOUND)  # the server is fine: just start a fresh chunk
 
 
 @dataclass(frozen=True)

@@ -17,11 +17,8 @@ from typing import TypeVar
 import numpy as np
 
 from tacforcing.client.api import (
-    DEADLINE_EXCEEDED,
-    FAILED_PRECONDITION,
-    INTERNAL,
-    NOT_FOUND,
     Block,
+    Code,
     PolicyError,
     PolicyTransport,
     ServerInfo,
@@ -88,16 +85,17 @@ class PolicyClient:
         """Start a new chunk (opening a session when there is none, or when the server lost ours)."""
         info = self._info()
         images = encode_images(obs.images, self.options.image_encoding, self.options.jpeg_quality)
-        tactile = tactile if info.tactile_on_start else None
+        tactile = _float32(tactile) if info.tactile_on_start else None
+        proprio = _float32(obs.proprio)
         instruction = self._instruction(obs.instruction, info.max_instruction_bytes)
         try:
-            block = self._start(StartRequest(self.session_id, 0, images, obs.proprio, instruction, tactile, seed))
+            block = self._start(StartRequest(self.session_id, 0, images, proprio, instruction, tactile, seed))
         except PolicyError as exc:
-            if exc.code != NOT_FOUND or not self.session_id:
+            if exc.code is not Code.NOT_FOUND or not self.session_id:
                 raise
             log.warning("session %s is gone on the server (%s): opening a new one", self.session_id, exc.message)
             self.session_id = ""
-            block = self._start(StartRequest("", 0, images, obs.proprio, instruction, tactile, seed))
+            block = self._start(StartRequest("", 0, images, proprio, instruction, tactile, seed))
         self.session_id, self.chunk_id = block.session_id, block.chunk_id
         return block
 
@@ -110,8 +108,8 @@ class PolicyClient:
         """The touch felt during the block just played; returns the next block of the chunk."""
         last = self.last
         if last is None or last.last_block:
-            raise PolicyError(FAILED_PRECONDITION, "no unfinished chunk: call start_chunk")
-        tactile = tactile if self._info().tactile_on_push else None
+            raise PolicyError(Code.FAILED_PRECONDITION, "no unfinished chunk: call start_chunk")
+        tactile = _float32(tactile) if self._info().tactile_on_push else None
         seq = self._next_sequence()
         block = self._retrying(lambda t: self.transport.push_tactile(self.session_id, seq, last.chunk_id, tactile, t))
         return self._accept(block, seq, last.block_index + 1)
@@ -134,10 +132,10 @@ class PolicyClient:
     def _accept(self, block: Block, sequence: int, block_index: int) -> Block:
         info = self._info()
         if block.sequence != sequence or block.block_index != block_index:
-            raise PolicyError(INTERNAL, f"reply for sequence {block.sequence} block {block.block_index}, "
+            raise PolicyError(Code.INTERNAL, f"reply for sequence {block.sequence} block {block.block_index}, "
                                         f"expected {sequence} / {block_index}")
         if block.actions.shape != (info.block_size, info.action_dim):
-            raise PolicyError(INTERNAL, f"reply actions {list(block.actions.shape)}, expected "
+            raise PolicyError(Code.INTERNAL, f"reply actions {list(block.actions.shape)}, expected "
                                         f"({info.block_size}, {info.action_dim})")
         self.last = block
         return block
@@ -171,4 +169,9 @@ class PolicyClient:
                 pause = min(pause * 2, opt.max_backoff_s)
                 continue
             return replace(result, rtt_s=time.perf_counter() - sent) if isinstance(result, Block) else result
-        raise PolicyError(DEADLINE_EXCEEDED, f"no answer within the request budget of {opt.budget_s:g} s")
+        raise PolicyError(Code.DEADLINE_EXCEEDED, f"no answer within the request budget of {opt.budget_s:g} s")
+
+
+def _float32(array: np.ndarray | None) -> np.ndarray | None:
+    """Proprio and touch travel as float32, whatever the robot's driver returns."""
+    return None if array is None else np.asarray(array, np.float32)

@@ -16,6 +16,7 @@ from tacforcing.client.connection import connect
 from tacforcing.client.loop import LoopOptions, run_episode
 from tacforcing.client.policy_client import ClientOptions, PolicyClient
 from tacforcing.client.stats import EpisodeStats, latency_summary
+from tacforcing.client.transports import Security
 
 
 def summarize(episodes: list[EpisodeStats]) -> dict:
@@ -42,9 +43,9 @@ def summarize(episodes: list[EpisodeStats]) -> dict:
 
 def _client(args: argparse.Namespace) -> PolicyClient:
     options = ClientOptions(timeout_s=args.timeout, budget_s=args.budget, image_encoding="jpeg" if args.jpeg else "raw")
-    return connect(args.server, args.transport, token=args.token or os.environ.get("TACFORCING_TOKEN"),
-                   options=options, tls_ca=args.tls_ca, tls_cert=args.tls_cert, tls_key=args.tls_key,
-                   curve_server_cert=args.curve_server_cert, curve_client_cert=args.curve_client_cert)
+    security = Security(args.token or os.environ.get("TACFORCING_TOKEN"), args.tls_ca, args.tls_cert, args.tls_key,
+                        args.curve_server_cert, args.curve_client_cert)
+    return connect(args.server, args.transport, security=security, options=options)
 
 
 def _viz(args: argparse.Namespace, stack: ExitStack):  # noqa: ANN202 - a SessionViz or None

@@ -29,15 +29,13 @@ APP_ID = "tacforcing_client"
 DEFAULT_FINGERTIPS = ("lh_thumb", "lh_index", "rh_thumb", "rh_index")
 
 
-def flow_times(info: ServerInfo, block_index: int) -> np.ndarray:
-    """Flow time of every block of the chunk once block ``block_index`` has been sent: block j is
-    denoised over block-progress [max(0, j − w), j], w = the server's schedule window (K, the paper's
-    schedule, when not reported); synchronous modes finish every block at the start."""
-    k_all = np.arange(1, info.num_blocks + 1, dtype=np.float64)
-    if info.mode in ("base", "fixed_tactile"):
-        return np.ones_like(k_all)
-    start = np.maximum(0.0, k_all - (info.schedule_window or info.num_blocks))
-    return np.clip((block_index - start) / (k_all - start), 0.0, 1.0)
+def chunk_flow_times(block: Block, num_blocks: int) -> np.ndarray | None:
+    """Flow time of every block of the chunk once ``block`` was sent, as the server reported it:
+    1 for blocks 1 … ``block_index``, then the reply's ``flow_times`` of the unfinished ones.
+    None when the reply carries none for a block that is not the last (an older server)."""
+    if len(block.flow_times) != num_blocks - block.block_index:
+        return None
+    return np.concatenate([np.ones(block.block_index), np.asarray(block.flow_times, np.float64)])
 
 
 class SessionViz:
@@ -122,8 +120,9 @@ class SessionViz:
         self.rec.log("schedule/chunk_id", rr.Scalars(float(block.chunk_id)))
         self.rec.log("schedule/block_index", rr.Scalars(float(block.block_index)))
         self.rec.log("schedule/next_block", rr.Scalars(float(block.block_index % k + 1)))
-        if self.info is not None:
-            self.rec.log("schedule/flow_time", rr.Scalars(flow_times(self.info, block.block_index)))
+        lam = chunk_flow_times(block, k)
+        if lam is not None:
+            self.rec.log("schedule/flow_time", rr.Scalars(lam))
         self.rec.log("latency/stall_ms", rr.Scalars(stall_s * 1e3))
         self.rec.log("latency/rtt_ms", rr.Scalars(block.rtt_s * 1e3))
         self.rec.log("latency/server_ms", rr.Scalars(block.timing.total_us / 1e3))

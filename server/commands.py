@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import argparse
 
+from tacforcing.client.transports import DEFAULT_TRANSPORT
+from tacforcing.server.evaluation.transports import EVAL_TRANSPORTS, INPROC
+
 
 def register_bench_model(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser("model", help="streaming vs re-planning compute per block, state size, params")
@@ -61,7 +64,7 @@ def register_eval(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--checkpoint", required=True, help="checkpoint folder (model.safetensors, config.json, …)")
     p.add_argument("--task", default="all", help="a task name (lift_can, …) or all")
     p.add_argument("--episodes", type=int, default=50, help="episodes per task")
-    p.add_argument("--transport", default="inproc", choices=["inproc", "grpc", "zmq"])
+    p.add_argument("--transport", default=INPROC, choices=EVAL_TRANSPORTS, help=f"{INPROC} = the core in-process, no wire")
     p.add_argument("--seed0", type=int, default=None, help="first evaluation seed (default: disjoint from demos)")
     p.add_argument("--steps-per-block", type=int, default=None,
                    help="sample with S steps per block instead of the checkpoint's (training does not fix S)")
@@ -81,7 +84,7 @@ def register_demo(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--checkpoint", default=None, help="default: the checkpoint shipped in the package")
     p.add_argument("--task", default="all", help="a task name or all")
     p.add_argument("--episodes", type=int, default=2, help="episodes per task")
-    p.add_argument("--transport", default="grpc", choices=["inproc", "grpc", "zmq"])
+    p.add_argument("--transport", default=DEFAULT_TRANSPORT, choices=EVAL_TRANSPORTS)
     p.add_argument("--rerun", default="tacforcing_demo.rrd", help="recording file, or none")
     p.add_argument("--device", default="cpu")
 

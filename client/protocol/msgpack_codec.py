@@ -1,81 +1,215 @@
-"""msgpack with an ndarray extension type, for the ZeroMQ transport (protos/ZMQ_SPEC.md).
+"""ZeroMQ message maps <-> :mod:`.messages`, both directions (protos/ZMQ_SPEC.md).
 
-Ext type 1 payload = msgpack array ``[typestr, shape, data]``: ``typestr`` one of :data:`TYPESTRS`
-(numpy array-interface strings, little-endian), ``shape`` a list of ints, ``data`` the C-order bytes.
-Only plain numeric and bool arrays travel: object, string, void and datetime arrays are refused on
-both sides, and nothing is ever pickled (unpickling a peer's bytes runs the peer's code).
+A request is ``{"op": <op>, "id": ..., **fields}``, a reply ``{"ok": true, "op", "id", **fields}`` or
+an error map. Decoding a request raises ``PolicyError(INVALID_ARGUMENT)`` naming the field; a
+transport that decodes a reply turns any error into INTERNAL. The bytes of a map are
+:func:`packb` / :func:`unpackb` (msgpack with the ndarray extension of :mod:`.msgpack_ndarray`).
 """
 
 from __future__ import annotations
 
+from dataclasses import asdict, fields
 from typing import Any
 
-import msgpack
 import numpy as np
 
-NDARRAY_EXT = 1
-TYPESTRS = ("|b1", "|u1", "|i1", "<u2", "<i2", "<u4", "<i4", "<u8", "<i8", "<f2", "<f4", "<f8")
-_ALLOWED = {np.dtype(t) for t in TYPESTRS}
-MAX_DIMS = 8
+from tacforcing.client.protocol.errors import Code, PolicyError, invalid
+from tacforcing.client.protocol.messages import (
+    Block,
+    EndSession,
+    EndSessionReply,
+    GetServerInfo,
+    PushTactile,
+    Reply,
+    Request,
+    ServerInfo,
+    StartChunk,
+    Timing,
+)
+from tacforcing.client.protocol.msgpack_ndarray import CodecError, packb, unpackb
+from tacforcing.client.protocol.tensors import DTYPE_NAMES, Jpeg, TensorError, check_shape, from_raw
+
+__all__ = ["CodecError", "packb", "unpackb", "request_to_map", "request_from_map", "reply_to_map",
+           "info_from_map", "block_from_map", "end_reply_from_map", "error_map", "error_from_map"]
+
+_DTYPES = {name: np.dtype(name).newbyteorder("<") for name in DTYPE_NAMES.values()}
+_LIMITS = ("max_message_bytes", "max_sessions", "session_ttl_s", "max_session_age_s", "max_instruction_bytes")
+OPS: dict[type, str] = {GetServerInfo: "get_server_info", StartChunk: "start_chunk", PushTactile: "push_tactile",
+                        EndSession: "end_session"}
 
 
-class CodecError(ValueError):
-    """A message could not be encoded or decoded."""
+def _shallow(obj: object) -> dict:
+    """A dataclass's fields as a dict without copying its arrays (``asdict`` deep-copies them)."""
+    return {f.name: getattr(obj, f.name) for f in fields(obj)}  # type: ignore[arg-type]
 
 
-def _encode_array(array: np.ndarray) -> msgpack.ExtType:
-    dtype = array.dtype.newbyteorder("<") if array.dtype.byteorder == ">" else array.dtype
-    if dtype not in _ALLOWED:
-        raise CodecError(f"arrays of dtype {array.dtype} cannot be sent (numeric and bool only; no objects)")
-    data = np.ascontiguousarray(array, dtype=dtype).tobytes()
-    return msgpack.ExtType(NDARRAY_EXT, msgpack.packb([dtype.str, list(array.shape), data]))
+def _field(msg: dict, key: str, kind: type | tuple[type, ...], default: Any = ...) -> Any:
+    if key not in msg or msg[key] is None:
+        if default is ...:
+            raise invalid(f"{key}: required")
+        return default
+    value = msg[key]
+    if not isinstance(value, kind) or (kind is int and isinstance(value, bool)):
+        raise invalid(f"{key}: wrong type {type(value).__name__}")
+    return value
 
 
-def _default(obj: Any) -> Any:
-    if isinstance(obj, np.ndarray):
-        return _encode_array(obj)
-    if isinstance(obj, np.generic):  # numpy scalars travel as plain msgpack numbers/bools
-        return obj.item()
-    raise CodecError(f"cannot encode {type(obj).__name__}")
+# ---------------------------------------------------------------- tensors
+def _tensor_to_map(value: np.ndarray | Jpeg | None) -> Any:
+    if isinstance(value, Jpeg):
+        return {"dtype": "uint8", "shape": list(value.shape), "data": value.data, "encoding": "jpeg"}
+    return None if value is None else np.asarray(value)
 
 
-def _decode_array(payload: bytes) -> np.ndarray:
+def _tensor_from_tensor_map(name: str, value: dict) -> np.ndarray | Jpeg:
+    """The map form of a Tensor: {dtype, shape, data, encoding}, as in the proto."""
+    shape = check_shape(_field(value, "shape", list))
+    data, dtype = _field(value, "data", bytes), _field(value, "dtype", str)
+    encoding = _field(value, "encoding", str, "raw")
+    if encoding == "jpeg":
+        if dtype != "uint8":
+            raise invalid(f"{name}: a JPEG tensor must have dtype uint8")
+        return Jpeg(data, shape)
+    if encoding != "raw" or dtype not in _DTYPES:
+        raise invalid(f"{name}: unknown encoding {encoding!r} or dtype {dtype!r}")
+    return from_raw(_DTYPES[dtype], shape, data)
+
+
+def _tensor(msg: dict, key: str, required: bool = False) -> Any:
+    value = msg.get(key)
+    if value is None:
+        if required:
+            raise invalid(f"{key}: required")
+        return None
+    if isinstance(value, np.ndarray):
+        return value
+    if not isinstance(value, dict):
+        raise invalid(f"{key}: expected an ndarray (ext type 1) or a tensor map")
     try:
-        typestr, shape, data = msgpack.unpackb(payload, raw=False)
-        dtype = np.dtype(typestr) if typestr in TYPESTRS else None
-    except (ValueError, TypeError, msgpack.ExtraData) as exc:
-        raise CodecError(f"malformed ndarray payload: {exc}") from None
-    if dtype is None:
-        raise CodecError(f"ndarray typestr {typestr!r} not allowed (one of {TYPESTRS})")
-    if not isinstance(shape, list) or len(shape) > MAX_DIMS or not all(
-            isinstance(d, int) and 0 <= d < 1 << 31 for d in shape):
-        raise CodecError(f"bad ndarray shape {shape!r}")
-    if not isinstance(data, bytes) or len(data) != int(np.prod(shape, dtype=np.int64)) * dtype.itemsize:
-        raise CodecError(f"ndarray data does not match shape {shape} of {typestr}")
-    return np.frombuffer(data, dtype=dtype).reshape(shape)
+        return _tensor_from_tensor_map(key, value)
+    except (TensorError, TypeError, ValueError) as exc:
+        if isinstance(exc, PolicyError):
+            raise
+        raise invalid(f"{key}: {exc}") from None
 
 
-def _ext_hook(code: int, payload: bytes) -> Any:
-    if code != NDARRAY_EXT:
-        raise CodecError(f"unknown msgpack ext type {code}")
-    return _decode_array(payload)
+def _images(msg: dict) -> dict:
+    images = _field(msg, "images", dict)
+    if not all(isinstance(k, str) for k in images):
+        raise invalid("images: keys must be camera names")
+    return {name: _tensor(images, name, required=True) for name in images}
 
 
-def packb(obj: Any) -> bytes:
-    """Encode ``obj`` (dicts, lists, str, bytes, numbers, bools, None, ndarrays)."""
+# ---------------------------------------------------------------- requests
+def request_to_map(request: Request) -> tuple[str, dict]:
+    """The op name and the fields of a request map (the transport adds ``id``, deadline, token)."""
+    if isinstance(request, StartChunk):
+        images = {cam: _tensor_to_map(img) for cam, img in request.images.items()}
+        out = {**_shallow(request), "images": images, "proprio": _tensor_to_map(request.proprio),
+               "tactile": _tensor_to_map(request.tactile)}
+    elif isinstance(request, PushTactile):
+        out = {**_shallow(request), "tactile": _tensor_to_map(request.tactile)}
+    else:
+        out = _shallow(request)
+    return OPS[type(request)], out
+
+
+def request_from_map(op: str, msg: dict) -> Request:
+    if op == "get_server_info":
+        return GetServerInfo()
+    if op == "start_chunk":
+        return StartChunk(_field(msg, "session_id", str, ""), _field(msg, "sequence", int), _images(msg),
+                          _tensor(msg, "proprio", required=True), _field(msg, "instruction", str, ""),
+                          _tensor(msg, "tactile"), _field(msg, "seed", int, None))
+    if op == "push_tactile":
+        return PushTactile(_field(msg, "session_id", str), _field(msg, "sequence", int),
+                           _field(msg, "chunk_id", int), _tensor(msg, "tactile"))
+    if op == "end_session":
+        return EndSession(_field(msg, "session_id", str))
+    raise invalid(f"unknown op {op!r}")
+
+
+# ---------------------------------------------------------------- replies
+def _spec(dtype: str, shape: tuple[int, ...]) -> dict:
+    return {"dtype": dtype, "shape": list(shape)}
+
+
+def _info_to_map(info: ServerInfo) -> dict:
+    out = asdict(info)
+    out["limits"] = {k: out.pop(k) for k in _LIMITS}
+    out["cameras"] = [{"name": n, "image": _spec("uint8", s)} for n, s in info.cameras.items()]
+    out["proprio"] = _spec("float32", out.pop("proprio_shape"))
+    out["tactile"] = _spec("float32", out.pop("tactile_shape"))
+    out["image_encodings"] = list(info.image_encodings)
+    return out
+
+
+def _block_to_map(block: Block) -> dict:
+    out = _shallow(block)
+    out["timing"] = asdict(block.timing)
+    del out["rtt_s"]  # measured by the client, never sent
+    out["actions"] = np.asarray(block.actions, np.float32)
+    out["flow_times"] = list(block.flow_times)
+    return out
+
+
+def reply_to_map(reply: Reply) -> dict:
+    """The fields of a success reply (the server adds ``ok``, ``op`` and ``id``)."""
+    if isinstance(reply, ServerInfo):
+        return _info_to_map(reply)
+    if isinstance(reply, Block):
+        return _block_to_map(reply)
+    if isinstance(reply, EndSessionReply):
+        return _shallow(reply)
+    raise TypeError(f"no map form for {type(reply).__name__}")
+
+
+def info_from_map(r: dict) -> ServerInfo:
     try:
-        return msgpack.packb(obj, default=_default, use_bin_type=True)
-    except (TypeError, ValueError, OverflowError) as exc:
-        raise CodecError(str(exc)) from None
+        lim = r["limits"]
+        return ServerInfo(
+            protocol_version=r["protocol_version"], model_id=r["model_id"], mode=r["mode"], horizon=r["horizon"],
+            num_blocks=r["num_blocks"], block_size=r["block_size"], steps_per_block=r["steps_per_block"],
+            action_dim=r["action_dim"], control_hz=float(r["control_hz"]),
+            cameras={c["name"]: tuple(c["image"]["shape"]) for c in r["cameras"]},
+            proprio_shape=tuple(r["proprio"]["shape"]), tactile_shape=tuple(r["tactile"]["shape"]),
+            tactile_on_start=r["tactile_on_start"], tactile_on_push=r["tactile_on_push"],
+            image_encodings=tuple(r["image_encodings"]), max_message_bytes=lim["max_message_bytes"],
+            max_sessions=lim["max_sessions"], session_ttl_s=lim["session_ttl_s"],
+            max_session_age_s=lim["max_session_age_s"], max_instruction_bytes=lim["max_instruction_bytes"],
+            device=r.get("device", ""), active_sessions=r.get("active_sessions", 0),
+            schedule_window=r.get("schedule_window", 0),
+        )
+    except (KeyError, TypeError) as exc:
+        raise invalid(f"malformed server info: {exc!r}") from None
 
 
-def unpackb(data: bytes, max_bytes: int | None = None) -> Any:
-    """Decode one message; raises :class:`CodecError` on anything malformed or oversized."""
-    if max_bytes is not None and len(data) > max_bytes:
-        raise CodecError(f"message of {len(data)} bytes exceeds the {max_bytes}-byte limit")
+def block_from_map(r: dict) -> Block:
     try:
-        return msgpack.unpackb(data, ext_hook=_ext_hook, raw=False, strict_map_key=True)
-    except CodecError:
-        raise
-    except (ValueError, TypeError, msgpack.UnpackException, msgpack.ExtraData, RecursionError) as exc:
-        raise CodecError(f"malformed msgpack message: {type(exc).__name__}") from None
+        actions = r["actions"]
+        if not isinstance(actions, np.ndarray):
+            raise TypeError("actions is not an ndarray")
+        t = r.get("timing") or {}
+        timing = Timing(t.get("queue_us", 0), t.get("compute_us", 0), t.get("total_us", 0), t.get("batch_size", 0))
+        return Block(r["session_id"], r["sequence"], r["chunk_id"], r["block_index"], r["first_step"], actions,
+                     r["last_block"], r["seed"], r.get("replayed", False), timing,
+                     tuple(float(x) for x in r.get("flow_times") or ()))
+    except (KeyError, TypeError, ValueError) as exc:
+        raise invalid(f"malformed block reply: {exc!r}") from None
+
+
+def end_reply_from_map(r: dict) -> EndSessionReply:
+    try:
+        return EndSessionReply(str(r["session_id"]), int(r["freed_bytes"]))
+    except (KeyError, TypeError, ValueError) as exc:
+        raise invalid(f"malformed end_session reply: {exc!r}") from None
+
+
+# ---------------------------------------------------------------- errors
+def error_map(code: Code, message: str) -> dict:
+    return {"ok": False, "error": {"code": code.value, "message": message}}
+
+
+def error_from_map(reply: dict) -> PolicyError:
+    err = reply.get("error") if isinstance(reply.get("error"), dict) else {}
+    return PolicyError(str(err.get("code", Code.INTERNAL.value)), str(err.get("message", "malformed error reply")))

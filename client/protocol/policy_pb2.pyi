@@ -169,7 +169,7 @@ class PushTactileRequest(_message.Message):
     def __init__(self, session_id: _Optional[str] = ..., sequence: _Optional[int] = ..., chunk_id: _Optional[int] = ..., tactile: _Optional[_Union[Tensor, _Mapping]] = ...) -> None: ...
 
 class BlockReply(_message.Message):
-    __slots__ = ("session_id", "sequence", "chunk_id", "block_index", "first_step", "actions", "last_block", "seed", "replayed", "timing")
+    __slots__ = ("session_id", "sequence", "chunk_id", "block_index", "first_step", "actions", "last_block", "seed", "replayed", "timing", "flow_times")
     SESSION_ID_FIELD_NUMBER: _ClassVar[int]
     SEQUENCE_FIELD_NUMBER: _ClassVar[int]
     CHUNK_ID_FIELD_NUMBER: _ClassVar[int]
@@ -180,6 +180,7 @@ class BlockReply(_message.Message):
     SEED_FIELD_NUMBER: _ClassVar[int]
     REPLAYED_FIELD_NUMBER: _ClassVar[int]
     TIMING_FIELD_NUMBER: _ClassVar[int]
+    FLOW_TIMES_FIELD_NUMBER: _ClassVar[int]
     session_id: str
     sequence: int
     chunk_id: int
@@ -190,7 +191,8 @@ class BlockReply(_message.Message):
     seed: int
     replayed: bool
     timing: Timing
-    def __init__(self, session_id: _Optional[str] = ..., sequence: _Optional[int] = ..., chunk_id: _Optional[int] = ..., block_index: _Optional[int] = ..., first_step: _Optional[int] = ..., actions: _Optional[_Union[Tensor, _Mapping]] = ..., last_block: _Optional[bool] = ..., seed: _Optional[int] = ..., replayed: _Optional[bool] = ..., timing: _Optional[_Union[Timing, _Mapping]] = ...) -> None: ...
+    flow_times: _containers.RepeatedScalarFieldContainer[float]
+    def __init__(self, session_id: _Optional[str] = ..., sequence: _Optional[int] = ..., chunk_id: _Optional[int] = ..., block_index: _Optional[int] = ..., first_step: _Optional[int] = ..., actions: _Optional[_Union[Tensor, _Mapping]] = ..., last_block: _Optional[bool] = ..., seed: _Optional[int] = ..., replayed: _Optional[bool] = ..., timing: _Optional[_Union[Timing, _Mapping]] = ..., flow_times: _Optional[_Iterable[float]] = ...) -> None: ...
 
 class EndSessionRequest(_message.Message):
     __slots__ = ("session_id",)

@@ -36,7 +36,7 @@ def eval_speed(checkpoint: str | None, episodes: int) -> dict:
 
     policy = load_policy(str(checkpoint or shipped_checkpoint()))
     t0 = time.perf_counter()
-    results = evaluate(policy, EvalPlan(list(TASKS), episodes, transport="inproc"), progress=False)
+    results = evaluate(policy, EvalPlan(list(TASKS), episodes), progress=False)
     wall = time.perf_counter() - t0
     return {"eval_episodes_per_min": 60 * len(results) / wall, "eval_episodes": len(results),
             "eval_control_steps_per_s": sum(r.steps for r in results) / wall}

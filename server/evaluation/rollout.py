@@ -16,10 +16,12 @@ from tacforcing.client.api import PolicyTransport
 from tacforcing.client.loop import LoopObserver, LoopOptions, run_episode
 from tacforcing.client.policy_client import ClientOptions, PolicyClient
 from tacforcing.client.robots.sim import SimRobot
+from tacforcing.client.transports import TRANSPORTS, open_transport
 from tacforcing.server.evaluation.inproc import InProcessTransport
 from tacforcing.server.evaluation.report import EpisodeResult
+from tacforcing.server.evaluation.transports import EVAL_TRANSPORTS, INPROC
 from tacforcing.server.model import TacForcingPolicy, load_checkpoint, model_id
-from tacforcing.server.serving.app import AppOptions, ServingApp
+from tacforcing.server.serving.app import AppOptions, ServingApp, only
 from tacforcing.server.serving.core import new_core
 from tacforcing.server.serving.grpc_service import GrpcOptions
 from tacforcing.server.serving.sessions import SessionStore
@@ -37,26 +39,20 @@ def load_policy(checkpoint: str, device: str = "cpu") -> TacForcingPolicy:
 @contextlib.contextmanager
 def transport_factory(policy: TacForcingPolicy, transport: str) -> Iterator[Callable[[], PolicyTransport]]:
     """A connect function for the robot client, backed by a server that lives for the ``with`` block."""
-    if transport == "inproc":
-        core = new_core(policy, SessionStore(max_sessions=64, ttl_s=60.0, max_age_s=3600.0))
+    if transport == INPROC:
+        core = new_core(policy, SessionStore())
         try:
             yield lambda: InProcessTransport(core)
         finally:
             core.batcher.stop()
         return
-    from tacforcing.client.grpc_transport import GrpcTransport
-    from tacforcing.client.zmq_transport import ZmqTransport
-
-    if transport not in ("grpc", "zmq"):
-        raise ValueError(f"transport must be inproc, grpc or zmq, got {transport!r}")
-    app = ServingApp(policy, AppOptions(grpc=GrpcOptions(port=0) if transport == "grpc" else None,
-                                        zmq=ZmqOptions(port=0) if transport == "zmq" else None,
-                                        drain_s=0.0, grace_s=1.0))
+    if transport not in TRANSPORTS:
+        raise ValueError(f"transport must be one of {', '.join(EVAL_TRANSPORTS)}, got {transport!r}")
+    loopback = AppOptions(grpc=GrpcOptions(port=0), zmq=ZmqOptions(port=0), drain_s=0.0, grace_s=1.0)
+    app = ServingApp(policy, only([transport], loopback))
     try:
-        if transport == "grpc":
-            yield lambda: GrpcTransport(f"127.0.0.1:{app.grpc.port}")
-        else:
-            yield lambda: ZmqTransport(app.zmq.address)
+        address = app.address(transport)
+        yield lambda: open_transport(transport, address)
     finally:
         app.drain()
 
@@ -66,7 +62,7 @@ class EvalPlan:
     tasks: Sequence[str]
     episodes: int
     seed0: int = EVAL_SEED0
-    transport: str = "inproc"
+    transport: str = INPROC
 
 
 def evaluate(policy: TacForcingPolicy, plan: EvalPlan, progress: bool = True,

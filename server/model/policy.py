@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from tacforcing.server.model import schedule
 from tacforcing.server.model.config import ModelConfig
 from tacforcing.server.model.encoders import encode_instructions
 from tacforcing.server.model.normalization import NormStats
@@ -68,6 +69,11 @@ class TacForcingPolicy:
         """One push for each session (possibly at different blocks): new states, next blocks."""
         state, block = self.model.step(StreamState.stack(list(states)), self._touch(tactiles))
         return state.split(), self._actions(block)
+
+    def unfinished_flow_times(self, state: StreamState, block_index: int) -> tuple[float, ...]:
+        """λ of blocks ``block_index + 1 … K`` of one session's ``state`` (what a block reply reports)."""
+        lam = schedule.block_flow_times(self.config, state.steps[:1].cpu())[0]
+        return tuple(float(x) for x in lam[block_index:])
 
     def start(self, observation: Observation, tactile: np.ndarray | None, seed: int
               ) -> tuple[StreamState, np.ndarray]:

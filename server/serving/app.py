@@ -7,11 +7,14 @@ transports stop taking calls, in-flight calls finish (up to ``grace_s``), the mo
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import signal
 import threading
+from collections.abc import Iterable
 from dataclasses import dataclass
 
+from tacforcing.client.transports import TRANSPORTS
 from tacforcing.server.model import TacForcingPolicy
 from tacforcing.server.serving.core import CoreLimits, PolicyCore, new_core
 from tacforcing.server.serving.grpc_service import GrpcOptions, GrpcServer
@@ -36,6 +39,16 @@ class AppOptions:
     grace_s: float = 10.0
 
 
+def only(transports: Iterable[str], opt: AppOptions | None = None) -> AppOptions:
+    """``opt`` with just the listeners named (keys of ``TRANSPORTS``, which are also the names of
+    :class:`AppOptions`' listener fields), each on a free port when it had none configured."""
+    opt, wanted = opt or AppOptions(), set(transports)
+    unknown = wanted - set(TRANSPORTS)
+    if unknown:
+        raise ValueError(f"unknown transport(s) {sorted(unknown)} (one of {', '.join(TRANSPORTS)})")
+    return dataclasses.replace(opt, **{name: None for name in TRANSPORTS if name not in wanted})
+
+
 class ServingApp:
     def __init__(self, policy: TacForcingPolicy, opt: AppOptions, store: SessionStore | None = None) -> None:
         self.opt = opt
@@ -44,10 +57,23 @@ class ServingApp:
                                          CoreLimits(opt.max_message_bytes))
         self.grpc = GrpcServer(self.core, opt.grpc) if opt.grpc else None
         self.zmq = ZmqServer(self.core, opt.zmq) if opt.zmq else None
+        # Listeners by transport name (the keys of the client's TRANSPORTS registry).
+        self.listeners: dict[str, GrpcServer | ZmqServer] = {
+            name: server for name, server in zip(TRANSPORTS, self._servers(), strict=True) if server is not None}
         self._stopped = threading.Event()
         self._sweeper = threading.Thread(target=self._sweep, name="session-sweeper", daemon=True)
         self._sweeper.start()
         self._log_ready(policy)
+
+    def _servers(self) -> tuple[GrpcServer | None, ZmqServer | None]:
+        """The listeners in the order of :data:`TRANSPORTS` (a test checks the order)."""
+        return self.grpc, self.zmq
+
+    def address(self, transport: str) -> str:
+        """Where clients of ``transport`` (a key of ``TRANSPORTS``) connect."""
+        if transport not in self.listeners:
+            raise ValueError(f"no {transport!r} listener (serving {', '.join(self.listeners) or 'nothing'})")
+        return self.listeners[transport].address
 
     def _log_ready(self, policy: TacForcingPolicy) -> None:
         cfg = policy.config

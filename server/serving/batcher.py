@@ -19,9 +19,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from tacforcing.client.protocol.errors import Code, PolicyError
+from tacforcing.client.protocol.messages import Timing
 from tacforcing.server.model import StreamState, TacForcingPolicy
-from tacforcing.server.serving.errors import Code, ServingError
-from tacforcing.server.serving.messages import Timing
 
 log = logging.getLogger(__name__)
 Result = tuple[StreamState, np.ndarray, Timing]
@@ -55,7 +55,7 @@ class MicroBatcher:
 
     def _submit(self, job: _Job) -> Result:
         if self._stopped.is_set():
-            raise ServingError(Code.UNAVAILABLE, "server is shutting down")
+            raise PolicyError(Code.UNAVAILABLE, "server is shutting down")
         self._queue.put(job)
         return job.future.result()
 
@@ -101,7 +101,7 @@ class MicroBatcher:
     @staticmethod
     def _alive(job: _Job) -> bool:
         if job.deadline is not None and time.monotonic() > job.deadline:
-            job.future.set_exception(ServingError(Code.DEADLINE_EXCEEDED, "deadline passed before the model ran"))
+            job.future.set_exception(PolicyError(Code.DEADLINE_EXCEEDED, "deadline passed before the model ran"))
             return False
         return True
 
@@ -115,7 +115,7 @@ class MicroBatcher:
                     self._execute(kind, [job])
                 return
             log.exception("model %s failed", kind)
-            jobs[0].future.set_exception(ServingError(Code.INTERNAL, "the model failed on this request"))
+            jobs[0].future.set_exception(PolicyError(Code.INTERNAL, "the model failed on this request"))
             return
         done = time.perf_counter()
         for job, state, block in zip(jobs, states, blocks, strict=True):

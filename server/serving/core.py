@@ -16,25 +16,26 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from tacforcing.client.protocol import PROTOCOL_VERSION
-from tacforcing.server.model import StreamState, TacForcingPolicy
-from tacforcing.server.serving import validation
-from tacforcing.server.serving.batcher import MicroBatcher
-from tacforcing.server.serving.errors import Code, ServingError, precondition
-from tacforcing.server.serving.images import jpeg_supported
-from tacforcing.server.serving.messages import (
-    BlockReply,
-    CallContext,
+from tacforcing.client.protocol.errors import Code, PolicyError, precondition
+from tacforcing.client.protocol.messages import (
+    Block,
     EndSession,
     EndSessionReply,
     GetServerInfo,
     PushTactile,
     Reply,
     Request,
+    ServedShapes,
     ServerInfo,
     StartChunk,
     Timing,
+    describe_server,
 )
+from tacforcing.server.model import StreamState, TacForcingPolicy
+from tacforcing.server.serving import validation
+from tacforcing.server.serving.batcher import MicroBatcher
+from tacforcing.server.serving.images import jpeg_supported
+from tacforcing.server.serving.messages import CallContext
 from tacforcing.server.serving.sessions import Session, SessionStore
 
 
@@ -62,7 +63,7 @@ class PolicyCore:
             return self.push_tactile(request, ctx)
         if isinstance(request, EndSession):
             return self.end_session(request)
-        raise ServingError(Code.INVALID_ARGUMENT, f"unknown request type {type(request).__name__}")
+        raise PolicyError(Code.INVALID_ARGUMENT, f"unknown request type {type(request).__name__}")
 
     def begin_drain(self) -> None:
         """Refuse new sessions (UNAVAILABLE); live sessions keep being served until stop."""
@@ -73,13 +74,13 @@ class PolicyCore:
         return self._draining.is_set()
 
     # ---------------------------------------------------------------- requests
-    def start_chunk(self, req: StartChunk, ctx: CallContext) -> BlockReply:
+    def start_chunk(self, req: StartChunk, ctx: CallContext) -> Block:
         received = time.perf_counter()
         obs, tactile = validation.validate_start(self.config, req)
         if req.session_id:
             return self._start_on(self.store.get(req.session_id), req, obs, tactile, ctx, received)
         if self.draining:
-            raise ServingError(Code.UNAVAILABLE, "server is draining: open the session elsewhere")
+            raise PolicyError(Code.UNAVAILABLE, "server is draining: open the session elsewhere")
         session = self.store.open()
         try:
             return self._start_on(session, req, obs, tactile, ctx, received)
@@ -88,20 +89,21 @@ class PolicyCore:
             raise
 
     def _start_on(self, session: Session, req: StartChunk, obs: dict, tactile: np.ndarray | None,
-                  ctx: CallContext, received: float) -> BlockReply:
+                  ctx: CallContext, received: float) -> Block:
         with session.lock:
             replay = self._replay_or_check(session, req.sequence, "start")
             if replay is not None:
                 return replay
             seed = secrets.randbits(63) if req.seed is None else req.seed
             state, block, timing = self.batcher.start(obs, tactile, seed, ctx.deadline)
-            reply = BlockReply(session.id, req.sequence, session.chunk_id + 1, 1, 0, block,
-                               self.config.num_blocks == 1, seed, timing=_total(timing, received))
+            reply = Block(session.id, req.sequence, session.chunk_id + 1, 1, 0, block, self.config.num_blocks == 1,
+                          seed, timing=_total(timing, received),
+                          flow_times=self.policy.unfinished_flow_times(state, 1))
             self._commit(session, req.sequence, "start", reply, state)
             session.chunk_id, session.seed = reply.chunk_id, seed
         return reply
 
-    def push_tactile(self, req: PushTactile, ctx: CallContext) -> BlockReply:
+    def push_tactile(self, req: PushTactile, ctx: CallContext) -> Block:
         received = time.perf_counter()
         tactile = validation.validate_push(self.config, req)
         session = self.store.get(req.session_id)
@@ -112,8 +114,9 @@ class PolicyCore:
             state = self._current_state(session, req.chunk_id)
             state, block, timing = self.batcher.step(state, tactile, ctx.deadline)
             k = int(session.last_reply.block_index) + 1
-            reply = BlockReply(session.id, req.sequence, session.chunk_id, k, (k - 1) * self.config.block_size,
-                               block, k == self.config.num_blocks, session.seed, timing=_total(timing, received))
+            reply = Block(session.id, req.sequence, session.chunk_id, k, (k - 1) * self.config.block_size,
+                          block, k == self.config.num_blocks, session.seed, timing=_total(timing, received),
+                          flow_times=self.policy.unfinished_flow_times(state, k))
             self._commit(session, req.sequence, "push", reply, state)
         return reply
 
@@ -124,9 +127,9 @@ class PolicyCore:
         return EndSessionReply(req.session_id, freed)
 
     # ---------------------------------------------------------------- helpers
-    def _replay_or_check(self, session: Session, sequence: int, kind: str) -> BlockReply | None:
+    def _replay_or_check(self, session: Session, sequence: int, kind: str) -> Block | None:
         if session.closed:
-            raise ServingError(Code.NOT_FOUND, f"session {session.id!r} was ended or expired")
+            raise PolicyError(Code.NOT_FOUND, f"session {session.id!r} was ended or expired")
         if sequence == session.last_sequence and session.last_reply is not None:
             if kind != session.last_kind:
                 raise precondition(f"sequence {sequence} was already used by a {session.last_kind} request")
@@ -146,9 +149,9 @@ class PolicyCore:
         return session.state
 
     @staticmethod
-    def _commit(session: Session, sequence: int, kind: str, reply: BlockReply, state: StreamState) -> None:
+    def _commit(session: Session, sequence: int, kind: str, reply: Block, state: StreamState) -> None:
         if session.closed:  # evicted or ended while the model ran: drop the result
-            raise ServingError(Code.NOT_FOUND, f"session {session.id!r} was ended or expired")
+            raise PolicyError(Code.NOT_FOUND, f"session {session.id!r} was ended or expired")
         session.state, session.last_reply = state, reply
         session.last_sequence, session.last_kind = sequence, kind
 
@@ -158,20 +161,12 @@ class PolicyCore:
         return len(self.store)
 
     def server_info(self) -> ServerInfo:
-        cfg, store = self.config, self.store
-        return ServerInfo(
-            protocol_version=PROTOCOL_VERSION, model_id=self.policy.model_id, mode=cfg.mode,
-            horizon=cfg.horizon, num_blocks=cfg.num_blocks, block_size=cfg.block_size,
-            steps_per_block=cfg.steps_per_block, action_dim=cfg.action_dim, control_hz=cfg.control_hz,
-            cameras={cam: validation.image_shape(cfg) for cam in cfg.cameras},
-            proprio_shape=(cfg.proprio_dim,), tactile_shape=validation.tactile_shape(cfg),
-            tactile_on_start=cfg.uses_tactile, tactile_on_push=cfg.tactile_source == "refreshed",
-            image_encodings=("raw", "jpeg") if jpeg_supported() else ("raw",),
-            max_message_bytes=self.limits.max_message_bytes, max_sessions=store.max_sessions,
-            session_ttl_s=store.ttl_s, max_session_age_s=store.max_age_s,
-            max_instruction_bytes=cfg.max_instruction_bytes, device=str(self.policy.device),
-            active_sessions=len(store), schedule_window=cfg.effective_window,
-        )
+        cfg = self.config
+        shapes = ServedShapes({cam: validation.image_shape(cfg) for cam in cfg.cameras}, (cfg.proprio_dim,),
+                              validation.tactile_shape(cfg), cfg.uses_tactile, cfg.tactile_source == "refreshed")
+        encodings = ("raw", "jpeg") if jpeg_supported() else ("raw",)
+        return describe_server(cfg, shapes, self.store, self.policy.model_id, str(self.policy.device),
+                               self.limits.max_message_bytes, encodings)
 
 
 def _total(timing: Timing, received: float) -> Timing:

@@ -20,11 +20,12 @@ from grpc_health.v1 import health, health_pb2, health_pb2_grpc
 from tacforcing.client.protocol import GRPC_SERVICE
 from tacforcing.client.protocol import policy_pb2 as pb
 from tacforcing.client.protocol import policy_pb2_grpc as pb_grpc
-from tacforcing.server.serving import proto_convert as conv
+from tacforcing.client.protocol import proto_codec as conv
+from tacforcing.client.protocol.errors import Code, PolicyError
+from tacforcing.client.protocol.messages import GetServerInfo, Request
 from tacforcing.server.serving.auth import TokenAuthInterceptor
 from tacforcing.server.serving.core import PolicyCore
-from tacforcing.server.serving.errors import Code, ServingError
-from tacforcing.server.serving.messages import CallContext, GetServerInfo, Request
+from tacforcing.server.serving.messages import CallContext
 
 log = logging.getLogger(__name__)
 
@@ -55,7 +56,7 @@ class PolicyServicer(pb_grpc.PolicyServiceServicer):
     def _call(self, context: grpc.ServicerContext, build: Callable[[], Request], out: Callable):  # noqa: ANN202
         try:
             return out(self.core.handle(build(), _context(context)))
-        except ServingError as exc:
+        except PolicyError as exc:
             context.abort(grpc.StatusCode[exc.code.value], exc.message)
         except Exception:  # a bug: log it here, tell the client nothing but the code
             log.exception("internal error in %s", getattr(build, "__name__", "request"))
@@ -64,14 +65,14 @@ class PolicyServicer(pb_grpc.PolicyServiceServicer):
     def GetServerInfo(self, request: pb.GetServerInfoRequest, context: grpc.ServicerContext) -> pb.ServerInfo:
         return self._call(context, GetServerInfo, conv.info_to_proto)
 
-    def StartChunk(self, request: pb.StartChunkRequest, context: grpc.ServicerContext) -> pb.BlockReply:
+    def StartChunk(self, request: pb.StartChunkRequest, context: grpc.ServicerContext) -> pb.Block:
         return self._call(context, lambda: conv.start_from_proto(request), conv.block_to_proto)
 
-    def PushTactile(self, request: pb.PushTactileRequest, context: grpc.ServicerContext) -> pb.BlockReply:
+    def PushTactile(self, request: pb.PushTactileRequest, context: grpc.ServicerContext) -> pb.Block:
         return self._call(context, lambda: conv.push_from_proto(request), conv.block_to_proto)
 
     def EndSession(self, request: pb.EndSessionRequest, context: grpc.ServicerContext) -> pb.EndSessionReply:
-        return self._call(context, lambda: conv.end_from_proto(request), conv.end_to_proto)
+        return self._call(context, lambda: conv.end_from_proto(request), conv.end_reply_to_proto)
 
 
 class _Undecodable:

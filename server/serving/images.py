@@ -6,8 +6,8 @@ import functools
 
 import numpy as np
 
+from tacforcing.client.protocol.errors import invalid
 from tacforcing.client.protocol.tensors import Jpeg
-from tacforcing.server.serving.errors import invalid
 
 
 @functools.cache

@@ -14,9 +14,9 @@ from collections import OrderedDict
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
+from tacforcing.client.protocol.errors import Code, PolicyError
+from tacforcing.client.protocol.messages import Block
 from tacforcing.server.model import StreamState
-from tacforcing.server.serving.errors import Code, ServingError
-from tacforcing.server.serving.messages import BlockReply
 
 Clock = Callable[[], float]
 _TOMBSTONES = 1024  # recently evicted ids remembered, so a client hears "expired", not "unknown"
@@ -35,7 +35,7 @@ class Session:
     state: StreamState | None = None  # None before the first chunk
     last_sequence: int = 0
     last_kind: str = ""  # "start" | "push": which request produced last_reply
-    last_reply: BlockReply | None = None
+    last_reply: Block | None = None
     closed: bool = False  # set when evicted or ended while a request waited for the lock
 
     def nbytes(self) -> int:
@@ -62,7 +62,7 @@ class SessionStore:
         now = self.clock()
         with self._lock:
             if len(self._sessions) >= self.max_sessions:
-                raise ServingError(Code.RESOURCE_EXHAUSTED,
+                raise PolicyError(Code.RESOURCE_EXHAUSTED,
                                    f"server is at its limit of {self.max_sessions} sessions; retry later")
             session = Session(id=secrets.token_hex(16), created=now, last_used=now)
             self._sessions[session.id] = session
@@ -79,7 +79,7 @@ class SessionStore:
             if session is None or why is not None:
                 gone = why or self._gone.get(session_id)
                 # At most 64 characters of a client's string go back to it in a message.
-                raise ServingError(Code.NOT_FOUND, f"session {session_id[:64]!r} " + (gone or "is unknown"))
+                raise PolicyError(Code.NOT_FOUND, f"session {session_id[:64]!r} " + (gone or "is unknown"))
             session.last_used = now
         return session
 

@@ -8,11 +8,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from tacforcing.client.protocol.errors import invalid
+from tacforcing.client.protocol.messages import PushTactile, StartChunk
 from tacforcing.client.protocol.tensors import Jpeg
 from tacforcing.server.model import ModelConfig
-from tacforcing.server.serving.errors import invalid
 from tacforcing.server.serving.images import decode_jpeg
-from tacforcing.server.serving.messages import PushTactile, StartChunk
 
 
 def check_array(name: str, value: object, dtype: np.dtype, shape: tuple[int, ...]) -> np.ndarray:

@@ -19,10 +19,10 @@ from typing import Any
 import zmq
 
 from tacforcing.client.protocol import msgpack_codec
-from tacforcing.server.serving import zmq_convert
+from tacforcing.client.protocol.errors import Code, PolicyError
+from tacforcing.client.protocol.msgpack_codec import error_map
 from tacforcing.server.serving.auth import token_ok
 from tacforcing.server.serving.core import PolicyCore
-from tacforcing.server.serving.errors import Code, ServingError
 from tacforcing.server.serving.messages import CallContext
 
 log = logging.getLogger(__name__)
@@ -46,10 +46,6 @@ def _deadline(timeout_ms: object) -> float | None:
     if isinstance(timeout_ms, int) and not isinstance(timeout_ms, bool) and timeout_ms > 0:
         return time.monotonic() + timeout_ms / 1000
     return None
-
-
-def error_map(code: Code, message: str) -> dict:
-    return {"ok": False, "error": {"code": code.value, "message": message}}
 
 
 class ZmqServer:
@@ -174,10 +170,10 @@ class ZmqServer:
                 return {**head, "ok": True, "op": "pong"}
             if self.opt.token and not token_ok(self.opt.token, msg.get("token") if isinstance(
                     msg.get("token"), str) else None):
-                raise ServingError(Code.UNAUTHENTICATED, "missing or wrong 'token'")
-            request = zmq_convert.request_from_map(op, msg)
-            return {**head, "ok": True, **zmq_convert.reply_to_map(self.core.handle(request, CallContext(deadline)))}
-        except ServingError as exc:
+                raise PolicyError(Code.UNAUTHENTICATED, "missing or wrong 'token'")
+            request = msgpack_codec.request_from_map(op, msg)
+            return {**head, "ok": True, **msgpack_codec.reply_to_map(self.core.handle(request, CallContext(deadline)))}
+        except PolicyError as exc:
             return {**head, **error_map(exc.code, exc.message)}
         except Exception:
             log.exception("internal error in zmq %s", op)

@@ -7,8 +7,10 @@ from dataclasses import replace
 import numpy as np
 
 from tacforcing.client import LoopOptions, connect, run_episode
-from tacforcing.client.viz import flow_times
-from tests.client.conftest import B, K, address
+from tacforcing.client.api import StartRequest
+from tacforcing.client.viz import chunk_flow_times
+from tacforcing.server.model import fake_observation
+from tests.client.conftest import B, K, address, sim_config
 from tests.client.rrd import contents, verify
 
 EXPECTED = {
@@ -38,13 +40,11 @@ def test_session_recording_reads_back(app, sim_robot, tmp_path):
     assert viz._last_step == 2 * (K * B + 2) - 1  # one step timeline across both episodes
 
 
-def test_flow_times_follow_the_paper_schedule(app):
-    info = connect(address(app, "grpc"), "grpc").server_info()
-    np.testing.assert_allclose(flow_times(info, 2), [1.0, 1.0, 2 / 3, 0.5])
-
-
-def test_flow_times_follow_the_reported_window(app):
-    info = connect(address(app, "zmq"), "zmq").server_info()
-    assert info.schedule_window == info.num_blocks  # the served model uses the paper schedule
-    windowed = replace(info, schedule_window=1)
-    np.testing.assert_allclose(flow_times(windowed, 2), [1.0, 1.0, 0.0, 0.0])
+def test_flow_times_come_from_the_server(app):
+    client = connect(address(app, "grpc"), "grpc")
+    info = client.server_info()
+    obs, tactile = fake_observation(sim_config(), np.random.default_rng(0))
+    first = client.transport.start_chunk(StartRequest("", 1, obs["images"], obs["proprio"], "x", tactile, 0), 5.0)
+    second = client.transport.push_tactile(first.session_id, 2, first.chunk_id, tactile, 5.0)
+    np.testing.assert_allclose(chunk_flow_times(second, info.num_blocks), [1.0, 1.0, 2 / 3, 0.5], rtol=1e-6)
+    assert chunk_flow_times(replace(second, flow_times=()), info.num_blocks) is None  # an older server

@@ -6,11 +6,12 @@ import dataclasses
 
 import pytest
 
+from tacforcing.client.transports import TRANSPORTS
 from tacforcing.server.model import random_policy, tiny_config
 from tacforcing.server.serving.app import AppOptions, ServingApp
-from tacforcing.server.serving.bench.clients import GrpcClient, ZmqClient
 from tacforcing.server.serving.grpc_service import GrpcOptions
 from tacforcing.server.serving.zmq_service import ZmqOptions
+from tests.serving.helpers import Wire
 
 
 @pytest.fixture(scope="session")
@@ -40,13 +41,11 @@ def app(make_app):
     return make_app()
 
 
-def connect(app: ServingApp, transport: str, token: str | None = None):
-    if transport == "grpc":
-        return GrpcClient(app.grpc.address, token=token)
-    return ZmqClient(app.zmq.address, token=token)
+def connect(app: ServingApp, transport: str, token: str | None = None) -> Wire:
+    return Wire(transport, app.address(transport), token)
 
 
-@pytest.fixture(params=["grpc", "zmq"])
+@pytest.fixture(params=list(TRANSPORTS))
 def client(request, app):
     c = connect(app, request.param)
     yield c

@@ -1,11 +1,40 @@
-"""Shared helpers of the serving tests: episode inputs, the offline reference, streaming a chunk."""
+"""Shared helpers of the serving tests: episode inputs, the offline reference, the real client
+transports with short call signatures, streaming a chunk."""
 
 from __future__ import annotations
 
 import numpy as np
 import torch
 
+from tacforcing.client.protocol.messages import Block, ServerInfo, StartChunk
+from tacforcing.client.transports import Security, open_transport
 from tacforcing.server.model import fake_observation
+
+TIMEOUT_S = 10.0
+
+
+class Wire:
+    """The robot client's own transport (gRPC or ZeroMQ), called the way these tests read best."""
+
+    def __init__(self, transport: str, address: str, token: str | None = None) -> None:
+        self.transport = open_transport(transport, address, Security(token=token))
+
+    def info(self) -> ServerInfo:
+        return self.transport.server_info(TIMEOUT_S)
+
+    def start(self, obs: dict, tactile: np.ndarray | None, sequence: int, session_id: str = "",
+              seed: int | None = None) -> Block:
+        request = StartChunk(session_id, sequence, obs["images"], obs["proprio"], obs["instruction"], tactile, seed)
+        return self.transport.start_chunk(request, TIMEOUT_S)
+
+    def push(self, session_id: str, sequence: int, chunk_id: int, tactile: np.ndarray | None) -> Block:
+        return self.transport.push_tactile(session_id, sequence, chunk_id, tactile, TIMEOUT_S)
+
+    def end(self, session_id: str) -> int:
+        return self.transport.end_session(session_id, TIMEOUT_S)
+
+    def close(self) -> None:
+        self.transport.close()
 
 
 def episode_inputs(config, seed: int):
@@ -23,7 +52,7 @@ def reference_chunk(policy, obs, frames, seed: int) -> np.ndarray:
     return policy.norm.unnormalize_actions(ref[0].numpy())
 
 
-def stream_chunk(client, obs, frames, seed: int, session_id: str = "", first_sequence: int = 1):
+def stream_chunk(client: Wire, obs, frames, seed: int, session_id: str = "", first_sequence: int = 1):
     """start + K-1 pushes; returns the blocks received."""
     blocks = [client.start(obs, frames[0], first_sequence, session_id=session_id, seed=seed)]
     for k in range(1, len(frames)):

@@ -9,8 +9,10 @@ import numpy as np
 import pytest
 
 from tacforcing.client.protocol import policy_pb2 as pb
+from tacforcing.client.protocol.errors import PolicyError
 from tacforcing.client.protocol.tensors import to_proto
-from tacforcing.server.serving.bench.clients import GrpcClient, WireError
+from tacforcing.client.transports import TRANSPORTS
+from tests.serving import raw
 from tests.serving.conftest import connect
 from tests.serving.helpers import episode_inputs, reference_chunk, stream_chunk
 
@@ -62,9 +64,9 @@ CASES = {  # name -> (request maker (client, cfg) -> None, expected code)
 class Healthy(threading.Thread):
     """A session that streams chunks the whole time; its blocks must equal the reference."""
 
-    def __init__(self, address: str, policy) -> None:
+    def __init__(self, app, policy) -> None:
         super().__init__(daemon=True)
-        self.client, self.policy, self.stop, self.error = GrpcClient(address), policy, threading.Event(), None
+        self.client, self.policy, self.stop, self.error = connect(app, "grpc"), policy, threading.Event(), None
         self.chunks: list[tuple[int, list]] = []
 
     def run(self) -> None:
@@ -88,15 +90,15 @@ class Healthy(threading.Thread):
                                        atol=1e-5, rtol=1e-5)
 
 
-@pytest.mark.parametrize("transport", ["grpc", "zmq"])
+@pytest.mark.parametrize("transport", list(TRANSPORTS))
 def test_bad_inputs_get_their_codes(make_app, policy, transport):
     app = make_app(max_message_bytes=MAX_BYTES)
-    healthy = Healthy(app.grpc.address, policy)
+    healthy = Healthy(app, policy)
     healthy.start()
     client = connect(app, transport)
     codes = {}
     for name, (make, _) in CASES.items():
-        with pytest.raises(WireError) as err:
+        with pytest.raises(PolicyError) as err:
             make(client, policy.config)
         codes[name] = err.value.code
         assert "Traceback" not in err.value.message and "File \"" not in err.value.message
@@ -117,15 +119,13 @@ def test_garbage_bytes_grpc(app):
 
 @pytest.mark.parametrize("payload", [b"\xc1 not msgpack", b"\x93\x01\x02", b"\xc7\x03\x05abc", b"\x81\xa2op\x07"])
 def test_garbage_bytes_zmq(app, payload):
-    client = connect(app, "zmq")
-    reply = client.send_bytes(payload)
+    reply = raw.zmq_exchange(app.address("zmq"), payload)
     assert reply["ok"] is False and reply["error"]["code"] == "INVALID_ARGUMENT"
-    assert client.info()["ok"]
+    assert connect(app, "zmq").info().protocol_version == "tacforcing.v1"
 
 
 def test_bad_tensor_encodings_grpc(app, policy):
     cfg = policy.config
-    client = GrpcClient(app.grpc.address)
     obs, frames = episode_inputs(cfg, 2)
 
     def start_with(mutate) -> str:
@@ -135,9 +135,7 @@ def test_bad_tensor_encodings_grpc(app, policy):
         to_proto(obs["proprio"], req.proprio)
         to_proto(frames[0], req.tactile)
         mutate(req)
-        with pytest.raises(WireError) as err:
-            client.start_raw(req)
-        return err.value.code
+        return raw.grpc_start(app.address("grpc"), req)
 
     cam = cfg.cameras[0]
     assert start_with(lambda r: setattr(r.images[cam], "encoding", pb.ENCODING_JPEG)) == "INVALID_ARGUMENT"

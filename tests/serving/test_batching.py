@@ -6,8 +6,8 @@ import threading
 
 import numpy as np
 
+from tacforcing.client.protocol.messages import PushTactile, StartChunk
 from tacforcing.server.serving.core import new_core
-from tacforcing.server.serving.messages import PushTactile, StartChunk
 from tacforcing.server.serving.sessions import SessionStore
 from tests.serving.helpers import episode_inputs
 

@@ -9,7 +9,7 @@ import msgpack
 import numpy as np
 import pytest
 
-from tacforcing.client.protocol import msgpack_codec as mc
+from tacforcing.client.protocol import msgpack_ndarray as mc
 from tacforcing.client.protocol import policy_pb2 as pb
 from tacforcing.client.protocol.tensors import Jpeg, TensorError, from_proto, jpeg_to_proto, to_proto
 
@@ -65,7 +65,7 @@ def test_proto_tensor_round_trip_and_errors():
 
 def test_protocol_package_imports_no_torch_or_server():
     code = ("import tacforcing.client.protocol.policy_pb2_grpc, tacforcing.client.protocol.tensors, "
-            "tacforcing.client.protocol.msgpack_codec, sys; print(' '.join(sys.modules))")
+            "tacforcing.client.protocol.msgpack_codec, tacforcing.client.protocol.proto_codec, sys; print(' '.join(sys.modules))")
     loaded = set(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split())
     assert not {"torch", "cv2", "mujoco"} & loaded
     assert not [m for m in loaded if m.startswith(("tacforcing.server", "tacforcing.sim"))]

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import pytest
 
+from tacforcing.client.protocol.errors import Code, PolicyError
+from tacforcing.client.protocol.messages import EndSession, PushTactile, StartChunk
 from tacforcing.server.serving.core import new_core
-from tacforcing.server.serving.errors import Code, ServingError
-from tacforcing.server.serving.messages import EndSession, PushTactile, StartChunk
 from tacforcing.server.serving.sessions import SessionStore
 from tests.serving.helpers import episode_inputs
 
@@ -38,7 +38,7 @@ def _start(core, policy, session_id: str = "", sequence: int = 1):
 
 
 def _code(fn) -> Code:
-    with pytest.raises(ServingError) as err:
+    with pytest.raises(PolicyError) as err:
         fn()
     return err.value.code
 
@@ -50,7 +50,7 @@ def test_idle_ttl_evicts(core, policy, clock):
     clock.now += 9.0
     assert core.handle(PushTactile(reply.session_id, 3, 1, frames[2])).block_index == 3
     clock.now += 10.5
-    with pytest.raises(ServingError) as err:
+    with pytest.raises(PolicyError) as err:
         core.handle(PushTactile(reply.session_id, 4, 1, frames[3]))
     assert err.value.code is Code.NOT_FOUND and "expired" in err.value.message
     assert len(core.store) == 0
@@ -70,7 +70,7 @@ def test_age_cap_evicts_active_sessions(core, policy, clock):
         seq += 1
         reply, _ = _start(core, policy, reply.session_id, seq)
     clock.now += 9.0
-    with pytest.raises(ServingError) as err:
+    with pytest.raises(PolicyError) as err:
         core.handle(PushTactile(reply.session_id, seq + 1, reply.chunk_id, frames[1]))
     assert err.value.code is Code.NOT_FOUND and "age cap" in err.value.message
 

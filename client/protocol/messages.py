@@ -1,0 +1,176 @@
+"""The wire vocabulary: requests, replies and the server's self-description, as plain dataclasses.
+
+Both sides use these types as they are: the robot client's transports decode into them, the
+server's core takes and returns them, and each wire format has one codec with both directions
+(:mod:`.proto_codec` for gRPC, :mod:`.msgpack_codec` for ZeroMQ). Arrays are numpy; a camera image
+may be a still-encoded :class:`~tacforcing.client.protocol.tensors.Jpeg` until the server decodes it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from typing import Protocol
+
+import numpy as np
+
+from tacforcing.client.protocol import PROTOCOL_VERSION
+from tacforcing.client.protocol.tensors import Jpeg
+
+
+@dataclass(frozen=True)
+class ServerInfo:
+    """What the server serves (``GetServerInfo``). ``cameras`` maps name -> (h, w, 3) uint8 RGB."""
+
+    protocol_version: str
+    model_id: str
+    mode: str
+    horizon: int  # H = K * B
+    num_blocks: int  # K
+    block_size: int  # B
+    steps_per_block: int  # S
+    action_dim: int
+    control_hz: float
+    cameras: dict[str, tuple[int, ...]]
+    proprio_shape: tuple[int, ...]
+    tactile_shape: tuple[int, ...]  # (M, C, h, w) float32, physical units
+    tactile_on_start: bool
+    tactile_on_push: bool
+    image_encodings: tuple[str, ...]  # "raw", "jpeg"
+    max_message_bytes: int
+    max_sessions: int
+    session_ttl_s: float
+    max_session_age_s: float
+    max_instruction_bytes: int
+    device: str = ""
+    active_sessions: int = 0
+    schedule_window: int = 0  # w; 0 = not reported (an older server: the paper schedule, w = K)
+
+
+class ServedModel(Protocol):
+    """What a model configuration tells the handshake (``ModelConfig`` has these attributes)."""
+
+    mode: str
+    num_blocks: int
+    block_size: int
+    steps_per_block: int
+    action_dim: int
+    control_hz: float
+    max_instruction_bytes: int
+
+    @property
+    def horizon(self) -> int: ...
+
+    @property
+    def effective_window(self) -> int: ...
+
+
+class ServedLimits(Protocol):
+    """The session store's caps (``SessionStore`` has these attributes)."""
+
+    max_sessions: int
+    ttl_s: float
+    max_age_s: float
+
+    def __len__(self) -> int: ...
+
+
+@dataclass(frozen=True)
+class ServedShapes:
+    """Shapes a request must have and which requests carry touch."""
+
+    cameras: dict[str, tuple[int, ...]]
+    proprio: tuple[int, ...]
+    tactile: tuple[int, ...]
+    tactile_on_start: bool
+    tactile_on_push: bool
+
+
+def describe_server(model: ServedModel, shapes: ServedShapes, store: ServedLimits, model_id: str, device: str,
+                    max_message_bytes: int, encodings: tuple[str, ...]) -> ServerInfo:
+    """The handshake reply of a server: the one place a :class:`ServerInfo` is assembled."""
+    return ServerInfo(
+        protocol_version=PROTOCOL_VERSION, model_id=model_id, mode=model.mode, horizon=model.horizon,
+        num_blocks=model.num_blocks, block_size=model.block_size, steps_per_block=model.steps_per_block,
+        action_dim=model.action_dim, control_hz=model.control_hz, cameras=dict(shapes.cameras),
+        proprio_shape=shapes.proprio, tactile_shape=shapes.tactile, tactile_on_start=shapes.tactile_on_start,
+        tactile_on_push=shapes.tactile_on_push, image_encodings=encodings, max_message_bytes=max_message_bytes,
+        max_sessions=store.max_sessions, session_ttl_s=store.ttl_s, max_session_age_s=store.max_age_s,
+        max_instruction_bytes=model.max_instruction_bytes, device=device, active_sessions=len(store),
+        schedule_window=model.effective_window,
+    )
+
+
+@dataclass(frozen=True)
+class Timing:
+    """Where the server spent the reply's time, microseconds (``total_us`` excludes the transport)."""
+
+    queue_us: int = 0
+    compute_us: int = 0
+    total_us: int = 0
+    batch_size: int = 0
+
+
+@dataclass(frozen=True)
+class Block:
+    """One block of B actions: ``actions`` float32 (B, d_a) in robot units, ``block_index`` 1..K.
+
+    ``flow_times``: λ of the chunk's unfinished blocks ``block_index + 1 … K`` after this reply, as
+    the server's schedule left them (empty after the last block, or from an older server).
+    """
+
+    session_id: str
+    sequence: int
+    chunk_id: int
+    block_index: int
+    first_step: int  # control step of actions[0] within the chunk
+    actions: np.ndarray
+    last_block: bool
+    seed: int
+    replayed: bool = False
+    timing: Timing = field(default_factory=Timing)
+    flow_times: tuple[float, ...] = ()
+    rtt_s: float = 0.0  # measured by the client: request sent -> reply decoded (never on the wire)
+
+    def as_replay(self) -> Block:
+        return replace(self, replayed=True)
+
+
+@dataclass(frozen=True)
+class GetServerInfo:
+    pass
+
+
+@dataclass(frozen=True)
+class StartChunk:
+    """Start a chunk: ``images`` per camera, uint8 (h, w, 3) arrays or still-encoded :class:`Jpeg`."""
+
+    session_id: str  # "" opens a new session
+    sequence: int
+    images: dict[str, np.ndarray | Jpeg]
+    proprio: np.ndarray | None
+    instruction: str
+    tactile: np.ndarray | None
+    seed: int | None = None
+
+
+@dataclass(frozen=True)
+class PushTactile:
+    session_id: str
+    sequence: int
+    chunk_id: int
+    tactile: np.ndarray | None
+
+
+@dataclass(frozen=True)
+class EndSession:
+    session_id: str
+
+
+@dataclass(frozen=True)
+class EndSessionReply:
+    session_id: str
+    freed_bytes: int
+
+
+Request = GetServerInfo | StartChunk | PushTactile | EndSession
+Reply = ServerInfo | Block | EndSessionReply

@@ -1,0 +1,81 @@
+"""msgpack with an ndarray extension type, the byte layer of the ZeroMQ transport (protos/ZMQ_SPEC.md).
+
+Ext type 1 payload = msgpack array ``[typestr, shape, data]``: ``typestr`` one of :data:`TYPESTRS`
+(numpy array-interface strings, little-endian), ``shape`` a list of ints, ``data`` the C-order bytes.
+Only plain numeric and bool arrays travel: object, string, void and datetime arrays are refused on
+both sides, and nothing is ever pickled (unpickling a peer's bytes runs the peer's code).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import msgpack
+import numpy as np
+
+NDARRAY_EXT = 1
+TYPESTRS = ("|b1", "|u1", "|i1", "<u2", "<i2", "<u4", "<i4", "<u8", "<i8", "<f2", "<f4", "<f8")
+_ALLOWED = {np.dtype(t) for t in TYPESTRS}
+MAX_DIMS = 8
+
+
+class CodecError(ValueError):
+    """A message could not be encoded or decoded."""
+
+
+def _encode_array(array: np.ndarray) -> msgpack.ExtType:
+    dtype = array.dtype.newbyteorder("<") if array.dtype.byteorder == ">" else array.dtype
+    if dtype not in _ALLOWED:
+        raise CodecError(f"arrays of dtype {array.dtype} cannot be sent (numeric and bool only; no objects)")
+    data = np.ascontiguousarray(array, dtype=dtype).tobytes()
+    return msgpack.ExtType(NDARRAY_EXT, msgpack.packb([dtype.str, list(array.shape), data]))
+
+
+def _default(obj: Any) -> Any:
+    if isinstance(obj, np.ndarray):
+        return _encode_array(obj)
+    if isinstance(obj, np.generic):  # numpy scalars travel as plain msgpack numbers/bools
+        return obj.item()
+    raise CodecError(f"cannot encode {type(obj).__name__}")
+
+
+def _decode_array(payload: bytes) -> np.ndarray:
+    try:
+        typestr, shape, data = msgpack.unpackb(payload, raw=False)
+        dtype = np.dtype(typestr) if typestr in TYPESTRS else None
+    except (ValueError, TypeError, msgpack.ExtraData) as exc:
+        raise CodecError(f"malformed ndarray payload: {exc}") from None
+    if dtype is None:
+        raise CodecError(f"ndarray typestr {typestr!r} not allowed (one of {TYPESTRS})")
+    if not isinstance(shape, list) or len(shape) > MAX_DIMS or not all(
+            isinstance(d, int) and 0 <= d < 1 << 31 for d in shape):
+        raise CodecError(f"bad ndarray shape {shape!r}")
+    if not isinstance(data, bytes) or len(data) != int(np.prod(shape, dtype=np.int64)) * dtype.itemsize:
+        raise CodecError(f"ndarray data does not match shape {shape} of {typestr}")
+    return np.frombuffer(data, dtype=dtype).reshape(shape)
+
+
+def _ext_hook(code: int, payload: bytes) -> Any:
+    if code != NDARRAY_EXT:
+        raise CodecError(f"unknown msgpack ext type {code}")
+    return _decode_array(payload)
+
+
+def packb(obj: Any) -> bytes:
+    """Encode ``obj`` (dicts, lists, str, bytes, numbers, bools, None, ndarrays)."""
+    try:
+        return msgpack.packb(obj, default=_default, use_bin_type=True)
+    except (TypeError, ValueError, OverflowError) as exc:
+        raise CodecError(str(exc)) from None
+
+
+def unpackb(data: bytes, max_bytes: int | None = None) -> Any:
+    """Decode one message; raises :class:`CodecError` on anything malformed or oversized."""
+    if max_bytes is not None and len(data) > max_bytes:
+        raise CodecError(f"message of {len(data)} bytes exceeds the {max_bytes}-byte limit")
+    try:
+        return msgpack.unpackb(data, ext_hook=_ext_hook, raw=False, strict_map_key=True)
+    except CodecError:
+        raise
+    except (ValueError, TypeError, msgpack.UnpackException, msgpack.ExtraData, RecursionError) as exc:
+        raise CodecError(f"malformed msgpack message: {type(exc).__name__}") from None
