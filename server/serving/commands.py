@@ -56,6 +56,6 @@ def _serve(args: argparse.Namespace) -> int:
 
 
 def _bench(args: argparse.Namespace) -> int:
-    from tacforcing.server.serving.bench.main import run_bench
+    from tacforcing.server.benchmarks.serving.main import run_bench
 
     return run_bench(args)

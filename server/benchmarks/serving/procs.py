@@ -34,7 +34,7 @@ def _server_main(conn: Connection, config_name: str, batching: bool, torch_threa
     opts = AppOptions(grpc=GrpcOptions(port=0, max_workers=128), zmq=ZmqOptions(port=0, max_workers=128),
                       batching=batching, max_sessions=max_sessions, drain_s=0.0, grace_s=2.0)
     app = ServingApp(policy, opts)
-    conn.send((app.grpc.address, app.zmq.address))
+    conn.send({name: app.address(name) for name in app.listeners})
     while True:
         cmd = conn.recv()
         if cmd == "rss":

@@ -8,10 +8,10 @@ import time
 
 import numpy as np
 
-from tacforcing.client.protocol import policy_pb2 as pb
-from tacforcing.client.protocol.tensors import to_proto
-from tacforcing.server.serving.bench.clients import GrpcClient, ZmqClient
-from tacforcing.server.serving.bench.procs import recv_exact
+from tacforcing.client.api import PolicyTransport, StartRequest
+from tacforcing.client.protocol import proto_codec
+from tacforcing.client.protocol.messages import PushTactile
+from tacforcing.server.benchmarks.serving.procs import recv_exact
 
 
 def percentiles(samples_us: list[float]) -> dict[str, float]:
@@ -21,9 +21,7 @@ def percentiles(samples_us: list[float]) -> dict[str, float]:
 
 def push_payload(obs_tactile: np.ndarray) -> bytes:
     """The bytes of one PushTactile request: what the floor echoes."""
-    req = pb.PushTactileRequest(session_id="0" * 32, sequence=12345, chunk_id=1)
-    to_proto(obs_tactile, req.tactile)
-    return req.SerializeToString()
+    return proto_codec.push_to_proto(PushTactile("0" * 32, 12345, 1, obs_tactile)).SerializeToString()
 
 
 def tcp_round_trips(port: int, payload: bytes, rounds: int) -> list[float]:
@@ -39,20 +37,30 @@ def tcp_round_trips(port: int, payload: bytes, rounds: int) -> list[float]:
     return out[20:]
 
 
-def push_round_trips(client: GrpcClient | ZmqClient, obs: dict, tactile: np.ndarray, rounds: int
+TIMEOUT_S = 10.0
+
+
+def start(client: PolicyTransport, obs: dict, tactile: np.ndarray, sequence: int, session_id: str = "",
+          seed: int = 0):  # noqa: ANN201 - a Block
+    """StartChunk of the benchmark's fixed observation over the robot client's transport."""
+    request = StartRequest(session_id, sequence, obs["images"], obs["proprio"], obs["instruction"], tactile, seed)
+    return client.start_chunk(request, TIMEOUT_S)
+
+
+def push_round_trips(client: PolicyTransport, obs: dict, tactile: np.ndarray, rounds: int
                      ) -> tuple[list[float], list[float]]:
     """Full round trips, and round trips minus the server's model time (the serving overhead)."""
     full, overhead, seq = [], [], 1
-    block = client.start(obs, tactile, seq, seed=0)
+    block = start(client, obs, tactile, seq)
     while len(full) < rounds + 10:
         seq += 1
         if block.last_block:
-            block = client.start(obs, tactile, seq, session_id=block.session_id, seed=0)
+            block = start(client, obs, tactile, seq, session_id=block.session_id)
             continue
         t0 = time.perf_counter()
-        block = client.push(block.session_id, seq, block.chunk_id, tactile)
+        block = client.push_tactile(block.session_id, seq, block.chunk_id, tactile, TIMEOUT_S)
         rtt = (time.perf_counter() - t0) * 1e6
         full.append(rtt)
-        overhead.append(rtt - block.timing["compute_us"])
-    client.end(block.session_id)
+        overhead.append(rtt - block.timing.compute_us)
+    client.end_session(block.session_id, TIMEOUT_S)
     return full[10:], overhead[10:]

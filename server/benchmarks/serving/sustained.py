@@ -8,29 +8,30 @@ import time
 import numpy as np
 import zmq
 
-from tacforcing.server.serving.bench.clients import ZmqClient
+from tacforcing.client.zmq_transport import ZmqTransport
+from tacforcing.server.benchmarks.serving.latency import TIMEOUT_S, start
 
 BLOCK_HZ = 6.0
 
 
 def _robot(address: str, ctx: zmq.Context, obs: dict, tactile: np.ndarray, phase: float, until: float,
            out: list[float], errors: list[str], start_gate: threading.Barrier) -> None:
-    client = ZmqClient(address, context=ctx, timeout_s=10)
+    client = ZmqTransport(address, context=ctx)
     try:
         start_gate.wait()
-        block, seq, period = client.start(obs, tactile, 1, seed=0), 1, 1.0 / BLOCK_HZ
+        block, seq, period = start(client, obs, tactile, 1), 1, 1.0 / BLOCK_HZ
         tick = time.perf_counter() + phase
         while tick < until:
             time.sleep(max(0.0, tick - time.perf_counter()))
             seq += 1
             t0 = time.perf_counter()
             if block.last_block:
-                block = client.start(obs, tactile, seq, session_id=block.session_id, seed=0)
+                block = start(client, obs, tactile, seq, session_id=block.session_id)
             else:
-                block = client.push(block.session_id, seq, block.chunk_id, tactile)
+                block = client.push_tactile(block.session_id, seq, block.chunk_id, tactile, TIMEOUT_S)
             out.append((time.perf_counter() - t0) * 1e3)
             tick += period
-        client.end(block.session_id)
+        client.end_session(block.session_id, TIMEOUT_S)
     except Exception as exc:  # noqa: BLE001 - counted, reported
         errors.append(f"{type(exc).__name__}: {exc}")
     finally:

@@ -10,8 +10,9 @@ import time
 
 import numpy as np
 
-from tacforcing.server.serving.bench import latency, procs, sustained
-from tacforcing.server.serving.bench.clients import GrpcClient, ZmqClient
+from tacforcing.client.transports import TRANSPORTS, open_transport
+from tacforcing.client.zmq_transport import ZmqTransport
+from tacforcing.server.benchmarks.serving import latency, procs, sustained
 
 
 def _log(msg: str) -> None:
@@ -36,14 +37,15 @@ def _transports(args: argparse.Namespace, obs: dict, tactile: np.ndarray) -> dic
     out.update(tcp_p50_us=floor["p50"], tcp_p99_us=floor["p99"], payload_bytes=len(payload))
     server = procs.start_server(args.config, batching=True)
     try:
-        grpc_addr, zmq_addr = server.hello
-        for name, client in (("grpc", GrpcClient(grpc_addr)), ("zmq", ZmqClient(zmq_addr))):
+        addresses = server.hello
+        for name in TRANSPORTS:
+            client = open_transport(name, addresses[name])
             full, overhead = latency.push_round_trips(client, obs, tactile, args.rounds)
             f, o = latency.percentiles(full), latency.percentiles(overhead)
             out.update({f"{name}_p50_us": o["p50"], f"{name}_p99_us": o["p99"],
                         f"{name}_full_p50_us": f["p50"], f"{name}_full_p99_us": f["p99"]})
             client.close()
-        out["memory"] = _memory(server, zmq_addr, obs, tactile)
+        out["memory"] = _memory(server, addresses["zmq"], obs, tactile)
     finally:
         server.close()
     return out
@@ -51,11 +53,11 @@ def _transports(args: argparse.Namespace, obs: dict, tactile: np.ndarray) -> dic
 
 def _memory(server: procs.Child, address: str, obs: dict, tactile: np.ndarray, n: int = 200) -> dict:
     """Server RSS growth over ``n`` open sessions, and the retained state that EndSession frees."""
-    client = ZmqClient(address)
+    client = ZmqTransport(address)
     before = server.ask("rss")
-    ids = [client.start(obs, tactile, 1, seed=i).session_id for i in range(n)]
+    ids = [latency.start(client, obs, tactile, 1, seed=i).session_id for i in range(n)]
     after = server.ask("rss")
-    freed = [client.end(s) for s in ids]
+    freed = [client.end_session(s, latency.TIMEOUT_S) for s in ids]
     client.close()
     return {"sessions": n, "state_bytes_per_session": float(np.mean(freed)),
             "rss_bytes_per_session": (after - before) / n}
@@ -65,7 +67,7 @@ def _capacity(args: argparse.Namespace, obs: dict, tactile: np.ndarray, batching
     _log(f"sustained sessions at {sustained.BLOCK_HZ:g} Hz, batching {'on' if batching else 'off'}:")
     server = procs.start_server(args.config, batching=batching)
     try:
-        return sustained.capacity(server.hello[1], obs, tactile, args.budget_ms, args.level_seconds,
+        return sustained.capacity(server.hello["zmq"], obs, tactile, args.budget_ms, args.level_seconds,
                                   args.max_level, _log)
     finally:
         server.close()
