@@ -11,6 +11,7 @@ import grpc
 import numpy as np
 
 from tacforcing.client.api import Block, PolicyError, ServerInfo, StartRequest
+from tacforcing.client.protocol import MAX_MESSAGE_BYTES
 from tacforcing.client.protocol import policy_pb2 as pb
 from tacforcing.client.protocol import policy_pb2_grpc as pb_grpc
 from tacforcing.client.protocol import proto_codec as codec
@@ -51,7 +52,7 @@ def _channel(address: str, sec: GrpcSecurity, max_message_bytes: int) -> grpc.Ch
 class GrpcTransport:
     """A :class:`~tacforcing.client.api.PolicyTransport` over gRPC (``address`` = ``host:port``)."""
 
-    def __init__(self, address: str, security: GrpcSecurity | None = None, max_message_bytes: int = 4 << 20) -> None:
+    def __init__(self, address: str, security: GrpcSecurity | None = None, max_message_bytes: int = MAX_MESSAGE_BYTES) -> None:
         self.address = address
         sec = security or GrpcSecurity()
         self._channel = _channel(address, sec, max_message_bytes)

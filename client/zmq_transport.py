@@ -19,6 +19,7 @@ import numpy as np
 import zmq
 
 from tacforcing.client.api import Block, PolicyError, ServerInfo, StartRequest
+from tacforcing.client.protocol import MAX_MESSAGE_BYTES
 from tacforcing.client.protocol import msgpack_codec as codec
 from tacforcing.client.protocol.errors import Code
 from tacforcing.client.protocol.messages import EndSession, GetServerInfo, PushTactile, Request
@@ -39,7 +40,7 @@ class ZmqSecurity:
 class ZmqTransport:
     """A :class:`~tacforcing.client.api.PolicyTransport` over ZeroMQ (``address`` = ``tcp://host:port``)."""
 
-    def __init__(self, address: str, security: ZmqSecurity | None = None, max_message_bytes: int = 4 << 20,
+    def __init__(self, address: str, security: ZmqSecurity | None = None, max_message_bytes: int = MAX_MESSAGE_BYTES,
                  context: zmq.Context | None = None) -> None:
         self.address = address if "://" in address else f"tcp://{address}"
         self._sec = security or ZmqSecurity()

@@ -32,7 +32,7 @@ if [[ $stage == train || $stage == all ]]; then
       out="$root/$name-s$seed"
       [[ -f $out/checkpoint/meta.json ]] && grep -q "\"step\": $STEPS" "$out/checkpoint/meta.json" && continue
       window=(); [[ $w != - ]] && window=(--window "$w")
-      $bin train --data "$data" --config "$cfg" "${window[@]}" --steps "$STEPS" --seed "$seed" --out "$out" \
+      $bin train --data "$data" --mode "$cfg" "${window[@]}" --steps "$STEPS" --seed "$seed" --out "$out" \
         > "$root/train-$name-s$seed.log" 2>&1 < /dev/null
     done
   done

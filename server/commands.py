@@ -24,33 +24,16 @@ def register_bench_model(subparsers: argparse._SubParsersAction) -> None:
 
 
 def register_train(subparsers: argparse._SubParsersAction) -> None:
-    from tacforcing.server.model.config import MODES
+    from tacforcing.client.options import add_options, options_from
+    from tacforcing.server.training.options import TrainOptions
 
     p = subparsers.add_parser("train", help="train a policy on recorded demonstrations (resumes from --out)")
-    p.add_argument("--data", required=True, help="demonstration folder written by `tacforcing collect`")
-    p.add_argument("--out", required=True, help="run folder: checkpoint/, train_state.pt, log.jsonl")
-    p.add_argument("--config", dest="mode", default="tacforcing", choices=sorted(MODES), help="ablation configuration")
-    p.add_argument("--preset", default="small", choices=["small", "default"], help="network size")
-    p.add_argument("--window", type=int, default=None, help="schedule window w (1..K); default K = paper schedule")
-    p.add_argument("--progress-power", type=float, default=1.0,
-                   help="train on progress p = u**POWER (1 = the paper; >1 trains the first blocks more)")
-    p.add_argument("--steps", type=int, default=3000)
-    p.add_argument("--batch-size", type=int, default=64)
-    p.add_argument("--lr", type=float, default=1e-3)
-    p.add_argument("--final-lr", type=float, default=1e-4)
-    p.add_argument("--warmup", type=int, default=200)
-    p.add_argument("--weight-decay", type=float, default=1e-4)
-    p.add_argument("--ema-decay", type=float, default=0.995)
-    p.add_argument("--val-every", type=int, default=250)
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--device", default="cpu")
+    add_options(p, TrainOptions)
 
     def run(args: argparse.Namespace) -> int:
-        from tacforcing.server.training.trainer import Trainer, TrainOptions
+        from tacforcing.server.training.trainer import Trainer
 
-        fields = TrainOptions.__dataclass_fields__
-        opts = TrainOptions(**{k: v for k, v in vars(args).items() if k in fields})
-        trainer = Trainer(opts)
+        trainer = Trainer(options_from(args, TrainOptions))
         path = trainer.run()
         if trainer.rank == 0:
             print(f"checkpoint: {path}")

@@ -11,3 +11,4 @@ numpy, protobuf, grpcio and msgpack only: never torch or server code.
 
 PROTOCOL_VERSION = "tacforcing.v1"
 GRPC_SERVICE = "tacforcing.v1.PolicyService"
+MAX_MESSAGE_BYTES = 4 << 20  # default cap on one message, both sides and both transports

@@ -18,9 +18,7 @@ def eval_command(args: argparse.Namespace) -> int:
     unknown = [t for t in tasks if t not in TASKS]
     if unknown:
         raise SystemExit(f"unknown task {unknown[0]!r}; tasks: {', '.join(TASKS)}")
-    policy = load_policy(args.checkpoint, args.device)
-    if args.steps_per_block:  # p is continuous in training, so any S is a valid sampler of the same model
-        policy.model.config = policy.config.replace(steps_per_block=args.steps_per_block)
+    policy = load_policy(args.checkpoint, args.device, args.steps_per_block)
     plan = EvalPlan(tasks, args.episodes, EVAL_SEED0 if args.seed0 is None else args.seed0, args.transport)
     results = evaluate(policy, plan)
     summary = summarise(results)

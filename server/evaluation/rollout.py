@@ -31,8 +31,11 @@ from tacforcing.server.training.progress import Progress
 EVAL_SEED0 = 100_000
 
 
-def load_policy(checkpoint: str, device: str = "cpu") -> TacForcingPolicy:
-    model, norm, _ = load_checkpoint(checkpoint, device)
+def load_policy(checkpoint: str, device: str = "cpu", steps_per_block: int | None = None) -> TacForcingPolicy:
+    """The checkpoint's policy; ``steps_per_block`` samples with another S (the progress p is
+    continuous in training, so any S is a valid sampler of the same weights)."""
+    changes = {} if steps_per_block is None else {"steps_per_block": steps_per_block}
+    model, norm, _ = load_checkpoint(checkpoint, device, **changes)
     return TacForcingPolicy(model, norm, device, model_id=model_id(checkpoint))
 
 

@@ -38,12 +38,15 @@ def model_id(directory: str | Path) -> str:
     return digest[:12]
 
 
-def load_checkpoint(directory: str | Path, device: str = "cpu") -> tuple[TacForcingModel, NormStats, dict]:
+def load_checkpoint(directory: str | Path, device: str = "cpu", **config_changes: object
+                    ) -> tuple[TacForcingModel, NormStats, dict]:
+    """Model, normalisation and metadata; ``config_changes`` (e.g. ``steps_per_block``, a sampling
+    choice the weights do not fix) build the model from a changed copy of the saved config."""
     folder = Path(directory)
     missing = [name for name in (WEIGHTS, CONFIG, NORM) if not (folder / name).exists()]
     if missing:
         raise FileNotFoundError(f"{folder} is not a TacForcing checkpoint: missing {missing}")
-    config = ModelConfig.from_dict(json.loads((folder / CONFIG).read_text()))
+    config = ModelConfig.from_dict(json.loads((folder / CONFIG).read_text())).replace(**config_changes)
     model = TacForcingModel(config)
     model.load_state_dict(load_file(str(folder / WEIGHTS), device="cpu"))
     meta = json.loads((folder / META).read_text()) if (folder / META).exists() else {}

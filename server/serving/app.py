@@ -12,31 +12,16 @@ import logging
 import signal
 import threading
 from collections.abc import Iterable
-from dataclasses import dataclass
 
 from tacforcing.client.transports import TRANSPORTS
 from tacforcing.server.model import TacForcingPolicy
 from tacforcing.server.serving.core import CoreLimits, PolicyCore, new_core
-from tacforcing.server.serving.grpc_service import GrpcOptions, GrpcServer
+from tacforcing.server.serving.grpc_service import GrpcServer
+from tacforcing.server.serving.options import AppOptions
 from tacforcing.server.serving.sessions import SessionStore
-from tacforcing.server.serving.zmq_service import ZmqOptions, ZmqServer
+from tacforcing.server.serving.zmq_service import ZmqServer
 
 log = logging.getLogger("tacforcing.serve")
-
-
-@dataclass(frozen=True)
-class AppOptions:
-    grpc: GrpcOptions | None = GrpcOptions()
-    zmq: ZmqOptions | None = ZmqOptions()
-    max_sessions: int = 64
-    session_ttl_s: float = 60.0
-    max_session_age_s: float = 3600.0
-    batching: bool = True
-    max_batch: int = 32
-    max_wait_s: float = 0.002
-    max_message_bytes: int = 4 << 20
-    drain_s: float = 2.0
-    grace_s: float = 10.0
 
 
 def only(transports: Iterable[str], opt: AppOptions | None = None) -> AppOptions:

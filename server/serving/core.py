@@ -16,6 +16,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from tacforcing.client.protocol import MAX_MESSAGE_BYTES
 from tacforcing.client.protocol.errors import Code, PolicyError, precondition
 from tacforcing.client.protocol.messages import (
     Block,
@@ -36,12 +37,13 @@ from tacforcing.server.serving import validation
 from tacforcing.server.serving.batcher import MicroBatcher
 from tacforcing.server.serving.images import jpeg_supported
 from tacforcing.server.serving.messages import CallContext
+from tacforcing.server.serving.options import AppOptions
 from tacforcing.server.serving.sessions import Session, SessionStore
 
 
 @dataclass(frozen=True)
 class CoreLimits:
-    max_message_bytes: int = 4 << 20
+    max_message_bytes: int = MAX_MESSAGE_BYTES
 
 
 class PolicyCore:
@@ -173,8 +175,9 @@ def _total(timing: Timing, received: float) -> Timing:
     return replace(timing, total_us=int((time.perf_counter() - received) * 1e6))
 
 
-def new_core(policy: TacForcingPolicy, store: SessionStore, batching: bool = True, max_batch: int = 32,
-             max_wait_s: float = 0.002, limits: CoreLimits | None = None) -> PolicyCore:
+def new_core(policy: TacForcingPolicy, store: SessionStore, batching: bool = AppOptions.batching,
+             max_batch: int = AppOptions.max_batch, max_wait_s: float = AppOptions.max_wait_s,
+             limits: CoreLimits | None = None) -> PolicyCore:
     """A core with its batcher; the batcher's wait hint is the number of live sessions."""
     holder: list[PolicyCore] = []
     batcher = MicroBatcher(policy, max_batch if batching else 1, max_wait_s if batching else 0.0,

@@ -10,7 +10,6 @@ import logging
 import time
 from collections.abc import Callable
 from concurrent import futures
-from dataclasses import dataclass
 from pathlib import Path
 
 import grpc
@@ -26,22 +25,9 @@ from tacforcing.client.protocol.messages import GetServerInfo, Request
 from tacforcing.server.serving.auth import TokenAuthInterceptor
 from tacforcing.server.serving.core import PolicyCore
 from tacforcing.server.serving.messages import CallContext
+from tacforcing.server.serving.options import GrpcOptions
 
 log = logging.getLogger(__name__)
-
-
-@dataclass(frozen=True)
-class GrpcOptions:
-    host: str = "127.0.0.1"
-    port: int = 50051  # 0 = any free port
-    max_workers: int = 64  # each in-flight call holds a thread while the batcher works
-    max_message_bytes: int = 4 << 20
-    keepalive_s: float = 20.0
-    reflection: bool = True
-    token: str | None = None
-    tls_cert: Path | None = None
-    tls_key: Path | None = None
-    tls_client_ca: Path | None = None  # set = mutual TLS (clients must present a cert it signed)
 
 
 def _context(context: grpc.ServicerContext) -> CallContext:

@@ -6,9 +6,9 @@ import argparse
 import logging
 import os
 
-from tacforcing.server.serving.app import AppOptions, ServingApp
-from tacforcing.server.serving.grpc_service import GrpcOptions
-from tacforcing.server.serving.zmq_service import ZmqOptions
+from tacforcing.client.options import options_from
+from tacforcing.server.serving.app import ServingApp
+from tacforcing.server.serving.options import AppOptions, GrpcOptions, ZmqOptions
 
 
 def load_policy(args: argparse.Namespace):  # noqa: ANN201 - TacForcingPolicy (torch loads here)
@@ -34,7 +34,7 @@ def load_policy(args: argparse.Namespace):  # noqa: ANN201 - TacForcingPolicy (t
             logging.getLogger("tacforcing.serve").info("no --checkpoint: serving the shipped demo checkpoint %s", checkpoint)
         model, norm, _ = load_checkpoint(checkpoint, args.device)
         return TacForcingPolicy(model, norm, args.device, model_id=model_id(checkpoint))
-    config = tiny_config() if args.config == "tiny" else ModelConfig()
+    config = tiny_config() if args.size == "tiny" else ModelConfig()
     if args.mode:
         config = config.replace(mode=args.mode)
     return random_policy(config, device=args.device)
@@ -49,10 +49,8 @@ def app_options(args: argparse.Namespace) -> AppOptions:
     zmq = None if args.zmq_port < 0 else ZmqOptions(
         host=args.host, port=args.zmq_port, max_message_bytes=max_bytes, token=token,
         curve_secret_key=args.zmq_curve_key, curve_clients_dir=args.zmq_curve_clients)
-    return AppOptions(grpc=grpc, zmq=zmq, max_sessions=args.max_sessions, session_ttl_s=args.session_ttl,
-                      max_session_age_s=args.max_session_age, batching=not args.no_batching,
-                      max_batch=args.max_batch, max_wait_s=args.max_wait_ms / 1000,
-                      max_message_bytes=max_bytes, drain_s=args.drain_seconds)
+    return options_from(args, AppOptions, grpc=grpc, zmq=zmq, max_wait_s=args.max_wait_ms / 1000,
+                        max_message_bytes=max_bytes)
 
 
 def serve(args: argparse.Namespace) -> int:

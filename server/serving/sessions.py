@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 from tacforcing.client.protocol.errors import Code, PolicyError
 from tacforcing.client.protocol.messages import Block
 from tacforcing.server.model import StreamState
+from tacforcing.server.serving.options import AppOptions
 
 Clock = Callable[[], float]
 _TOMBSTONES = 1024  # recently evicted ids remembered, so a client hears "expired", not "unknown"
@@ -45,8 +46,8 @@ class Session:
 
 
 class SessionStore:
-    def __init__(self, max_sessions: int = 64, ttl_s: float = 60.0, max_age_s: float = 3600.0,
-                 clock: Clock = time.monotonic) -> None:
+    def __init__(self, max_sessions: int = AppOptions.max_sessions, ttl_s: float = AppOptions.session_ttl_s,
+                 max_age_s: float = AppOptions.max_session_age_s, clock: Clock = time.monotonic) -> None:
         self.max_sessions, self.ttl_s, self.max_age_s = max_sessions, ttl_s, max_age_s
         self.clock = clock
         self._sessions: dict[str, Session] = {}

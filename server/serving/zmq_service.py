@@ -12,8 +12,6 @@ import logging
 import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import zmq
@@ -24,21 +22,10 @@ from tacforcing.client.protocol.msgpack_codec import error_map
 from tacforcing.server.serving.auth import token_ok
 from tacforcing.server.serving.core import PolicyCore
 from tacforcing.server.serving.messages import CallContext
+from tacforcing.server.serving.options import ZmqOptions
 
 log = logging.getLogger(__name__)
 _ids = itertools.count()
-
-
-@dataclass(frozen=True)
-class ZmqOptions:
-    host: str = "127.0.0.1"
-    port: int = 5555  # 0 = any free port
-    max_workers: int = 64
-    max_message_bytes: int = 4 << 20
-    heartbeat_s: float = 5.0
-    token: str | None = None
-    curve_secret_key: Path | None = None  # a zmq certificate file holding the server's secret key
-    curve_clients_dir: Path | None = None  # allow-list: one public-key certificate file per client
 
 
 def _deadline(timeout_ms: object) -> float | None:

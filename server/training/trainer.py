@@ -11,7 +11,7 @@ from __future__ import annotations
 import json
 import os
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
@@ -27,6 +27,7 @@ from tacforcing.server.training.data import (
     split_episodes,
 )
 from tacforcing.server.training.optim import EMA, lr_at
+from tacforcing.server.training.options import TrainOptions
 from tacforcing.server.training.progress import Progress
 
 # Network sizes by name; the observation sizes always come from the data.
@@ -36,33 +37,15 @@ PRESETS = {
 }
 
 
-@dataclass
-class TrainOptions:
-    data: str
-    out: str
-    mode: str = "tacforcing"
-    preset: str = "small"
-    window: int | None = None
-    progress_power: float = 1.0
-    steps: int = 3000
-    batch_size: int = 64
-    lr: float = 1e-3
-    final_lr: float = 1e-4
-    warmup: int = 200
-    weight_decay: float = 1e-4
-    clip: float = 1.0
-    ema_decay: float = 0.995
-    val_every: int = 250
-    seed: int = 0
-    device: str = "cpu"
-
-
 def build_config(episodes: list[Episode], opts: TrainOptions) -> ModelConfig:
-    from tacforcing.sim.spec import CAMERAS, SPEC  # names and rates of the recorded data
+    """The chunk and schedule from ``opts``; observation sizes from the data (camera names and the
+    control rate from the recording's spec)."""
+    from tacforcing.sim.spec import CAMERAS, SPEC  # names and rate of the recorded data
 
     ep = episodes[0]
     return ModelConfig(
-        mode=opts.mode, window=opts.window, progress_power=opts.progress_power, num_blocks=SPEC.horizon // SPEC.block, block_size=SPEC.block,
+        mode=opts.mode, window=opts.window, progress_power=opts.progress_power, num_blocks=opts.num_blocks,
+        block_size=opts.block_size, steps_per_block=opts.steps_per_block,
         action_dim=ep.actions.shape[1], proprio_dim=ep.proprio.shape[1], cameras=CAMERAS[: ep.images.shape[1]],
         image_size=tuple(ep.images.shape[2:4]), num_fingertips=ep.tactile.shape[1],
         tactile_channels=ep.tactile.shape[2], tactile_size=tuple(ep.tactile.shape[3:5]),

@@ -67,3 +67,31 @@ def test_hardware_template_is_a_skeleton():
         robot.observe()
     with pytest.raises(NotImplementedError):
         robot.hold()
+
+
+def test_transport_registry_names_the_server_listeners_and_the_app_options():
+    import dataclasses
+
+    from tacforcing.client.transports import TRANSPORTS
+    from tacforcing.server.serving.options import AppOptions
+
+    assert list(TRANSPORTS) == ["grpc", "zmq"]
+    assert set(TRANSPORTS) <= {f.name for f in dataclasses.fields(AppOptions)}
+
+
+def test_options_helper_derives_flags_from_the_dataclass():
+    import argparse
+
+    from tacforcing.client.options import add_options, options_from
+    from tacforcing.server.model.config import ModelConfig
+    from tacforcing.server.training.options import TrainOptions
+
+    parser = argparse.ArgumentParser()
+    add_options(parser, TrainOptions)
+    opts = options_from(parser.parse_args(["--data", "d", "--out", "o", "--mode", "base", "--num-blocks", "4",
+                                           "--block-size", "3", "--steps-per-block", "5"]), TrainOptions)
+    assert (opts.mode, opts.num_blocks, opts.block_size, opts.steps_per_block) == ("base", 4, 3, 5)
+    defaults = options_from(parser.parse_args(["--data", "d", "--out", "o"]), TrainOptions)
+    model = ModelConfig()
+    assert (defaults.num_blocks, defaults.block_size, defaults.steps_per_block, defaults.window) == (
+        model.num_blocks, model.block_size, model.steps_per_block, model.window)

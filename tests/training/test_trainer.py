@@ -75,3 +75,12 @@ def test_ddp_two_gloo_ranks_stay_in_sync(tmp_path):
     assert torch.equal(a, b)
     log = [json.loads(line) for line in Path(out, "log.jsonl").read_text().splitlines()]
     assert log[-1]["step"] == 3  # rank 0 alone writes
+
+
+def test_the_chunk_comes_from_the_train_options_not_the_simulator(tmp_path):
+    from tacforcing.server.training.data import load_episodes
+    from tacforcing.server.training.trainer import build_config
+
+    episodes = load_episodes(write_demo_dir(tmp_path / "demos", episodes=1, length=12))
+    cfg = build_config(episodes, TrainOptions(data="d", out="o", num_blocks=3, block_size=4, steps_per_block=6))
+    assert (cfg.num_blocks, cfg.block_size, cfg.steps_per_block) == (3, 4, 6)

@@ -35,7 +35,7 @@ def _transports(args: argparse.Namespace, obs: dict, tactile: np.ndarray) -> dic
     floor = latency.percentiles(latency.tcp_round_trips(echo.hello, payload, args.rounds))
     echo.process.terminate()
     out.update(tcp_p50_us=floor["p50"], tcp_p99_us=floor["p99"], payload_bytes=len(payload))
-    server = procs.start_server(args.config, batching=True)
+    server = procs.start_server(args.size, batching=True)
     try:
         addresses = server.hello
         for name in TRANSPORTS:
@@ -65,7 +65,7 @@ def _memory(server: procs.Child, address: str, obs: dict, tactile: np.ndarray, n
 
 def _capacity(args: argparse.Namespace, obs: dict, tactile: np.ndarray, batching: bool) -> dict:
     _log(f"sustained sessions at {sustained.BLOCK_HZ:g} Hz, batching {'on' if batching else 'off'}:")
-    server = procs.start_server(args.config, batching=batching)
+    server = procs.start_server(args.size, batching=batching)
     try:
         return sustained.capacity(server.hello["zmq"], obs, tactile, args.budget_ms, args.level_seconds,
                                   args.max_level, _log)
@@ -75,8 +75,8 @@ def _capacity(args: argparse.Namespace, obs: dict, tactile: np.ndarray, batching
 
 def run_bench(args: argparse.Namespace) -> int:
     began = time.perf_counter()
-    obs, tactile, shape = _inputs(args.config)
-    result: dict = {"config": args.config, "model": shape, "machine": platform.processor() or platform.machine(),
+    obs, tactile, shape = _inputs(args.size)
+    result: dict = {"size": args.size, "model": shape, "machine": platform.processor() or platform.machine(),
                     "server_torch_threads": 1, "transport_clients": "loopback, one session",
                     "notes": "<transport>_p50_us = round trip minus the server's model compute (serving + "
                              "transport overhead); <transport>_full_* include the model step. Sustained load "

@@ -1,0 +1,66 @@
+"""Command lines derived from option dataclasses: each option is written once, in its dataclass.
+
+A field becomes ``--field-name`` with the field's type and default; ``field(metadata=...)`` may add
+``help``, ``choices``, ``flag`` (another spelling) and ``required``. Booleans that default to False
+become switches, those that default to True get ``--no-…``. Fields typed ``X | None`` take an X.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import types
+import typing
+from collections.abc import Iterable
+from pathlib import Path
+from typing import Any, TypeVar
+
+T = TypeVar("T")
+_SCALARS = (int, float, str, Path)
+
+
+def _scalar(hint: Any) -> type:
+    """The argparse type of a field: X for X and X | None."""
+    if typing.get_origin(hint) in (typing.Union, types.UnionType):
+        args = [a for a in typing.get_args(hint) if a is not type(None)]
+        hint = args[0] if len(args) == 1 else str
+    if hint not in (*_SCALARS, bool):
+        raise TypeError(f"no command-line form for {hint!r}")
+    return hint
+
+
+def flag(f: dataclasses.Field) -> str:
+    return "--" + f.metadata.get("flag", f.name.replace("_", "-"))
+
+
+def _default(f: dataclasses.Field) -> Any:
+    if f.default is not dataclasses.MISSING:
+        return f.default
+    if f.default_factory is not dataclasses.MISSING:
+        return f.default_factory()
+    return None
+
+
+def add_options(parser: argparse.ArgumentParser | argparse._ArgumentGroup, cls: type, *,
+                skip: Iterable[str] = ()) -> None:
+    """Add one flag per field of the dataclass ``cls`` (except ``skip``)."""
+    hints, skipped = typing.get_type_hints(cls), set(skip)
+    for f in dataclasses.fields(cls):
+        if f.name in skipped or not f.init:
+            continue
+        kind, default, meta = _scalar(hints[f.name]), _default(f), f.metadata
+        required = meta.get("required", f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING)
+        shown = f"{meta.get('help', '')} (default: {default})".strip() if not required else meta.get("help")
+        if kind is bool:
+            action = argparse.BooleanOptionalAction if default else "store_true"
+            parser.add_argument(flag(f), dest=f.name, action=action, default=bool(default), help=meta.get("help"))
+            continue
+        parser.add_argument(flag(f), dest=f.name, type=kind, default=default, required=required,
+                            choices=meta.get("choices"), help=shown)
+
+
+def options_from(args: argparse.Namespace, cls: type[T], **overrides: Any) -> T:
+    """An instance of ``cls`` from the parsed flags that :func:`add_options` added (plus ``overrides``)."""
+    names = {f.name for f in dataclasses.fields(cls) if f.init}  # type: ignore[arg-type]
+    values = {k: v for k, v in vars(args).items() if k in names}
+    return cls(**{**values, **overrides})

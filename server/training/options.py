@@ -1,0 +1,42 @@
+"""``tacforcing train``'s options, written once: the trainer reads them and the command line is
+derived from them (:func:`tacforcing.client.options.add_options`). Light: no torch here."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from tacforcing.server.model.config import MODES, ModelConfig
+
+_MODEL = ModelConfig.__dataclass_fields__  # the model's own defaults, not restated here
+PRESET_NAMES = ("small", "default")
+
+
+def _model_default(name: str, help: str) -> object:
+    return field(default=_MODEL[name].default, metadata={"help": help})
+
+
+@dataclass
+class TrainOptions:
+    data: str = field(metadata={"help": "demonstration folder written by `tacforcing collect`"})
+    out: str = field(metadata={"help": "run folder: checkpoint/, train_state.pt, log.jsonl"})
+    mode: str = field(default=_MODEL["mode"].default,
+                      metadata={"help": "ablation configuration", "choices": sorted(MODES)})
+    preset: str = field(default="small", metadata={"help": "network size", "choices": PRESET_NAMES})
+    num_blocks: int = _model_default("num_blocks", "K, blocks per chunk")  # type: ignore[assignment]
+    block_size: int = _model_default("block_size", "B, actions per block")  # type: ignore[assignment]
+    steps_per_block: int = _model_default("steps_per_block", "S, sampling steps per block")  # type: ignore[assignment]
+    window: int | None = field(default=_MODEL["window"].default,
+                               metadata={"help": "schedule window w (1..K); unset = K, the paper schedule"})
+    progress_power: float = _model_default(  # type: ignore[assignment]
+        "progress_power", "train on progress p = u**POWER (1 = the paper; >1 trains the first blocks more)")
+    steps: int = field(default=3000, metadata={"help": "optimiser steps"})
+    batch_size: int = 64
+    lr: float = 1e-3
+    final_lr: float = 1e-4
+    warmup: int = 200
+    weight_decay: float = 1e-4
+    clip: float = field(default=1.0, metadata={"help": "gradient-norm clip"})
+    ema_decay: float = 0.995
+    val_every: int = 250
+    seed: int = 0
+    device: str = "cpu"
