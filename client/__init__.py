@@ -18,12 +18,27 @@ from typing import Any
 __version__ = "0.1.0"
 
 _EXPORTS = {
-    "PolicyTransport": "api", "ServerInfo": "api", "Block": "api", "Timing": "api", "StartRequest": "api",
-    "PolicyError": "api", "PolicyClient": "policy_client", "ClientOptions": "policy_client",
-    "connect": "connection", "ControlLoop": "loop", "LoopOptions": "loop", "run_episode": "loop",
-    "EpisodeStats": "stats", "SafetyLimits": "safety", "check_block": "safety",
-    "Robot": "robots.base", "RobotSpec": "robots.base", "Observation": "robots.base", "RobotStatus": "robots.base",
-    "GrpcTransport": "grpc_transport", "ZmqTransport": "zmq_transport",
+    "PolicyTransport": "api",
+    "ServerInfo": "api",
+    "Block": "api",
+    "Timing": "api",
+    "StartRequest": "api",
+    "PolicyError": "api",
+    "PolicyClient": "policy_client",
+    "ClientOptions": "policy_client",
+    "connect": "connection",
+    "ControlLoop": "loop",
+    "LoopOptions": "loop",
+    "run_episode": "loop",
+    "EpisodeStats": "stats",
+    "SafetyLimits": "safety",
+    "check_block": "safety",
+    "Robot": "robots.base",
+    "RobotSpec": "robots.base",
+    "Observation": "robots.base",
+    "RobotStatus": "robots.base",
+    "GrpcTransport": "grpc_transport",
+    "ZmqTransport": "zmq_transport",
 }
 __all__ = ["__version__", *_EXPORTS]
 

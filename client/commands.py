@@ -16,8 +16,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--transport", choices=sorted(TRANSPORTS), default=DEFAULT_TRANSPORT)
     p.add_argument("--episodes", type=int, default=1)
     p.add_argument("--seed", type=int, default=0, help="episode i resets the simulator with seed+i")
-    p.add_argument("--image-size", type=int, default=None,
-                   help="camera size (default: what the server's model declares); must match it")
+    p.add_argument(
+        "--image-size",
+        type=int,
+        default=None,
+        help="camera size (default: what the server's model declares); must match it",
+    )
     p.add_argument("--max-steps", type=int, default=None, help="cap on control ticks per episode")
     p.add_argument("--realtime", action="store_true", help="pace the loop at the control rate (30 Hz)")
     p.add_argument("--timeout", type=float, default=1.0, help="deadline of one request attempt, seconds")
@@ -25,8 +29,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--jpeg", action="store_true", help="send camera frames as JPEG (needs OpenCV)")
     viz = p.add_mutually_exclusive_group()
     viz.add_argument("--rerun", metavar="FILE.rrd", help="record the session to a Rerun file")
-    viz.add_argument("--rerun-connect", metavar="URL", help="stream to a running viewer, e.g. "
-                     "rerun+http://127.0.0.1:9876/proxy")
+    viz.add_argument(
+        "--rerun-connect",
+        metavar="URL",
+        help="stream to a running viewer, e.g. rerun+http://127.0.0.1:9876/proxy",
+    )
     viz.add_argument("--rerun-serve", metavar="PORT", type=int, help="serve the session on 127.0.0.1:PORT")
     p.add_argument("--token", default=None, help="bearer token (or env TACFORCING_TOKEN)")
     p.add_argument("--tls-ca", type=Path, help="gRPC over TLS, trusting this CA certificate")

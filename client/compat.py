@@ -25,7 +25,9 @@ def mismatches(info: ServerInfo, spec: RobotSpec, image_encoding: str = "raw") -
     if info.num_blocks < 1 or info.block_size < 1 or info.horizon != info.num_blocks * info.block_size:
         problems.append(f"inconsistent chunk: H={info.horizon} K={info.num_blocks} B={info.block_size}")
     if image_encoding not in info.image_encodings:
-        problems.append(f"image encoding {image_encoding!r} not served (server offers {list(info.image_encodings)})")
+        problems.append(
+            f"image encoding {image_encoding!r} not served (server offers {list(info.image_encodings)})"
+        )
     return problems
 
 
@@ -33,4 +35,6 @@ def check_compatible(info: ServerInfo, spec: RobotSpec, image_encoding: str = "r
     """Raise :class:`PolicyError` (code ``INCOMPATIBLE``) naming every mismatch."""
     problems = mismatches(info, spec, image_encoding)
     if problems:
-        raise PolicyError(Code.INCOMPATIBLE, f"model {info.model_id!r} does not fit this robot: " + "; ".join(problems))
+        raise PolicyError(
+            Code.INCOMPATIBLE, f"model {info.model_id!r} does not fit this robot: " + "; ".join(problems)
+        )

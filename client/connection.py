@@ -6,8 +6,13 @@ from tacforcing.client.policy_client import ClientOptions, PolicyClient
 from tacforcing.client.transports import DEFAULT_TRANSPORT, TRANSPORTS, Security, open_transport
 
 
-def connect(address: str, transport: str = DEFAULT_TRANSPORT, *, security: Security | None = None,
-            options: ClientOptions | None = None) -> PolicyClient:
+def connect(
+    address: str,
+    transport: str = DEFAULT_TRANSPORT,
+    *,
+    security: Security | None = None,
+    options: ClientOptions | None = None,
+) -> PolicyClient:
     """``address`` is ``host:port`` (gRPC) or ``host:port`` / ``tcp://host:port`` (ZeroMQ).
 
     Nothing is sent yet: call :meth:`PolicyClient.check` with the robot's spec before moving.

@@ -52,7 +52,9 @@ def _channel(address: str, sec: GrpcSecurity, max_message_bytes: int) -> grpc.Ch
 class GrpcTransport:
     """A :class:`~tacforcing.client.api.PolicyTransport` over gRPC (``address`` = ``host:port``)."""
 
-    def __init__(self, address: str, security: GrpcSecurity | None = None, max_message_bytes: int = MAX_MESSAGE_BYTES) -> None:
+    def __init__(
+        self, address: str, security: GrpcSecurity | None = None, max_message_bytes: int = MAX_MESSAGE_BYTES
+    ) -> None:
         self.address = address
         sec = security or GrpcSecurity()
         self._channel = _channel(address, sec, max_message_bytes)
@@ -68,7 +70,9 @@ class GrpcTransport:
                 raise PolicyError(Code.INTERNAL, str(exc)) from None
             known = Code.parse(code.name)
             detail = exc.details() or ""
-            raise PolicyError(known, detail if known.value == code.name else f"{code.name}: {detail}") from None
+            raise PolicyError(
+                known, detail if known.value == code.name else f"{code.name}: {detail}"
+            ) from None
         try:
             return decode(reply)
         except PolicyError as exc:  # the server sent something this client cannot use
@@ -80,8 +84,9 @@ class GrpcTransport:
     def start_chunk(self, request: StartRequest, timeout_s: float) -> Block:
         return self._call("StartChunk", codec.start_to_proto(request), timeout_s, codec.block_from_proto)
 
-    def push_tactile(self, session_id: str, sequence: int, chunk_id: int, tactile: np.ndarray | None,
-                     timeout_s: float) -> Block:
+    def push_tactile(
+        self, session_id: str, sequence: int, chunk_id: int, tactile: np.ndarray | None, timeout_s: float
+    ) -> Block:
         msg = codec.push_to_proto(PushTactile(session_id, sequence, chunk_id, tactile))
         return self._call("PushTactile", msg, timeout_s, codec.block_from_proto)
 

@@ -15,13 +15,17 @@ def encode_jpeg(image: np.ndarray, quality: int = 90) -> Jpeg:
     """An RGB uint8 (h, w, 3) frame as a :class:`Jpeg` (raises ModuleNotFoundError without OpenCV)."""
     import cv2  # optional dependency, deliberately lazy
 
-    ok, buf = cv2.imencode(".jpg", np.ascontiguousarray(image[..., ::-1]), [cv2.IMWRITE_JPEG_QUALITY, quality])
+    ok, buf = cv2.imencode(
+        ".jpg", np.ascontiguousarray(image[..., ::-1]), [cv2.IMWRITE_JPEG_QUALITY, quality]
+    )
     if not ok:
         raise ValueError("JPEG encoding failed")
     return Jpeg(buf.tobytes(), tuple(image.shape))
 
 
-def encode_images(images: dict[str, np.ndarray], encoding: str, quality: int = 90) -> dict[str, np.ndarray | Jpeg]:
+def encode_images(
+    images: dict[str, np.ndarray], encoding: str, quality: int = 90
+) -> dict[str, np.ndarray | Jpeg]:
     """Every camera frame in ``encoding`` ("raw" or "jpeg")."""
     if encoding == "raw":
         return {cam: np.ascontiguousarray(img, np.uint8) for cam, img in images.items()}

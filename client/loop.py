@@ -60,8 +60,14 @@ class LoopObserver(Protocol):
 
 
 class ControlLoop:
-    def __init__(self, robot: Robot, client: PolicyClient, options: LoopOptions | None = None,
-                 safety: SafetyLimits | None = None, observer: LoopObserver | None = None) -> None:
+    def __init__(
+        self,
+        robot: Robot,
+        client: PolicyClient,
+        options: LoopOptions | None = None,
+        safety: SafetyLimits | None = None,
+        observer: LoopObserver | None = None,
+    ) -> None:
         self.robot, self.client = robot, client
         self.opt = options or LoopOptions()
         self.safety = safety or SafetyLimits.from_spec(robot.spec)
@@ -248,7 +254,12 @@ class ControlLoop:
         s.wall_s = time.monotonic() - started
 
 
-def run_episode(robot: Robot, client: PolicyClient, options: LoopOptions | None = None,
-                safety: SafetyLimits | None = None, observer: LoopObserver | None = None) -> EpisodeStats:
+def run_episode(
+    robot: Robot,
+    client: PolicyClient,
+    options: LoopOptions | None = None,
+    safety: SafetyLimits | None = None,
+    observer: LoopObserver | None = None,
+) -> EpisodeStats:
     """One episode of ``robot`` driven by ``client``'s server; see :class:`ControlLoop`."""
     return ControlLoop(robot, client, options, safety, observer).run()

@@ -41,22 +41,34 @@ def _default(f: dataclasses.Field) -> Any:
     return None
 
 
-def add_options(parser: argparse.ArgumentParser | argparse._ArgumentGroup, cls: type, *,
-                skip: Iterable[str] = ()) -> None:
+def add_options(
+    parser: argparse.ArgumentParser | argparse._ArgumentGroup, cls: type, *, skip: Iterable[str] = ()
+) -> None:
     """Add one flag per field of the dataclass ``cls`` (except ``skip``)."""
     hints, skipped = typing.get_type_hints(cls), set(skip)
     for f in dataclasses.fields(cls):
         if f.name in skipped or not f.init:
             continue
         kind, default, meta = _scalar(hints[f.name]), _default(f), f.metadata
-        required = meta.get("required", f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING)
+        required = meta.get(
+            "required", f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING
+        )
         shown = f"{meta.get('help', '')} (default: {default})".strip() if not required else meta.get("help")
         if kind is bool:
             action = argparse.BooleanOptionalAction if default else "store_true"
-            parser.add_argument(flag(f), dest=f.name, action=action, default=bool(default), help=meta.get("help"))
+            parser.add_argument(
+                flag(f), dest=f.name, action=action, default=bool(default), help=meta.get("help")
+            )
             continue
-        parser.add_argument(flag(f), dest=f.name, type=kind, default=default, required=required,
-                            choices=meta.get("choices"), help=shown)
+        parser.add_argument(
+            flag(f),
+            dest=f.name,
+            type=kind,
+            default=default,
+            required=required,
+            choices=meta.get("choices"),
+            help=shown,
+        )
 
 
 def options_from(args: argparse.Namespace, cls: type[T], **overrides: Any) -> T:

@@ -93,7 +93,9 @@ class PolicyClient:
         except PolicyError as exc:
             if exc.code is not Code.NOT_FOUND or not self.session_id:
                 raise
-            log.warning("session %s is gone on the server (%s): opening a new one", self.session_id, exc.message)
+            log.warning(
+                "session %s is gone on the server (%s): opening a new one", self.session_id, exc.message
+            )
             self.session_id = ""
             block = self._start(StartRequest("", 0, images, proprio, instruction, tactile, seed))
         self.session_id, self.chunk_id = block.session_id, block.chunk_id
@@ -111,7 +113,9 @@ class PolicyClient:
             raise PolicyError(Code.FAILED_PRECONDITION, "no unfinished chunk: call start_chunk")
         tactile = _float32(tactile) if self._info().tactile_on_push else None
         seq = self._next_sequence()
-        block = self._retrying(lambda t: self.transport.push_tactile(self.session_id, seq, last.chunk_id, tactile, t))
+        block = self._retrying(
+            lambda t: self.transport.push_tactile(self.session_id, seq, last.chunk_id, tactile, t)
+        )
         return self._accept(block, seq, last.block_index + 1)
 
     def end_session(self) -> int:
@@ -132,11 +136,16 @@ class PolicyClient:
     def _accept(self, block: Block, sequence: int, block_index: int) -> Block:
         info = self._info()
         if block.sequence != sequence or block.block_index != block_index:
-            raise PolicyError(Code.INTERNAL, f"reply for sequence {block.sequence} block {block.block_index}, "
-                                        f"expected {sequence} / {block_index}")
+            raise PolicyError(
+                Code.INTERNAL,
+                f"reply for sequence {block.sequence} block {block.block_index}, "
+                f"expected {sequence} / {block_index}",
+            )
         if block.actions.shape != (info.block_size, info.action_dim):
-            raise PolicyError(Code.INTERNAL, f"reply actions {list(block.actions.shape)}, expected "
-                                        f"({info.block_size}, {info.action_dim})")
+            raise PolicyError(
+                Code.INTERNAL,
+                f"reply actions {list(block.actions.shape)}, expected ({info.block_size}, {info.action_dim})",
+            )
         self.last = block
         return block
 
@@ -169,7 +178,9 @@ class PolicyClient:
                 pause = min(pause * 2, opt.max_backoff_s)
                 continue
             return replace(result, rtt_s=time.perf_counter() - sent) if isinstance(result, Block) else result
-        raise PolicyError(Code.DEADLINE_EXCEEDED, f"no answer within the request budget of {opt.budget_s:g} s")
+        raise PolicyError(
+            Code.DEADLINE_EXCEEDED, f"no answer within the request budget of {opt.budget_s:g} s"
+        )
 
 
 def _float32(array: np.ndarray | None) -> np.ndarray | None:

@@ -30,21 +30,35 @@ def summarize(episodes: list[EpisodeStats]) -> dict:
         for k, v in e.rejected.items():
             rejected[k] = rejected.get(k, 0) + v
     return {
-        "episodes": len(episodes), "successes": int(sum(ok)), "success_rate": float(np.mean(ok)) if ok else 0.0,
-        "failures": [e.failure for e in episodes], "aborted": sum(e.aborted is not None for e in episodes),
+        "episodes": len(episodes),
+        "successes": int(sum(ok)),
+        "success_rate": float(np.mean(ok)) if ok else 0.0,
+        "failures": [e.failure for e in episodes],
+        "aborted": sum(e.aborted is not None for e in episodes),
         "stall_ms": latency_summary([s for e in episodes for s in e.stall_s]),
         "rtt_ms": latency_summary([s for e in episodes for s in e.rtt_s]),
         "server_ms": latency_summary([s for e in episodes for s in e.server_ms], 1.0),
-        "hold_ticks": sum(e.hold_ticks for e in episodes), "faults": faults, "rejected": rejected,
-        "reconnects": sum(e.reconnects for e in episodes), "retries": sum(e.retries for e in episodes),
+        "hold_ticks": sum(e.hold_ticks for e in episodes),
+        "faults": faults,
+        "rejected": rejected,
+        "reconnects": sum(e.reconnects for e in episodes),
+        "retries": sum(e.retries for e in episodes),
         "per_episode": [e.summary() for e in episodes],
     }
 
 
 def _client(args: argparse.Namespace) -> PolicyClient:
-    options = ClientOptions(timeout_s=args.timeout, budget_s=args.budget, image_encoding="jpeg" if args.jpeg else "raw")
-    security = Security(args.token or os.environ.get("TACFORCING_TOKEN"), args.tls_ca, args.tls_cert, args.tls_key,
-                        args.curve_server_cert, args.curve_client_cert)
+    options = ClientOptions(
+        timeout_s=args.timeout, budget_s=args.budget, image_encoding="jpeg" if args.jpeg else "raw"
+    )
+    security = Security(
+        args.token or os.environ.get("TACFORCING_TOKEN"),
+        args.tls_ca,
+        args.tls_cert,
+        args.tls_key,
+        args.curve_server_cert,
+        args.curve_client_cert,
+    )
     return connect(args.server, args.transport, security=security, options=options)
 
 
@@ -91,7 +105,9 @@ def _episodes(args: argparse.Namespace, episodes: list[EpisodeStats]) -> None:
             stats = run_episode(robot, client, opts, observer=viz)
             episodes.append(stats)
             s = stats.summary()
-            print(f"episode {i} seed {args.seed + i}: success={stats.success} failure={stats.failure} "
-                  f"steps={stats.steps} holds={stats.hold_ticks} stall p50/max {s['stall_ms']['p50']:.1f}/"
-                  f"{s['stall_ms']['max']:.1f} ms rtt p50 {s['rtt_ms']['p50']:.1f} ms faults={dict(stats.faults)}",
-                  flush=True)
+            print(
+                f"episode {i} seed {args.seed + i}: success={stats.success} failure={stats.failure} "
+                f"steps={stats.steps} holds={stats.hold_ticks} stall p50/max {s['stall_ms']['p50']:.1f}/"
+                f"{s['stall_ms']['max']:.1f} ms rtt p50 {s['rtt_ms']['p50']:.1f} ms faults={dict(stats.faults)}",
+                flush=True,
+            )

@@ -34,8 +34,11 @@ class SafetyLimits:
 
     @classmethod
     def from_spec(cls, spec: RobotSpec) -> SafetyLimits:
-        return cls(np.asarray(spec.action_low, np.float32), np.asarray(spec.action_high, np.float32),
-                   np.asarray(spec.max_step, np.float32))
+        return cls(
+            np.asarray(spec.action_low, np.float32),
+            np.asarray(spec.action_high, np.float32),
+            np.asarray(spec.max_step, np.float32),
+        )
 
 
 def check_block(actions: np.ndarray, previous: np.ndarray, limits: SafetyLimits, block_size: int) -> Verdict:
@@ -43,19 +46,29 @@ def check_block(actions: np.ndarray, previous: np.ndarray, limits: SafetyLimits,
     actions = np.asarray(actions)
     d_a = limits.low.shape[0]
     if actions.shape != (block_size, d_a) or actions.dtype.kind != "f":
-        return Verdict(False, "shape", f"got {actions.dtype} {list(actions.shape)}, expected ({block_size}, {d_a})")
+        return Verdict(
+            False, "shape", f"got {actions.dtype} {list(actions.shape)}, expected ({block_size}, {d_a})"
+        )
     if not np.isfinite(actions).all():
         return Verdict(False, "non_finite", f"{int((~np.isfinite(actions)).sum())} NaN/inf values")
     tol = limits.tolerance
     outside = (actions < limits.low - tol) | (actions > limits.high + tol)
     if outside.any():
         step, dim = map(int, np.argwhere(outside)[0])
-        return Verdict(False, "out_of_limits", f"action {step} dim {dim} = {actions[step, dim]:.4g} outside "
-                                               f"[{limits.low[dim]:.4g}, {limits.high[dim]:.4g}]")
+        return Verdict(
+            False,
+            "out_of_limits",
+            f"action {step} dim {dim} = {actions[step, dim]:.4g} outside "
+            f"[{limits.low[dim]:.4g}, {limits.high[dim]:.4g}]",
+        )
     path = np.concatenate([np.asarray(previous, np.float32)[None], actions])
     jumps = np.abs(np.diff(path, axis=0)) > limits.max_step + tol
     if jumps.any():
         step, dim = map(int, np.argwhere(jumps)[0])
-        return Verdict(False, "step_too_large", f"action {step} dim {dim} moves {abs(path[step + 1, dim] - path[step, dim]):.4g} "
-                                                f"> max_step {limits.max_step[dim]:.4g}")
+        return Verdict(
+            False,
+            "step_too_large",
+            f"action {step} dim {dim} moves {abs(path[step + 1, dim] - path[step, dim]):.4g} "
+            f"> max_step {limits.max_step[dim]:.4g}",
+        )
     return OK

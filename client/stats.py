@@ -13,8 +13,13 @@ def latency_summary(values: list[float], scale: float = 1e3) -> dict[str, float]
     if not values:
         return {"n": 0, "p50": 0.0, "p95": 0.0, "max": 0.0, "mean": 0.0}
     a = np.asarray(values, np.float64) * scale
-    return {"n": len(values), "p50": float(np.percentile(a, 50)), "p95": float(np.percentile(a, 95)),
-            "max": float(a.max()), "mean": float(a.mean())}
+    return {
+        "n": len(values),
+        "p50": float(np.percentile(a, 50)),
+        "p95": float(np.percentile(a, 95)),
+        "max": float(a.max()),
+        "mean": float(a.mean()),
+    }
 
 
 @dataclass
@@ -46,11 +51,23 @@ class EpisodeStats:
     def summary(self) -> dict:
         """JSON-ready figures (latencies in ms)."""
         return {
-            "success": self.success, "failure": self.failure, "done": self.done, "aborted": self.aborted,
-            "steps": self.steps, "actions_played": self.actions_played, "hold_ticks": self.hold_ticks,
-            "chunks_started": self.chunks_started, "blocks_received": self.blocks_received,
-            "blocks_played": self.blocks_played, "replayed_blocks": self.replayed_blocks,
-            "rejected": dict(self.rejected), "faults": dict(self.faults), "reconnects": self.reconnects,
-            "retries": self.retries, "stall_ms": latency_summary(self.stall_s), "rtt_ms": latency_summary(self.rtt_s),
-            "server_ms": latency_summary(self.server_ms, 1.0), "wall_s": self.wall_s,
+            "success": self.success,
+            "failure": self.failure,
+            "done": self.done,
+            "aborted": self.aborted,
+            "steps": self.steps,
+            "actions_played": self.actions_played,
+            "hold_ticks": self.hold_ticks,
+            "chunks_started": self.chunks_started,
+            "blocks_received": self.blocks_received,
+            "blocks_played": self.blocks_played,
+            "replayed_blocks": self.replayed_blocks,
+            "rejected": dict(self.rejected),
+            "faults": dict(self.faults),
+            "reconnects": self.reconnects,
+            "retries": self.retries,
+            "stall_ms": latency_summary(self.stall_s),
+            "rtt_ms": latency_summary(self.rtt_s),
+            "server_ms": latency_summary(self.server_ms, 1.0),
+            "wall_s": self.wall_s,
         }

@@ -41,8 +41,15 @@ def chunk_flow_times(block: Block, num_blocks: int) -> np.ndarray | None:
 class SessionViz:
     """A :class:`~tacforcing.client.loop.LoopObserver` that logs the session to Rerun."""
 
-    def __init__(self, *, save: str | None = None, connect: str | None = None, serve_port: int | None = None,
-                 fingertips: tuple[str, ...] = DEFAULT_FINGERTIPS, image_every: int = 1) -> None:
+    def __init__(
+        self,
+        *,
+        save: str | None = None,
+        connect: str | None = None,
+        serve_port: int | None = None,
+        fingertips: tuple[str, ...] = DEFAULT_FINGERTIPS,
+        image_every: int = 1,
+    ) -> None:
         import rerun as rr  # optional dependency (the viz extra): imported here only
 
         self.rr = rr
@@ -71,12 +78,21 @@ class SessionViz:
         rrb = self.rr.blueprint
         cams = [rrb.Spatial2DView(origin=f"cameras/{c}", name=c) for c in spec.cameras]
         touch = [rrb.Spatial2DView(origin=f"tactile/{t}", name=t) for t in self.fingertips]
-        series = [rrb.TimeSeriesView(origin="actions", name="actions: executed / planned"),
-                  rrb.TimeSeriesView(origin="schedule", name="block schedule"),
-                  rrb.TimeSeriesView(origin="latency", name="stall / round trip (ms)")]
-        return rrb.Blueprint(rrb.Vertical(rrb.Horizontal(*cams), rrb.Horizontal(*touch), rrb.Horizontal(*series),
-                                          rrb.TextLogView(origin="events", name="events"),
-                                          row_shares=[3, 2, 3, 1]), collapse_panels=True)
+        series = [
+            rrb.TimeSeriesView(origin="actions", name="actions: executed / planned"),
+            rrb.TimeSeriesView(origin="schedule", name="block schedule"),
+            rrb.TimeSeriesView(origin="latency", name="stall / round trip (ms)"),
+        ]
+        return rrb.Blueprint(
+            rrb.Vertical(
+                rrb.Horizontal(*cams),
+                rrb.Horizontal(*touch),
+                rrb.Horizontal(*series),
+                rrb.TextLogView(origin="events", name="events"),
+                row_shares=[3, 2, 3, 1],
+            ),
+            collapse_panels=True,
+        )
 
     # ---------------------------------------------------------------- observer hooks
     def on_start(self, info: ServerInfo | None, spec: RobotSpec) -> None:
@@ -114,8 +130,11 @@ class SessionViz:
         rr = self.rr
         global_step = self._time(step)
         n = block.actions.shape[0]
-        self.rec.send_columns("actions/planned", indexes=[rr.TimeColumn("step", sequence=global_step + np.arange(n))],
-                              columns=rr.Scalars.columns(scalars=np.asarray(block.actions, np.float64)))
+        self.rec.send_columns(
+            "actions/planned",
+            indexes=[rr.TimeColumn("step", sequence=global_step + np.arange(n))],
+            columns=rr.Scalars.columns(scalars=np.asarray(block.actions, np.float64)),
+        )
         k = self.info.num_blocks if self.info else block.block_index
         self.rec.log("schedule/chunk_id", rr.Scalars(float(block.chunk_id)))
         self.rec.log("schedule/block_index", rr.Scalars(float(block.block_index)))

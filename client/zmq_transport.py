@@ -40,8 +40,13 @@ class ZmqSecurity:
 class ZmqTransport:
     """A :class:`~tacforcing.client.api.PolicyTransport` over ZeroMQ (``address`` = ``tcp://host:port``)."""
 
-    def __init__(self, address: str, security: ZmqSecurity | None = None, max_message_bytes: int = MAX_MESSAGE_BYTES,
-                 context: zmq.Context | None = None) -> None:
+    def __init__(
+        self,
+        address: str,
+        security: ZmqSecurity | None = None,
+        max_message_bytes: int = MAX_MESSAGE_BYTES,
+        context: zmq.Context | None = None,
+    ) -> None:
         self.address = address if "://" in address else f"tcp://{address}"
         self._sec = security or ZmqSecurity()
         self._ctx = context or zmq.Context.instance()
@@ -60,7 +65,11 @@ class ZmqTransport:
 
                 server_public, _ = load_certificate(str(self._sec.curve_server_cert))
                 public, secret = load_certificate(str(self._sec.curve_client_cert))
-                sock.curve_serverkey, sock.curve_publickey, sock.curve_secretkey = server_public, public, secret
+                sock.curve_serverkey, sock.curve_publickey, sock.curve_secretkey = (
+                    server_public,
+                    public,
+                    secret,
+                )
             sock.connect(self.address)
             self._sock = sock
         return self._sock
@@ -110,9 +119,12 @@ class ZmqTransport:
     def start_chunk(self, request: StartRequest, timeout_s: float) -> Block:
         return self._call(request, timeout_s, codec.block_from_map)
 
-    def push_tactile(self, session_id: str, sequence: int, chunk_id: int, tactile: np.ndarray | None,
-                     timeout_s: float) -> Block:
-        return self._call(PushTactile(session_id, sequence, chunk_id, tactile), timeout_s, codec.block_from_map)
+    def push_tactile(
+        self, session_id: str, sequence: int, chunk_id: int, tactile: np.ndarray | None, timeout_s: float
+    ) -> Block:
+        return self._call(
+            PushTactile(session_id, sequence, chunk_id, tactile), timeout_s, codec.block_from_map
+        )
 
     def end_session(self, session_id: str, timeout_s: float) -> int:
         return self._call(EndSession(session_id), timeout_s, codec.end_reply_from_map).freed_bytes

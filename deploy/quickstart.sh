@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # One entry point for a fresh machine: sets up everything, then runs the demo or the tests.
 #   bash deploy/quickstart.sh demo [tacforcing demo options]
-#   bash deploy/quickstart.sh test [pytest options]
+#   bash deploy/quickstart.sh test [pytest options]   (ruff check, ruff format --check, stale-protobuf check, pytest)
 # Environment: TACFORCING_VENV (default .venv), PYTHON (default python3).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -36,6 +36,11 @@ $pip install -q -e ".[server,sim,viz,dev]"
 
 case "$job" in
   demo) exec "$venv/bin/tacforcing" demo "$@" ;;
-  test) exec "$venv/bin/python" -m pytest "$@" ;;
+  test)
+    # CI guards before the tests: lint, formatting, generated protocol code, then pytest (golden numerics included).
+    "$venv/bin/ruff" check .
+    "$venv/bin/ruff" format --check .
+    "$venv/bin/python" protos/generate.py --check
+    exec "$venv/bin/python" -m pytest "$@" ;;
   *) echo "usage: bash deploy/quickstart.sh demo|test [args]" >&2; exit 2 ;;
 esac

@@ -44,13 +44,26 @@ def register_train(subparsers: argparse._SubParsersAction) -> None:
 
 def register_eval(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser("eval", help="closed-loop success of a checkpoint on the simulator's tasks")
-    p.add_argument("--checkpoint", required=True, help="checkpoint folder (model.safetensors, config.json, …)")
+    p.add_argument(
+        "--checkpoint", required=True, help="checkpoint folder (model.safetensors, config.json, …)"
+    )
     p.add_argument("--task", default="all", help="a task name (lift_can, …) or all")
     p.add_argument("--episodes", type=int, default=50, help="episodes per task")
-    p.add_argument("--transport", default=INPROC, choices=EVAL_TRANSPORTS, help=f"{INPROC} = the core in-process, no wire")
-    p.add_argument("--seed0", type=int, default=None, help="first evaluation seed (default: disjoint from demos)")
-    p.add_argument("--steps-per-block", type=int, default=None,
-                   help="sample with S steps per block instead of the checkpoint's (training does not fix S)")
+    p.add_argument(
+        "--transport",
+        default=INPROC,
+        choices=EVAL_TRANSPORTS,
+        help=f"{INPROC} = the core in-process, no wire",
+    )
+    p.add_argument(
+        "--seed0", type=int, default=None, help="first evaluation seed (default: disjoint from demos)"
+    )
+    p.add_argument(
+        "--steps-per-block",
+        type=int,
+        default=None,
+        help="sample with S steps per block instead of the checkpoint's (training does not fix S)",
+    )
     p.add_argument("--json", help="write per-episode results and the summary here")
     p.add_argument("--device", default="cpu")
 
@@ -63,7 +76,9 @@ def register_eval(subparsers: argparse._SubParsersAction) -> None:
 
 
 def register_demo(subparsers: argparse._SubParsersAction) -> None:
-    p = subparsers.add_parser("demo", help="shipped checkpoint + in-process gRPC server + simulated robots + Rerun")
+    p = subparsers.add_parser(
+        "demo", help="shipped checkpoint + in-process gRPC server + simulated robots + Rerun"
+    )
     p.add_argument("--checkpoint", default=None, help="default: the checkpoint shipped in the package")
     p.add_argument("--task", default="all", help="a task name or all")
     p.add_argument("--episodes", type=int, default=2, help="episodes per task")

@@ -43,8 +43,10 @@ def golden_chunk(checkpoint: Path | None = None) -> dict[str, np.ndarray]:
 def drift(stored: dict[str, np.ndarray], fresh: dict[str, np.ndarray]) -> str | None:
     """Why ``fresh`` does not match ``stored`` (None when it does, to :data:`TOLERANCE`)."""
     if str(stored["model_id"]) != str(fresh["model_id"]):
-        return (f"checkpoint {fresh['model_id']} is not the one the golden file pins ({stored['model_id']}): "
-                "regenerate it (see this module's docstring)")
+        return (
+            f"checkpoint {fresh['model_id']} is not the one the golden file pins ({stored['model_id']}): "
+            "regenerate it (see this module's docstring)"
+        )
     if stored["blocks"].shape != fresh["blocks"].shape:
         return f"block shape {fresh['blocks'].shape} != golden {stored['blocks'].shape}"
     worst = float(np.max(np.abs(stored["blocks"] - fresh["blocks"])))
@@ -52,8 +54,11 @@ def drift(stored: dict[str, np.ndarray], fresh: dict[str, np.ndarray]) -> str | 
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m tacforcing.server.golden", description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        prog="python -m tacforcing.server.golden",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     action = parser.add_mutually_exclusive_group(required=True)
     action.add_argument("--write", type=Path, help="write the golden .npz here")
     action.add_argument("--check", type=Path, help="compare against this golden .npz")

@@ -85,17 +85,39 @@ class ServedShapes:
     tactile_on_push: bool
 
 
-def describe_server(model: ServedModel, shapes: ServedShapes, store: ServedLimits, model_id: str, device: str,
-                    max_message_bytes: int, encodings: tuple[str, ...]) -> ServerInfo:
+def describe_server(
+    model: ServedModel,
+    shapes: ServedShapes,
+    store: ServedLimits,
+    model_id: str,
+    device: str,
+    max_message_bytes: int,
+    encodings: tuple[str, ...],
+) -> ServerInfo:
     """The handshake reply of a server: the one place a :class:`ServerInfo` is assembled."""
     return ServerInfo(
-        protocol_version=PROTOCOL_VERSION, model_id=model_id, mode=model.mode, horizon=model.horizon,
-        num_blocks=model.num_blocks, block_size=model.block_size, steps_per_block=model.steps_per_block,
-        action_dim=model.action_dim, control_hz=model.control_hz, cameras=dict(shapes.cameras),
-        proprio_shape=shapes.proprio, tactile_shape=shapes.tactile, tactile_on_start=shapes.tactile_on_start,
-        tactile_on_push=shapes.tactile_on_push, image_encodings=encodings, max_message_bytes=max_message_bytes,
-        max_sessions=store.max_sessions, session_ttl_s=store.ttl_s, max_session_age_s=store.max_age_s,
-        max_instruction_bytes=model.max_instruction_bytes, device=device, active_sessions=len(store),
+        protocol_version=PROTOCOL_VERSION,
+        model_id=model_id,
+        mode=model.mode,
+        horizon=model.horizon,
+        num_blocks=model.num_blocks,
+        block_size=model.block_size,
+        steps_per_block=model.steps_per_block,
+        action_dim=model.action_dim,
+        control_hz=model.control_hz,
+        cameras=dict(shapes.cameras),
+        proprio_shape=shapes.proprio,
+        tactile_shape=shapes.tactile,
+        tactile_on_start=shapes.tactile_on_start,
+        tactile_on_push=shapes.tactile_on_push,
+        image_encodings=encodings,
+        max_message_bytes=max_message_bytes,
+        max_sessions=store.max_sessions,
+        session_ttl_s=store.ttl_s,
+        max_session_age_s=store.max_age_s,
+        max_instruction_bytes=model.max_instruction_bytes,
+        device=device,
+        active_sessions=len(store),
         schedule_window=model.effective_window,
     )
 

@@ -29,13 +29,28 @@ from tacforcing.client.protocol.messages import (
 from tacforcing.client.protocol.msgpack_ndarray import CodecError, packb, unpackb
 from tacforcing.client.protocol.tensors import DTYPE_NAMES, Jpeg, TensorError, check_shape, from_raw
 
-__all__ = ["CodecError", "packb", "unpackb", "request_to_map", "request_from_map", "reply_to_map",
-           "info_from_map", "block_from_map", "end_reply_from_map", "error_map", "error_from_map"]
+__all__ = [
+    "CodecError",
+    "packb",
+    "unpackb",
+    "request_to_map",
+    "request_from_map",
+    "reply_to_map",
+    "info_from_map",
+    "block_from_map",
+    "end_reply_from_map",
+    "error_map",
+    "error_from_map",
+]
 
 _DTYPES = {name: np.dtype(name).newbyteorder("<") for name in DTYPE_NAMES.values()}
 _LIMITS = ("max_message_bytes", "max_sessions", "session_ttl_s", "max_session_age_s", "max_instruction_bytes")
-OPS: dict[type, str] = {GetServerInfo: "get_server_info", StartChunk: "start_chunk", PushTactile: "push_tactile",
-                        EndSession: "end_session"}
+OPS: dict[type, str] = {
+    GetServerInfo: "get_server_info",
+    StartChunk: "start_chunk",
+    PushTactile: "push_tactile",
+    EndSession: "end_session",
+}
 
 
 def _shallow(obj: object) -> dict:
@@ -105,8 +120,12 @@ def request_to_map(request: Request) -> tuple[str, dict]:
     """The op name and the fields of a request map (the transport adds ``id``, deadline, token)."""
     if isinstance(request, StartChunk):
         images = {cam: _tensor_to_map(img) for cam, img in request.images.items()}
-        out = {**_shallow(request), "images": images, "proprio": _tensor_to_map(request.proprio),
-               "tactile": _tensor_to_map(request.tactile)}
+        out = {
+            **_shallow(request),
+            "images": images,
+            "proprio": _tensor_to_map(request.proprio),
+            "tactile": _tensor_to_map(request.tactile),
+        }
     elif isinstance(request, PushTactile):
         out = {**_shallow(request), "tactile": _tensor_to_map(request.tactile)}
     else:
@@ -118,12 +137,22 @@ def request_from_map(op: str, msg: dict) -> Request:
     if op == "get_server_info":
         return GetServerInfo()
     if op == "start_chunk":
-        return StartChunk(_field(msg, "session_id", str, ""), _field(msg, "sequence", int), _images(msg),
-                          _tensor(msg, "proprio", required=True), _field(msg, "instruction", str, ""),
-                          _tensor(msg, "tactile"), _field(msg, "seed", int, None))
+        return StartChunk(
+            _field(msg, "session_id", str, ""),
+            _field(msg, "sequence", int),
+            _images(msg),
+            _tensor(msg, "proprio", required=True),
+            _field(msg, "instruction", str, ""),
+            _tensor(msg, "tactile"),
+            _field(msg, "seed", int, None),
+        )
     if op == "push_tactile":
-        return PushTactile(_field(msg, "session_id", str), _field(msg, "sequence", int),
-                           _field(msg, "chunk_id", int), _tensor(msg, "tactile"))
+        return PushTactile(
+            _field(msg, "session_id", str),
+            _field(msg, "sequence", int),
+            _field(msg, "chunk_id", int),
+            _tensor(msg, "tactile"),
+        )
     if op == "end_session":
         return EndSession(_field(msg, "session_id", str))
     raise invalid(f"unknown op {op!r}")
@@ -168,16 +197,28 @@ def info_from_map(r: dict) -> ServerInfo:
     try:
         lim = r["limits"]
         return ServerInfo(
-            protocol_version=r["protocol_version"], model_id=r["model_id"], mode=r["mode"], horizon=r["horizon"],
-            num_blocks=r["num_blocks"], block_size=r["block_size"], steps_per_block=r["steps_per_block"],
-            action_dim=r["action_dim"], control_hz=float(r["control_hz"]),
+            protocol_version=r["protocol_version"],
+            model_id=r["model_id"],
+            mode=r["mode"],
+            horizon=r["horizon"],
+            num_blocks=r["num_blocks"],
+            block_size=r["block_size"],
+            steps_per_block=r["steps_per_block"],
+            action_dim=r["action_dim"],
+            control_hz=float(r["control_hz"]),
             cameras={c["name"]: tuple(c["image"]["shape"]) for c in r["cameras"]},
-            proprio_shape=tuple(r["proprio"]["shape"]), tactile_shape=tuple(r["tactile"]["shape"]),
-            tactile_on_start=r["tactile_on_start"], tactile_on_push=r["tactile_on_push"],
-            image_encodings=tuple(r["image_encodings"]), max_message_bytes=lim["max_message_bytes"],
-            max_sessions=lim["max_sessions"], session_ttl_s=lim["session_ttl_s"],
-            max_session_age_s=lim["max_session_age_s"], max_instruction_bytes=lim["max_instruction_bytes"],
-            device=r.get("device", ""), active_sessions=r.get("active_sessions", 0),
+            proprio_shape=tuple(r["proprio"]["shape"]),
+            tactile_shape=tuple(r["tactile"]["shape"]),
+            tactile_on_start=r["tactile_on_start"],
+            tactile_on_push=r["tactile_on_push"],
+            image_encodings=tuple(r["image_encodings"]),
+            max_message_bytes=lim["max_message_bytes"],
+            max_sessions=lim["max_sessions"],
+            session_ttl_s=lim["session_ttl_s"],
+            max_session_age_s=lim["max_session_age_s"],
+            max_instruction_bytes=lim["max_instruction_bytes"],
+            device=r.get("device", ""),
+            active_sessions=r.get("active_sessions", 0),
             schedule_window=r.get("schedule_window", 0),
         )
     except (KeyError, TypeError) as exc:
@@ -190,10 +231,22 @@ def block_from_map(r: dict) -> Block:
         if not isinstance(actions, np.ndarray):
             raise TypeError("actions is not an ndarray")
         t = r.get("timing") or {}
-        timing = Timing(t.get("queue_us", 0), t.get("compute_us", 0), t.get("total_us", 0), t.get("batch_size", 0))
-        return Block(r["session_id"], r["sequence"], r["chunk_id"], r["block_index"], r["first_step"], actions,
-                     r["last_block"], r["seed"], r.get("replayed", False), timing,
-                     tuple(float(x) for x in r.get("flow_times") or ()))
+        timing = Timing(
+            t.get("queue_us", 0), t.get("compute_us", 0), t.get("total_us", 0), t.get("batch_size", 0)
+        )
+        return Block(
+            r["session_id"],
+            r["sequence"],
+            r["chunk_id"],
+            r["block_index"],
+            r["first_step"],
+            actions,
+            r["last_block"],
+            r["seed"],
+            r.get("replayed", False),
+            timing,
+            tuple(float(x) for x in r.get("flow_times") or ()),
+        )
     except (KeyError, TypeError, ValueError) as exc:
         raise invalid(f"malformed block reply: {exc!r}") from None
 
@@ -212,4 +265,6 @@ def error_map(code: Code, message: str) -> dict:
 
 def error_from_map(reply: dict) -> PolicyError:
     err = reply.get("error") if isinstance(reply.get("error"), dict) else {}
-    return PolicyError(str(err.get("code", Code.INTERNAL.value)), str(err.get("message", "malformed error reply")))
+    return PolicyError(
+        str(err.get("code", Code.INTERNAL.value)), str(err.get("message", "malformed error reply"))
+    )

@@ -47,8 +47,11 @@ def _decode_array(payload: bytes) -> np.ndarray:
         raise CodecError(f"malformed ndarray payload: {exc}") from None
     if dtype is None:
         raise CodecError(f"ndarray typestr {typestr!r} not allowed (one of {TYPESTRS})")
-    if not isinstance(shape, list) or len(shape) > MAX_DIMS or not all(
-            isinstance(d, int) and 0 <= d < 1 << 31 for d in shape):
+    if (
+        not isinstance(shape, list)
+        or len(shape) > MAX_DIMS
+        or not all(isinstance(d, int) and 0 <= d < 1 << 31 for d in shape)
+    ):
         raise CodecError(f"bad ndarray shape {shape!r}")
     if not isinstance(data, bytes) or len(data) != int(np.prod(shape, dtype=np.int64)) * dtype.itemsize:
         raise CodecError(f"ndarray data does not match shape {shape} of {typestr}")

@@ -51,8 +51,9 @@ def _put(value: np.ndarray | Jpeg, out: pb.Tensor) -> None:
 
 # ---------------------------------------------------------------- requests
 def start_to_proto(req: StartChunk) -> pb.StartChunkRequest:
-    msg = pb.StartChunkRequest(session_id=req.session_id, sequence=req.sequence, instruction=req.instruction,
-                               seed=req.seed)
+    msg = pb.StartChunkRequest(
+        session_id=req.session_id, sequence=req.sequence, instruction=req.instruction, seed=req.seed
+    )
     for cam, image in req.images.items():
         _put(image, msg.images[cam])
     if req.proprio is not None:
@@ -64,7 +65,8 @@ def start_to_proto(req: StartChunk) -> pb.StartChunkRequest:
 
 def start_from_proto(msg: pb.StartChunkRequest) -> StartChunk:
     return StartChunk(
-        session_id=msg.session_id, sequence=msg.sequence,
+        session_id=msg.session_id,
+        sequence=msg.sequence,
         images={name: _tensor(t, f"images[{name!r}]") for name, t in msg.images.items()},
         proprio=_tensor(msg.proprio, "proprio", msg.HasField("proprio")),
         instruction=msg.instruction,
@@ -81,8 +83,9 @@ def push_to_proto(req: PushTactile) -> pb.PushTactileRequest:
 
 
 def push_from_proto(msg: pb.PushTactileRequest) -> PushTactile:
-    return PushTactile(msg.session_id, msg.sequence, msg.chunk_id,
-                       _tensor(msg.tactile, "tactile", msg.HasField("tactile")))
+    return PushTactile(
+        msg.session_id, msg.sequence, msg.chunk_id, _tensor(msg.tactile, "tactile", msg.HasField("tactile"))
+    )
 
 
 def end_to_proto(req: EndSession) -> pb.EndSessionRequest:
@@ -97,11 +100,18 @@ def end_from_proto(msg: pb.EndSessionRequest) -> EndSession:
 def block_to_proto(block: Block) -> pb.BlockReply:
     t = block.timing
     out = pb.BlockReply(
-        session_id=block.session_id, sequence=block.sequence, chunk_id=block.chunk_id,
-        block_index=block.block_index, first_step=block.first_step, last_block=block.last_block,
-        seed=block.seed, replayed=block.replayed, flow_times=list(block.flow_times),
-        timing=pb.Timing(queue_us=t.queue_us, compute_us=t.compute_us, total_us=t.total_us,
-                         batch_size=t.batch_size),
+        session_id=block.session_id,
+        sequence=block.sequence,
+        chunk_id=block.chunk_id,
+        block_index=block.block_index,
+        first_step=block.first_step,
+        last_block=block.last_block,
+        seed=block.seed,
+        replayed=block.replayed,
+        flow_times=list(block.flow_times),
+        timing=pb.Timing(
+            queue_us=t.queue_us, compute_us=t.compute_us, total_us=t.total_us, batch_size=t.batch_size
+        ),
     )
     to_proto(np.asarray(block.actions, np.float32), out.actions)
     return out
@@ -112,9 +122,19 @@ def block_from_proto(m: pb.BlockReply) -> Block:
     if not isinstance(actions, np.ndarray):
         raise invalid("actions: not a RAW tensor")
     t = m.timing
-    return Block(m.session_id, m.sequence, m.chunk_id, m.block_index, m.first_step, actions, m.last_block,
-                 m.seed, m.replayed, Timing(t.queue_us, t.compute_us, t.total_us, t.batch_size),
-                 tuple(float(x) for x in m.flow_times))
+    return Block(
+        m.session_id,
+        m.sequence,
+        m.chunk_id,
+        m.block_index,
+        m.first_step,
+        actions,
+        m.last_block,
+        m.seed,
+        m.replayed,
+        Timing(t.queue_us, t.compute_us, t.total_us, t.batch_size),
+        tuple(float(x) for x in m.flow_times),
+    )
 
 
 def end_reply_to_proto(reply: EndSessionReply) -> pb.EndSessionReply:
@@ -137,32 +157,58 @@ def _shape(spec: pb.TensorSpec, dtype: str) -> tuple[int, ...]:
 
 def info_to_proto(info: ServerInfo) -> pb.ServerInfo:
     return pb.ServerInfo(
-        protocol_version=info.protocol_version, model_id=info.model_id, mode=info.mode,
-        horizon=info.horizon, num_blocks=info.num_blocks, block_size=info.block_size,
-        steps_per_block=info.steps_per_block, action_dim=info.action_dim, control_hz=info.control_hz,
+        protocol_version=info.protocol_version,
+        model_id=info.model_id,
+        mode=info.mode,
+        horizon=info.horizon,
+        num_blocks=info.num_blocks,
+        block_size=info.block_size,
+        steps_per_block=info.steps_per_block,
+        action_dim=info.action_dim,
+        control_hz=info.control_hz,
         cameras=[pb.CameraSpec(name=n, image=_spec("uint8", s)) for n, s in info.cameras.items()],
-        proprio=_spec("float32", info.proprio_shape), tactile=_spec("float32", info.tactile_shape),
-        tactile_on_start=info.tactile_on_start, tactile_on_push=info.tactile_on_push,
+        proprio=_spec("float32", info.proprio_shape),
+        tactile=_spec("float32", info.tactile_shape),
+        tactile_on_start=info.tactile_on_start,
+        tactile_on_push=info.tactile_on_push,
         image_encodings=[_ENCODING_CODES[e] for e in info.image_encodings],
-        limits=pb.Limits(max_message_bytes=info.max_message_bytes, max_sessions=info.max_sessions,
-                         session_ttl_s=info.session_ttl_s, max_session_age_s=info.max_session_age_s,
-                         max_instruction_bytes=info.max_instruction_bytes),
-        device=info.device, active_sessions=info.active_sessions, schedule_window=info.schedule_window,
+        limits=pb.Limits(
+            max_message_bytes=info.max_message_bytes,
+            max_sessions=info.max_sessions,
+            session_ttl_s=info.session_ttl_s,
+            max_session_age_s=info.max_session_age_s,
+            max_instruction_bytes=info.max_instruction_bytes,
+        ),
+        device=info.device,
+        active_sessions=info.active_sessions,
+        schedule_window=info.schedule_window,
     )
 
 
 def info_from_proto(m: pb.ServerInfo) -> ServerInfo:
     lim = m.limits
     return ServerInfo(
-        protocol_version=m.protocol_version, model_id=m.model_id, mode=m.mode, horizon=m.horizon,
-        num_blocks=m.num_blocks, block_size=m.block_size, steps_per_block=m.steps_per_block,
-        action_dim=m.action_dim, control_hz=m.control_hz,
+        protocol_version=m.protocol_version,
+        model_id=m.model_id,
+        mode=m.mode,
+        horizon=m.horizon,
+        num_blocks=m.num_blocks,
+        block_size=m.block_size,
+        steps_per_block=m.steps_per_block,
+        action_dim=m.action_dim,
+        control_hz=m.control_hz,
         cameras={c.name: _shape(c.image, "uint8") for c in m.cameras},
-        proprio_shape=_shape(m.proprio, "float32"), tactile_shape=_shape(m.tactile, "float32"),
-        tactile_on_start=m.tactile_on_start, tactile_on_push=m.tactile_on_push,
+        proprio_shape=_shape(m.proprio, "float32"),
+        tactile_shape=_shape(m.tactile, "float32"),
+        tactile_on_start=m.tactile_on_start,
+        tactile_on_push=m.tactile_on_push,
         image_encodings=tuple(_ENCODING_NAMES.get(e, str(e)) for e in m.image_encodings),
-        max_message_bytes=lim.max_message_bytes, max_sessions=lim.max_sessions,
-        session_ttl_s=lim.session_ttl_s, max_session_age_s=lim.max_session_age_s,
-        max_instruction_bytes=lim.max_instruction_bytes, device=m.device, active_sessions=m.active_sessions,
+        max_message_bytes=lim.max_message_bytes,
+        max_sessions=lim.max_sessions,
+        session_ttl_s=lim.session_ttl_s,
+        max_session_age_s=lim.max_session_age_s,
+        max_instruction_bytes=lim.max_instruction_bytes,
+        device=m.device,
+        active_sessions=m.active_sessions,
         schedule_window=m.schedule_window,
     )

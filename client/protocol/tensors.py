@@ -76,7 +76,9 @@ def from_raw(dtype: np.dtype, shape: tuple[int, ...], data: bytes) -> np.ndarray
     """A read-only array over ``data`` after checking the byte count."""
     expected = int(np.prod(shape, dtype=np.int64)) * dtype.itemsize
     if len(data) != expected:
-        raise TensorError(f"tensor data has {len(data)} bytes, shape {list(shape)} of {dtype.name} needs {expected}")
+        raise TensorError(
+            f"tensor data has {len(data)} bytes, shape {list(shape)} of {dtype.name} needs {expected}"
+        )
     return np.frombuffer(data, dtype=dtype).reshape(shape)
 
 

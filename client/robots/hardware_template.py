@@ -49,8 +49,12 @@ def template_spec(image_size: int = 64) -> RobotSpec:
     high = np.array(_HAND_HIGH * 2, np.float32)
     return RobotSpec(
         cameras={c: (image_size, image_size, 3) for c in ("top", "left_wrist", "right_wrist")},
-        proprio_shape=(32,), tactile_shape=(4, 3, 16, 16), action_dim=16, control_hz=30.0,
-        action_low=low, action_high=high,
+        proprio_shape=(32,),
+        tactile_shape=(4, 3, 16, 16),
+        action_dim=16,
+        control_hz=30.0,
+        action_low=low,
+        action_high=high,
         max_step=(high - low) * 0.05,  # conservative on hardware: 5 % of the range per tick
     )
 

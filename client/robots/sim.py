@@ -24,9 +24,14 @@ def sim_robot_spec(image_size: int, max_step_fraction: float = MAX_STEP_FRACTION
     s = sim_spec(image_size)
     low, high = np.asarray(s.action_low, np.float32), np.asarray(s.action_high, np.float32)
     return RobotSpec(
-        cameras={cam: (image_size, image_size, 3) for cam in s.cameras}, proprio_shape=(s.proprio_dim,),
-        tactile_shape=tuple(s.tactile_shape), action_dim=s.action_dim, control_hz=float(s.control_hz),
-        action_low=low, action_high=high, max_step=(high - low) * max_step_fraction,
+        cameras={cam: (image_size, image_size, 3) for cam in s.cameras},
+        proprio_shape=(s.proprio_dim,),
+        tactile_shape=tuple(s.tactile_shape),
+        action_dim=s.action_dim,
+        control_hz=float(s.control_hz),
+        action_low=low,
+        action_high=high,
+        max_step=(high - low) * max_step_fraction,
         action_names=tuple(s.action_names),
     )
 
@@ -34,8 +39,13 @@ def sim_robot_spec(image_size: int, max_step_fraction: float = MAX_STEP_FRACTION
 class SimRobot:
     """One simulated episode at a time: :meth:`reset` starts one; ``apply``/``hold`` step the physics."""
 
-    def __init__(self, task: str, image_size: int = 64, render: bool = True,
-                 max_step_fraction: float = MAX_STEP_FRACTION) -> None:
+    def __init__(
+        self,
+        task: str,
+        image_size: int = 64,
+        render: bool = True,
+        max_step_fraction: float = MAX_STEP_FRACTION,
+    ) -> None:
         from tacforcing.sim import make_env
 
         self.task = task

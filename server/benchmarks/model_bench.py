@@ -38,9 +38,13 @@ def _replan(policy: TacForcingPolicy, obs: dict, touch: np.ndarray) -> torch.Ten
     model = policy.model
     ctx = policy.context_inputs([obs])
     noise = policy.initial_noise([0])
-    state = StreamState(noise, torch.zeros(1, dtype=torch.long, device=noise.device),
-                        torch.ones(1, dtype=torch.long, device=noise.device),
-                        model.expert.cond_kv(model.encode_context(ctx)), model.tactile_kv(policy._touch([touch])))
+    state = StreamState(
+        noise,
+        torch.zeros(1, dtype=torch.long, device=noise.device),
+        torch.ones(1, dtype=torch.long, device=noise.device),
+        model.expert.cond_kv(model.encode_context(ctx)),
+        model.tactile_kv(policy._touch([touch])),
+    )
     with torch.no_grad():
         return model.advance(state, model.config.total_steps).actions
 
@@ -76,7 +80,9 @@ def run_model_bench(config: ModelConfig, device: str = "cpu", repeats: int = 30)
         for _ in range(3):  # warm-up
             _replan(policy, obs, touch)
     result = {
-        "device": device, "torch_threads": torch.get_num_threads(), "config": config.to_dict(),
+        "device": device,
+        "torch_threads": torch.get_num_threads(),
+        "config": config.to_dict(),
         "streaming_ms_per_block": _streaming_ms(policy, obs, touch, repeats),
         "replan_ms_per_block": _median_ms(lambda: _replan(policy, obs, touch), max(5, repeats // 3), dev),
         "state_bytes_per_session": policy.start(obs, touch, seed=0)[0].nbytes(),
@@ -90,12 +96,18 @@ def run_model_bench(config: ModelConfig, device: str = "cpu", repeats: int = 30)
 
 def print_report(r: dict) -> None:
     cfg = r["config"]
-    print(f"model bench on {r['device']} ({r['torch_threads']} threads), mode={cfg['mode']}, "
-          f"K={cfg['num_blocks']} B={cfg['block_size']} S={cfg['steps_per_block']}, params={r['params']['total']:,}")
+    print(
+        f"model bench on {r['device']} ({r['torch_threads']} threads), mode={cfg['mode']}, "
+        f"K={cfg['num_blocks']} B={cfg['block_size']} S={cfg['steps_per_block']}, params={r['params']['total']:,}"
+    )
     print(f"  streaming per block (S steps, cached context) : {r['streaming_ms_per_block']:8.2f} ms")
     print(f"  re-plan per block (context + N steps)          : {r['replan_ms_per_block']:8.2f} ms")
-    print(f"  ratio streaming / re-plan                      : {r['streaming_over_replan']:8.3f} (goal <= 0.2)")
-    print(f"  streaming per block, window w=1                : {r['streaming_ms_per_block_window_1']:8.2f} ms")
+    print(
+        f"  ratio streaming / re-plan                      : {r['streaming_over_replan']:8.3f} (goal <= 0.2)"
+    )
+    print(
+        f"  streaming per block, window w=1                : {r['streaming_ms_per_block_window_1']:8.2f} ms"
+    )
     print(f"  retained state per session                     : {r['state_bytes_per_session']:,} bytes")
 
 

@@ -1,6 +1,6 @@
 """The ablation as a picture: success per task and configuration with 95 % intervals (OpenCV only).
 
-    python -m tacforcing.server.evaluation.ablation_plot runs/ablation deploy/results/ablation.png
+python -m tacforcing.server.evaluation.ablation_plot runs/ablation deploy/results/ablation.png
 """
 
 from __future__ import annotations
@@ -13,8 +13,15 @@ import numpy as np
 from tacforcing.server.evaluation.ablation_report import ORDER, load_runs
 from tacforcing.server.evaluation.report import wilson_interval
 
-COLOURS = [(180, 180, 180), (120, 170, 230), (90, 200, 250), (60, 120, 240), (80, 190, 120), (60, 150, 90),
-           (40, 110, 60)]  # BGR
+COLOURS = [
+    (180, 180, 180),
+    (120, 170, 230),
+    (90, 200, 250),
+    (60, 120, 240),
+    (80, 190, 120),
+    (60, 150, 90),
+    (40, 110, 60),
+]  # BGR
 
 
 def pooled(runs: list[dict], task: str) -> tuple[float, float, float]:
@@ -40,22 +47,42 @@ def draw(root: Path, out: Path) -> None:
     group, bar = 220, max(8, 180 // len(names))
     for t, task in enumerate(tasks):
         x0 = left + 10 + t * group
-        cv2.putText(img, task, (x0, h - bottom + 25), cv2.FONT_HERSHEY_SIMPLEX, 0.55, (0, 0, 0), 1, cv2.LINE_AA)
+        cv2.putText(
+            img, task, (x0, h - bottom + 25), cv2.FONT_HERSHEY_SIMPLEX, 0.55, (0, 0, 0), 1, cv2.LINE_AA
+        )
         for i, name in enumerate(names):
             rate, lo, hi = pooled(runs[name], task)
             x = x0 + i * bar
             y = top + int(plot_h * (1 - rate))
             cv2.rectangle(img, (x, y), (x + bar - 3, top + plot_h), COLOURS[i % len(COLOURS)], -1)
             cx = x + (bar - 3) // 2
-            cv2.line(img, (cx, top + int(plot_h * (1 - hi))), (cx, top + int(plot_h * (1 - lo))), (0, 0, 0), 1)
+            cv2.line(
+                img, (cx, top + int(plot_h * (1 - hi))), (cx, top + int(plot_h * (1 - lo))), (0, 0, 0), 1
+            )
     for i, name in enumerate(names):  # legend
         x, y = left + 10 + (i % 4) * 230, h - 55 + (i // 4) * 22
         cv2.rectangle(img, (x, y - 12), (x + 16, y + 2), COLOURS[i % len(COLOURS)], -1)
         seeds = len(runs[name])
-        cv2.putText(img, f"{name} ({seeds} seed{'s' if seeds > 1 else ''})", (x + 22, y),
-                    cv2.FONT_HERSHEY_SIMPLEX, 0.5, (0, 0, 0), 1, cv2.LINE_AA)
-    cv2.putText(img, "closed-loop success % (95% Wilson interval, episodes pooled over seeds)", (left, 25),
-                cv2.FONT_HERSHEY_SIMPLEX, 0.55, (0, 0, 0), 1, cv2.LINE_AA)
+        cv2.putText(
+            img,
+            f"{name} ({seeds} seed{'s' if seeds > 1 else ''})",
+            (x + 22, y),
+            cv2.FONT_HERSHEY_SIMPLEX,
+            0.5,
+            (0, 0, 0),
+            1,
+            cv2.LINE_AA,
+        )
+    cv2.putText(
+        img,
+        "closed-loop success % (95% Wilson interval, episodes pooled over seeds)",
+        (left, 25),
+        cv2.FONT_HERSHEY_SIMPLEX,
+        0.55,
+        (0, 0, 0),
+        1,
+        cv2.LINE_AA,
+    )
     out.parent.mkdir(parents=True, exist_ok=True)
     cv2.imwrite(str(out), img)
 

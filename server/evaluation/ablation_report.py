@@ -40,8 +40,12 @@ def _cell(runs: list[dict], task: str) -> tuple[str, float]:
 def best_window(root: Path) -> str | None:
     """The windowed run with the highest pooled success on the validation seeds (``root/val``)."""
     val = load_runs(root / "val") if (root / "val").is_dir() else {}
-    scores = {name: sum(r["summary"]["all"]["successes"] for r in rs) / sum(r["summary"]["all"]["episodes"] for r in rs)
-              for name, rs in val.items() if "_w" in name}
+    scores = {
+        name: sum(r["summary"]["all"]["successes"] for r in rs)
+        / sum(r["summary"]["all"]["episodes"] for r in rs)
+        for name, rs in val.items()
+        if "_w" in name
+    }
     return max(sorted(scores), key=scores.get) if scores else None
 
 
@@ -54,8 +58,10 @@ def ablation_table(root: Path) -> str:
         runs[f"{chosen} (chosen on validation)"] = runs.pop(chosen)
     tasks = [t for t in next(iter(runs.values()))[0]["summary"] if t != "all"]
     names = sorted(runs, key=lambda n: (ORDER.index(n) if n in ORDER else len(ORDER), n))
-    lines = ["| configuration | seeds | " + " | ".join(tasks) + " | average |",
-             "|---|---|" + "---|" * (len(tasks) + 1)]
+    lines = [
+        "| configuration | seeds | " + " | ".join(tasks) + " | average |",
+        "|---|---|" + "---|" * (len(tasks) + 1),
+    ]
     for name in names:
         cells = [_cell(runs[name], t) for t in tasks]
         avg = 100 * sum(rate for _, rate in cells) / len(cells)

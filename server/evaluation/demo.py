@@ -24,8 +24,10 @@ def demo_command(args: argparse.Namespace) -> int:
     checkpoint = args.checkpoint or shipped_checkpoint()
     policy = load_policy(str(checkpoint), args.device)
     cfg = policy.config
-    print(f"TacForcing demo — checkpoint {checkpoint} (model {policy.model_id}, mode {cfg.mode}, "
-          f"K={cfg.num_blocks} B={cfg.block_size} S={cfg.steps_per_block}), transport {args.transport}")
+    print(
+        f"TacForcing demo — checkpoint {checkpoint} (model {policy.model_id}, mode {cfg.mode}, "
+        f"K={cfg.num_blocks} B={cfg.block_size} S={cfg.steps_per_block}), transport {args.transport}"
+    )
     viz = None
     if args.rerun != "none":
         from tacforcing.client.viz import SessionViz
@@ -34,17 +36,24 @@ def demo_command(args: argparse.Namespace) -> int:
     tasks = list(TASKS) if args.task == "all" else [args.task]
     t0 = time.perf_counter()
     try:
-        results = evaluate(policy, EvalPlan(tasks, args.episodes, EVAL_SEED0, args.transport),
-                           observer_for=(lambda task, seed: viz) if viz else None)
+        results = evaluate(
+            policy,
+            EvalPlan(tasks, args.episodes, EVAL_SEED0, args.transport),
+            observer_for=(lambda task, seed: viz) if viz else None,
+        )
     finally:
         if viz:
             viz.close()
     wall = time.perf_counter() - t0
     print(markdown_table(summarise(results), cfg.mode))
     steps = sum(r.steps for r in results)
-    print(f"{len(results)} episodes, {steps} control steps in {wall:.1f} s "
-          f"({steps / cfg.control_hz / wall:.1f}× real time, including the network round trips)")
+    print(
+        f"{len(results)} episodes, {steps} control steps in {wall:.1f} s "
+        f"({steps / cfg.control_hz / wall:.1f}× real time, including the network round trips)"
+    )
     if viz:
         viewer = Path(sys.executable).parent / "rerun"
-        print(f"Rerun recording: {Path(args.rerun).resolve()} — open it with `{viewer} {Path(args.rerun).resolve()}`")
+        print(
+            f"Rerun recording: {Path(args.rerun).resolve()} — open it with `{viewer} {Path(args.rerun).resolve()}`"
+        )
     return 0

@@ -47,8 +47,9 @@ class InProcessTransport:
     def start_chunk(self, request: StartChunk, timeout_s: float) -> Block:
         return self._block(request, timeout_s)
 
-    def push_tactile(self, session_id: str, sequence: int, chunk_id: int, tactile: np.ndarray | None,
-                     timeout_s: float) -> Block:
+    def push_tactile(
+        self, session_id: str, sequence: int, chunk_id: int, tactile: np.ndarray | None, timeout_s: float
+    ) -> Block:
         return self._block(PushTactile(session_id, sequence, chunk_id, tactile), timeout_s)
 
     def end_session(self, session_id: str, timeout_s: float) -> int:

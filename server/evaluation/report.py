@@ -50,21 +50,29 @@ def summarise(results: Sequence[EpisodeResult]) -> dict[str, dict]:
         lo, hi = wilson_interval(wins, len(rs))
         rtts = [x for r in rs for x in r.rtt_ms]
         out[task] = {
-            "episodes": len(rs), "successes": wins, "success_rate": wins / len(rs), "ci95": [lo, hi],
+            "episodes": len(rs),
+            "successes": wins,
+            "success_rate": wins / len(rs),
+            "ci95": [lo, hi],
             "failures": dict(Counter(r.failure or "none" for r in rs if not r.success)),
             "mean_stall_ms": sum(r.mean_stall_ms for r in rs) / len(rs),
-            "rtt_p50_ms": _percentile(rtts, 50), "rtt_p99_ms": _percentile(rtts, 99),
+            "rtt_p50_ms": _percentile(rtts, 50),
+            "rtt_p99_ms": _percentile(rtts, 99),
             "holds": sum(r.holds for r in rs),
         }
     return out
 
 
 def markdown_table(summary: dict[str, dict], label: str) -> str:
-    rows = [f"| {label} | task | success | 95 % CI | failures | mean stall ms | rtt p50 ms |",
-            "|---|---|---|---|---|---|---|"]
+    rows = [
+        f"| {label} | task | success | 95 % CI | failures | mean stall ms | rtt p50 ms |",
+        "|---|---|---|---|---|---|---|",
+    ]
     for task, s in summary.items():
         fails = ", ".join(f"{k} {v}" for k, v in sorted(s["failures"].items())) or "—"
-        rows.append(f"| | {task} | {100 * s['success_rate']:.0f} % ({s['successes']}/{s['episodes']}) | "
-                    f"{100 * s['ci95'][0]:.0f}–{100 * s['ci95'][1]:.0f} | {fails} | {s['mean_stall_ms']:.1f} | "
-                    f"{s['rtt_p50_ms']:.1f} |")
+        rows.append(
+            f"| | {task} | {100 * s['success_rate']:.0f} % ({s['successes']}/{s['episodes']}) | "
+            f"{100 * s['ci95'][0]:.0f}–{100 * s['ci95'][1]:.0f} | {fails} | {s['mean_stall_ms']:.1f} | "
+            f"{s['rtt_p50_ms']:.1f} |"
+        )
     return "\n".join(rows)

@@ -68,8 +68,12 @@ class EvalPlan:
     transport: str = INPROC
 
 
-def evaluate(policy: TacForcingPolicy, plan: EvalPlan, progress: bool = True,
-             observer_for: Callable[[str, int], LoopObserver | None] | None = None) -> list[EpisodeResult]:
+def evaluate(
+    policy: TacForcingPolicy,
+    plan: EvalPlan,
+    progress: bool = True,
+    observer_for: Callable[[str, int], LoopObserver | None] | None = None,
+) -> list[EpisodeResult]:
     """Run ``plan.episodes`` seeded episodes of every task; one robot per task, one session per episode."""
     image_size = policy.config.image_size[0]
     results: list[EpisodeResult] = []
@@ -81,15 +85,29 @@ def evaluate(policy: TacForcingPolicy, plan: EvalPlan, progress: bool = True,
                 seed = plan.seed0 + i
                 robot.reset(seed=seed)
                 client = PolicyClient(connect, ClientOptions(timeout_s=30.0, budget_s=60.0))
-                stats = run_episode(robot, client, LoopOptions(seed=seed),
-                                    observer=observer_for(task, seed) if observer_for else None)
+                stats = run_episode(
+                    robot,
+                    client,
+                    LoopOptions(seed=seed),
+                    observer=observer_for(task, seed) if observer_for else None,
+                )
                 client.close()
-                results.append(EpisodeResult(
-                    task=task, seed=seed, success=bool(stats.success),
-                    failure=stats.failure or ("aborted" if stats.aborted else None),
-                    steps=stats.steps, mean_stall_ms=1e3 * sum(stats.stall_s) / max(1, len(stats.stall_s)),
-                    rtt_ms=[1e3 * x for x in stats.rtt_s], holds=stats.hold_ticks))
+                results.append(
+                    EpisodeResult(
+                        task=task,
+                        seed=seed,
+                        success=bool(stats.success),
+                        failure=stats.failure or ("aborted" if stats.aborted else None),
+                        steps=stats.steps,
+                        mean_stall_ms=1e3 * sum(stats.stall_s) / max(1, len(stats.stall_s)),
+                        rtt_ms=[1e3 * x for x in stats.rtt_s],
+                        holds=stats.hold_ticks,
+                    )
+                )
                 wins = sum(r.success for r in results)
-                bar.update(1, f"{task} seed {seed}: {'success' if stats.success else stats.failure} | {wins}/{len(results)}")
+                bar.update(
+                    1,
+                    f"{task} seed {seed}: {'success' if stats.success else stats.failure} | {wins}/{len(results)}",
+                )
     bar.close()
     return results

@@ -10,12 +10,19 @@ import importlib
 from typing import Any
 
 _EXPORTS = {
-    "load_checkpoint": "checkpoint", "model_id": "checkpoint", "save_checkpoint": "checkpoint",
-    "MODES": "config", "ModelConfig": "config", "tiny_config": "config",
+    "load_checkpoint": "checkpoint",
+    "model_id": "checkpoint",
+    "save_checkpoint": "checkpoint",
+    "MODES": "config",
+    "ModelConfig": "config",
+    "tiny_config": "config",
     "NormStats": "normalization",
-    "TacForcingPolicy": "policy", "fake_observation": "policy", "random_policy": "policy",
+    "TacForcingPolicy": "policy",
+    "fake_observation": "policy",
+    "random_policy": "policy",
     "StreamState": "state",
-    "ContextInputs": "tacforcing", "TacForcingModel": "tacforcing",
+    "ContextInputs": "tacforcing",
+    "TacForcingModel": "tacforcing",
 }
 
 __all__ = sorted(_EXPORTS)

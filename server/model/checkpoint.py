@@ -19,8 +19,9 @@ from tacforcing.server.model.tacforcing import TacForcingModel
 WEIGHTS, CONFIG, NORM, META = "model.safetensors", "config.json", "normalization.json", "meta.json"
 
 
-def save_checkpoint(directory: str | Path, model: TacForcingModel, norm: NormStats,
-                    meta: dict | None = None) -> Path:
+def save_checkpoint(
+    directory: str | Path, model: TacForcingModel, norm: NormStats, meta: dict | None = None
+) -> Path:
     out = Path(directory)
     out.mkdir(parents=True, exist_ok=True)
     state = {k: v.detach().cpu().contiguous() for k, v in model.state_dict().items()}
@@ -38,8 +39,9 @@ def model_id(directory: str | Path) -> str:
     return digest[:12]
 
 
-def load_checkpoint(directory: str | Path, device: str = "cpu", **config_changes: object
-                    ) -> tuple[TacForcingModel, NormStats, dict]:
+def load_checkpoint(
+    directory: str | Path, device: str = "cpu", **config_changes: object
+) -> tuple[TacForcingModel, NormStats, dict]:
     """Model, normalisation and metadata; ``config_changes`` (e.g. ``steps_per_block``, a sampling
     choice the weights do not fix) build the model from a changed copy of the saved config."""
     folder = Path(directory)

@@ -118,16 +118,37 @@ class ModelConfig:
         unknown = set(data) - known
         if unknown:
             raise ValueError(f"unknown config keys: {sorted(unknown)}")
-        tuples = {"cameras", "image_size", "tactile_size", "cnn_channels", "tactile_channels_hidden", "tactile_scales"}
+        tuples = {
+            "cameras",
+            "image_size",
+            "tactile_size",
+            "cnn_channels",
+            "tactile_channels_hidden",
+            "tactile_scales",
+        }
         return cls(**{k: tuple(v) if k in tuples else v for k, v in data.items()})
 
 
 def tiny_config(**overrides: Any) -> ModelConfig:
     """A model small enough for unit tests (seconds on a CPU)."""
     base = ModelConfig(
-        num_blocks=4, block_size=2, steps_per_block=2, action_dim=3, proprio_dim=4,
-        cameras=("top",), image_size=(16, 16), num_fingertips=2, tactile_size=(4, 4),
-        max_instruction_bytes=16, d_model=32, num_heads=2, expert_layers=1, context_layers=1,
-        mlp_ratio=2, image_grid=1, cnn_channels=(8, 8), tactile_channels_hidden=(8,),
+        num_blocks=4,
+        block_size=2,
+        steps_per_block=2,
+        action_dim=3,
+        proprio_dim=4,
+        cameras=("top",),
+        image_size=(16, 16),
+        num_fingertips=2,
+        tactile_size=(4, 4),
+        max_instruction_bytes=16,
+        d_model=32,
+        num_heads=2,
+        expert_layers=1,
+        context_layers=1,
+        mlp_ratio=2,
+        image_grid=1,
+        cnn_channels=(8, 8),
+        tactile_channels_hidden=(8,),
     )
     return base.replace(**overrides)

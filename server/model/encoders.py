@@ -50,8 +50,9 @@ class ScratchContextEncoder(nn.Module):
         self.proprio_proj = nn.Sequential(nn.Linear(config.proprio_dim, d), nn.SiLU(), nn.Linear(d, d))
         self.byte_embed = nn.Embedding(257, d, padding_idx=0)
         self.byte_pos = nn.Parameter(torch.randn(config.max_instruction_bytes, d) * 0.02)
-        layer = nn.TransformerEncoderLayer(d, config.num_heads, config.mlp_ratio * d, dropout=0.0,
-                                           batch_first=True, norm_first=True)
+        layer = nn.TransformerEncoderLayer(
+            d, config.num_heads, config.mlp_ratio * d, dropout=0.0, batch_first=True, norm_first=True
+        )
         self.mixer = nn.TransformerEncoder(layer, config.context_layers, enable_nested_tensor=False)
         self.num_tokens = len(config.cameras) * grid * grid + 2
 
@@ -98,8 +99,9 @@ class TactileEncoder(nn.Module):
         # no normalisation layers: a per-sample norm would erase the contact magnitude, the signal itself
         self.cnn = _conv_stack(config.tactile_channels, config.tactile_channels_hidden, norm=False)
         hidden = config.tactile_channels_hidden[-1]
-        self.proj = nn.Sequential(nn.Linear(2 * hidden, config.d_model), nn.SiLU(),
-                                  nn.Linear(config.d_model, config.d_model))
+        self.proj = nn.Sequential(
+            nn.Linear(2 * hidden, config.d_model), nn.SiLU(), nn.Linear(config.d_model, config.d_model)
+        )
         self.finger_embed = nn.Parameter(torch.randn(config.num_fingertips, config.d_model) * 0.02)
 
     def forward(self, maps: torch.Tensor) -> torch.Tensor:

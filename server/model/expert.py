@@ -38,7 +38,9 @@ class ExpertLayer(nn.Module):
         self.cond_proj = nn.Linear(d, 2 * d)
         self.out = nn.Linear(d, d)
         self.norm_mlp = nn.LayerNorm(d)
-        self.mlp = nn.Sequential(nn.Linear(d, config.mlp_ratio * d), nn.GELU(), nn.Linear(config.mlp_ratio * d, d))
+        self.mlp = nn.Sequential(
+            nn.Linear(d, config.mlp_ratio * d), nn.GELU(), nn.Linear(config.mlp_ratio * d, d)
+        )
 
     def _split(self, x: torch.Tensor) -> torch.Tensor:
         b, t, d = x.shape
@@ -77,8 +79,9 @@ class StreamingActionExpert(nn.Module):
         """Per-layer keys/values of condition tokens (b, n, d)."""
         return [layer.cond_kv(tokens) for layer in self.layers]
 
-    def forward(self, actions: torch.Tensor, tau: torch.Tensor, cond: list[list[KV]],
-                mask: torch.Tensor) -> torch.Tensor:
+    def forward(
+        self, actions: torch.Tensor, tau: torch.Tensor, cond: list[list[KV]], mask: torch.Tensor
+    ) -> torch.Tensor:
         """actions (b, H, d_a) noisy states; tau (b, H) flow times; cond: per source, per layer K/V."""
         x = self.action_in(actions) + self.time_mlp(time_embedding(tau, self.d_model)) + self.position
         for i, layer in enumerate(self.layers):

@@ -32,7 +32,8 @@ def expert_mask(config: ModelConfig, k_star: torch.Tensor, prefix_len: int) -> t
         # query outside k* may not look at keys inside k*
         action_vis = ~((~in_next).unsqueeze(-1) & in_next.unsqueeze(1))
     visible.append(action_vis)
-    mask = torch.zeros(b, h, prefix_len + (config.num_fingertips if config.uses_tactile else 0) + h,
-                       device=k_star.device)
+    mask = torch.zeros(
+        b, h, prefix_len + (config.num_fingertips if config.uses_tactile else 0) + h, device=k_star.device
+    )
     mask.masked_fill_(~torch.cat(visible, dim=-1), float("-inf"))
     return mask.unsqueeze(1)

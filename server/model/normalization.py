@@ -25,12 +25,17 @@ class NormStats:
 
     @staticmethod
     def identity(action_dim: int, proprio_dim: int) -> NormStats:
-        return NormStats(np.zeros(action_dim, np.float32), np.ones(action_dim, np.float32),
-                         np.zeros(proprio_dim, np.float32), np.ones(proprio_dim, np.float32))
+        return NormStats(
+            np.zeros(action_dim, np.float32),
+            np.ones(action_dim, np.float32),
+            np.zeros(proprio_dim, np.float32),
+            np.ones(proprio_dim, np.float32),
+        )
 
     @staticmethod
     def fit(actions: np.ndarray, proprio: np.ndarray, min_std: float = 1e-3) -> NormStats:
         """From stacked (n, d_a) actions and (n, d_s) proprio samples."""
+
         def stats(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
             x = np.asarray(x, np.float64).reshape(-1, x.shape[-1])
             return x.mean(0).astype(np.float32), np.maximum(x.std(0), min_std).astype(np.float32)

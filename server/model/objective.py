@@ -19,15 +19,19 @@ class TrainingTargets:
     velocity: torch.Tensor  # a − ε: (b, H, d_a)
 
 
-def training_targets(config: ModelConfig, actions: torch.Tensor, noise: torch.Tensor, p: torch.Tensor
-                     ) -> TrainingTargets:
+def training_targets(
+    config: ModelConfig, actions: torch.Tensor, noise: torch.Tensor, p: torch.Tensor
+) -> TrainingTargets:
     """λ_k(p) = min(Kp / k, 1) (or the windowed/synchronous family), Ã = (1 − λ)ε + λA, k*, U(p)."""
     steps = p.double() * config.total_steps
     lam = schedule.positions_per_block(config, schedule.block_flow_times(config, steps)).float().unsqueeze(-1)
     active = schedule.positions_per_block(config, schedule.active_blocks(config, steps)).float()
     return TrainingTargets(
-        noisy=(1 - lam) * noise + lam * actions, steps=steps, k_star=schedule.next_block(config, steps),
-        active=active, velocity=actions - noise,
+        noisy=(1 - lam) * noise + lam * actions,
+        steps=steps,
+        k_star=schedule.next_block(config, steps),
+        active=active,
+        velocity=actions - noise,
     )
 
 

@@ -23,7 +23,9 @@ Observation = Mapping[str, Any]  # {"images": {cam: uint8 (h, w, 3)}, "proprio":
 
 
 class TacForcingPolicy:
-    def __init__(self, model: TacForcingModel, norm: NormStats, device: str = "cpu", model_id: str = "random") -> None:
+    def __init__(
+        self, model: TacForcingModel, norm: NormStats, device: str = "cpu", model_id: str = "random"
+    ) -> None:
         self.model = model.to(device).eval()
         self.norm = norm
         self.device = torch.device(device)
@@ -38,7 +40,9 @@ class TacForcingPolicy:
         cfg = self.config
         images = np.stack([np.stack([obs["images"][cam] for cam in cfg.cameras]) for obs in observations])
         images_t = torch.from_numpy(images).to(self.device).permute(0, 1, 4, 2, 3).float() / 255.0
-        proprio = np.stack([self.norm.normalize_proprio(np.asarray(o["proprio"], np.float32)) for o in observations])
+        proprio = np.stack(
+            [self.norm.normalize_proprio(np.asarray(o["proprio"], np.float32)) for o in observations]
+        )
         text = encode_instructions([str(o["instruction"]) for o in observations], cfg.max_instruction_bytes)
         return ContextInputs(images_t, torch.from_numpy(proprio).to(self.device), text.to(self.device))
 
@@ -49,23 +53,28 @@ class TacForcingPolicy:
 
     def initial_noise(self, seeds: Sequence[int]) -> torch.Tensor:
         cfg = self.config
-        draws = [torch.randn((cfg.horizon, cfg.action_dim), generator=torch.Generator().manual_seed(int(s)))
-                 for s in seeds]
+        draws = [
+            torch.randn((cfg.horizon, cfg.action_dim), generator=torch.Generator().manual_seed(int(s)))
+            for s in seeds
+        ]
         return torch.stack(draws).to(self.device)
 
     def _actions(self, block: torch.Tensor) -> np.ndarray:
         return self.norm.unnormalize_actions(block.float().cpu().numpy())
 
     # ---------------------------------------------------------------- streaming API
-    def start_batch(self, observations: Sequence[Observation], tactiles: Sequence[np.ndarray] | None,
-                    seeds: Sequence[int]) -> tuple[list[StreamState], np.ndarray]:
+    def start_batch(
+        self, observations: Sequence[Observation], tactiles: Sequence[np.ndarray] | None, seeds: Sequence[int]
+    ) -> tuple[list[StreamState], np.ndarray]:
         """Start a chunk for each session: states and block 1 of each, (b, B, d_a) robot units."""
-        state, block = self.model.start(self.context_inputs(observations), self._touch(tactiles),
-                                        self.initial_noise(seeds))
+        state, block = self.model.start(
+            self.context_inputs(observations), self._touch(tactiles), self.initial_noise(seeds)
+        )
         return state.split(), self._actions(block)
 
-    def step_batch(self, states: Sequence[StreamState], tactiles: Sequence[np.ndarray] | None
-                   ) -> tuple[list[StreamState], np.ndarray]:
+    def step_batch(
+        self, states: Sequence[StreamState], tactiles: Sequence[np.ndarray] | None
+    ) -> tuple[list[StreamState], np.ndarray]:
         """One push for each session (possibly at different blocks): new states, next blocks."""
         state, block = self.model.step(StreamState.stack(list(states)), self._touch(tactiles))
         return state.split(), self._actions(block)
@@ -75,8 +84,9 @@ class TacForcingPolicy:
         lam = schedule.block_flow_times(self.config, state.steps[:1].cpu())[0]
         return tuple(float(x) for x in lam[block_index:])
 
-    def start(self, observation: Observation, tactile: np.ndarray | None, seed: int
-              ) -> tuple[StreamState, np.ndarray]:
+    def start(
+        self, observation: Observation, tactile: np.ndarray | None, seed: int
+    ) -> tuple[StreamState, np.ndarray]:
         states, blocks = self.start_batch([observation], None if tactile is None else [tactile], [seed])
         return states[0], blocks[0]
 
@@ -89,8 +99,12 @@ def random_policy(config: ModelConfig, seed: int = 0, device: str = "cpu") -> Ta
     """An untrained policy of ``config`` (for tests and benchmarks: ``serve --random-init``)."""
     torch.manual_seed(seed)
     model = TacForcingModel(config)
-    return TacForcingPolicy(model, NormStats.identity(config.action_dim, config.proprio_dim), device,
-                            model_id=f"random-{config.mode}-{seed}")
+    return TacForcingPolicy(
+        model,
+        NormStats.identity(config.action_dim, config.proprio_dim),
+        device,
+        model_id=f"random-{config.mode}-{seed}",
+    )
 
 
 def fake_observation(config: ModelConfig, rng: np.random.Generator) -> tuple[dict, np.ndarray]:
@@ -101,6 +115,7 @@ def fake_observation(config: ModelConfig, rng: np.random.Generator) -> tuple[dic
         "proprio": rng.standard_normal(config.proprio_dim).astype(np.float32),
         "instruction": "lift the can",
     }
-    tactile = (rng.random((config.num_fingertips, config.tactile_channels, *config.tactile_size)) * 1e-3
-               ).astype(np.float32)
+    tactile = (
+        rng.random((config.num_fingertips, config.tactile_channels, *config.tactile_size)) * 1e-3
+    ).astype(np.float32)
     return obs, tactile

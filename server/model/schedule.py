@@ -13,7 +13,9 @@ import torch
 from tacforcing.server.model.config import ModelConfig
 
 
-def _block_bounds(config: ModelConfig, device: torch.device | None = None) -> tuple[torch.Tensor, torch.Tensor]:
+def _block_bounds(
+    config: ModelConfig, device: torch.device | None = None
+) -> tuple[torch.Tensor, torch.Tensor]:
     """Start and end step of every block's denoising interval, shape (K,) each."""
     k = torch.arange(1, config.num_blocks + 1, dtype=torch.float64, device=device)
     start = torch.clamp(k - config.effective_window, min=0.0)

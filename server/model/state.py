@@ -45,9 +45,12 @@ class StreamState:
     @staticmethod
     def stack(states: list[StreamState]) -> StreamState:
         """Concatenate sessions along the batch dimension (for cross-session micro-batching)."""
+
         def cat_kv(kvs: list[list[KV]]) -> list[KV]:
-            return [(torch.cat([s[i][0] for s in kvs]), torch.cat([s[i][1] for s in kvs]))
-                    for i in range(len(kvs[0]))]
+            return [
+                (torch.cat([s[i][0] for s in kvs]), torch.cat([s[i][1] for s in kvs]))
+                for i in range(len(kvs[0]))
+            ]
 
         touch = [s.tactile_kv for s in states]
         return StreamState(
@@ -60,12 +63,17 @@ class StreamState:
 
     def split(self) -> list[StreamState]:
         """The inverse of ``stack``: one state per sample (copies, so no session pins the batch)."""
+
         def pick_kv(kv: list[KV] | None, i: int) -> list[KV] | None:
-            return None if kv is None else [(k[i:i + 1].clone(), v[i:i + 1].clone()) for k, v in kv]
+            return None if kv is None else [(k[i : i + 1].clone(), v[i : i + 1].clone()) for k, v in kv]
 
         return [
-            StreamState(self.actions[i:i + 1].clone(), self.steps[i:i + 1].clone(),
-                        self.next_block[i:i + 1].clone(),
-                        pick_kv(self.prefix_kv, i), pick_kv(self.tactile_kv, i))
+            StreamState(
+                self.actions[i : i + 1].clone(),
+                self.steps[i : i + 1].clone(),
+                self.next_block[i : i + 1].clone(),
+                pick_kv(self.prefix_kv, i),
+                pick_kv(self.tactile_kv, i),
+            )
             for i in range(self.batch_size)
         ]

@@ -50,8 +50,9 @@ class TacForcingModel(nn.Module):
             return None
         return self.expert.cond_kv(self.tactile_encoder(maps))
 
-    def velocity(self, actions: torch.Tensor, steps: torch.Tensor, prefix_kv: list[KV],
-                 tactile_kv: list[KV] | None) -> torch.Tensor:
+    def velocity(
+        self, actions: torch.Tensor, steps: torch.Tensor, prefix_kv: list[KV], tactile_kv: list[KV] | None
+    ) -> torch.Tensor:
         """v_θ at progress ``steps`` (b,) with τ = λ(steps) and the mask of k*(steps)."""
         cfg = self.config
         tau = schedule.positions_per_block(cfg, schedule.block_flow_times(cfg, steps)).float()
@@ -60,13 +61,15 @@ class TacForcingModel(nn.Module):
         return self.expert(actions, tau, cond, mask)
 
     # ----------------------------------------------------------------- training
-    def forward(self, batch: dict[str, torch.Tensor], generator: torch.Generator | None = None
-                ) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+    def forward(
+        self, batch: dict[str, torch.Tensor], generator: torch.Generator | None = None
+    ) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
         """Training forward = ``compute_loss`` (so DistributedDataParallel can wrap the model)."""
         return self.compute_loss(batch, generator)
 
-    def compute_loss(self, batch: dict[str, torch.Tensor], generator: torch.Generator | None = None
-                     ) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+    def compute_loss(
+        self, batch: dict[str, torch.Tensor], generator: torch.Generator | None = None
+    ) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
         """Paper eq. 7. ``batch``: images, proprio, instruction, actions (b, H, d_a) normalised and
         tactile (b, K, M, C, h, w) — the frame observed after each executed block, index 0 = initial.
 
@@ -100,8 +103,9 @@ class TacForcingModel(nn.Module):
 
     # ----------------------------------------------------------------- streaming inference
     @torch.no_grad()
-    def start(self, ctx: ContextInputs, tactile: torch.Tensor | None, noise: torch.Tensor
-              ) -> tuple[StreamState, torch.Tensor]:
+    def start(
+        self, ctx: ContextInputs, tactile: torch.Tensor | None, noise: torch.Tensor
+    ) -> tuple[StreamState, torch.Tensor]:
         """Encode the context once, cache its keys/values, advance until block 1 is finished.
 
         ``noise`` (b, H, d_a) is the initial block state ε (draw it from a seeded generator). A
@@ -109,9 +113,11 @@ class TacForcingModel(nn.Module):
         """
         cfg, b = self.config, noise.shape[0]
         state = StreamState(
-            actions=noise, steps=torch.zeros(b, dtype=torch.long, device=noise.device),
+            actions=noise,
+            steps=torch.zeros(b, dtype=torch.long, device=noise.device),
             next_block=torch.ones(b, dtype=torch.long, device=noise.device),
-            prefix_kv=self.expert.cond_kv(self.encode_context(ctx)), tactile_kv=self.tactile_kv(tactile),
+            prefix_kv=self.expert.cond_kv(self.encode_context(ctx)),
+            tactile_kv=self.tactile_kv(tactile),
         )
         todo = cfg.total_steps if cfg.synchronous else cfg.steps_per_block
         return self._finish_block(self.advance(state, todo))
@@ -153,8 +159,9 @@ class TacForcingModel(nn.Module):
 
     # ----------------------------------------------------------------- offline reference
     @torch.no_grad()
-    def sample_reference(self, ctx: ContextInputs, tactile_frames: torch.Tensor | None,
-                         noise: torch.Tensor) -> torch.Tensor:
+    def sample_reference(
+        self, ctx: ContextInputs, tactile_frames: torch.Tensor | None, noise: torch.Tensor
+    ) -> torch.Tensor:
         """Whole schedule in one loop, recomputing context and touch keys/values at every step.
 
         ``tactile_frames`` (b, K, M, C, h, w): frame k−1 is what the robot felt before block k.

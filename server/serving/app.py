@@ -38,13 +38,17 @@ class ServingApp:
     def __init__(self, policy: TacForcingPolicy, opt: AppOptions, store: SessionStore | None = None) -> None:
         self.opt = opt
         self.store = store or SessionStore(opt.max_sessions, opt.session_ttl_s, opt.max_session_age_s)
-        self.core: PolicyCore = new_core(policy, self.store, opt.batching, opt.max_batch, opt.max_wait_s,
-                                         CoreLimits(opt.max_message_bytes))
+        self.core: PolicyCore = new_core(
+            policy, self.store, opt.batching, opt.max_batch, opt.max_wait_s, CoreLimits(opt.max_message_bytes)
+        )
         self.grpc = GrpcServer(self.core, opt.grpc) if opt.grpc else None
         self.zmq = ZmqServer(self.core, opt.zmq) if opt.zmq else None
         # Listeners by transport name (the keys of the client's TRANSPORTS registry).
         self.listeners: dict[str, GrpcServer | ZmqServer] = {
-            name: server for name, server in zip(TRANSPORTS, self._servers(), strict=True) if server is not None}
+            name: server
+            for name, server in zip(TRANSPORTS, self._servers(), strict=True)
+            if server is not None
+        }
         self._stopped = threading.Event()
         self._sweeper = threading.Thread(target=self._sweep, name="session-sweeper", daemon=True)
         self._sweeper.start()
@@ -62,21 +66,43 @@ class ServingApp:
 
     def _log_ready(self, policy: TacForcingPolicy) -> None:
         cfg = policy.config
-        log.info("model %s (mode %s, K=%d B=%d S=%d, d_a=%d) on %s", policy.model_id, cfg.mode, cfg.num_blocks,
-                 cfg.block_size, cfg.steps_per_block, cfg.action_dim, policy.device)
+        log.info(
+            "model %s (mode %s, K=%d B=%d S=%d, d_a=%d) on %s",
+            policy.model_id,
+            cfg.mode,
+            cfg.num_blocks,
+            cfg.block_size,
+            cfg.steps_per_block,
+            cfg.action_dim,
+            policy.device,
+        )
         if self.grpc:
-            log.info("gRPC listening on %s (%s%s)", self.grpc.address, "TLS" if self.grpc.tls else "insecure",
-                     ", token auth" if self.opt.grpc.token else "")
+            log.info(
+                "gRPC listening on %s (%s%s)",
+                self.grpc.address,
+                "TLS" if self.grpc.tls else "insecure",
+                ", token auth" if self.opt.grpc.token else "",
+            )
         if self.zmq:
-            log.info("ZeroMQ listening on %s%s", self.zmq.address, " (CURVE)" if self.opt.zmq.curve_secret_key else "")
-        log.info("sessions: max %d, idle TTL %g s, age cap %g s; batching %s", self.opt.max_sessions,
-                 self.opt.session_ttl_s, self.opt.max_session_age_s,
-                 f"on (max {self.opt.max_batch}, wait {self.opt.max_wait_s * 1e3:g} ms)" if self.opt.batching else "off")
+            log.info(
+                "ZeroMQ listening on %s%s",
+                self.zmq.address,
+                " (CURVE)" if self.opt.zmq.curve_secret_key else "",
+            )
+        log.info(
+            "sessions: max %d, idle TTL %g s, age cap %g s; batching %s",
+            self.opt.max_sessions,
+            self.opt.session_ttl_s,
+            self.opt.max_session_age_s,
+            f"on (max {self.opt.max_batch}, wait {self.opt.max_wait_s * 1e3:g} ms)"
+            if self.opt.batching
+            else "off",
+        )
 
     def _sweep(self) -> None:
         period = max(0.05, min(5.0, self.opt.session_ttl_s / 4))
         while not self._stopped.wait(period):
-            if (n := self.store.sweep()):
+            if n := self.store.sweep():
                 log.info("evicted %d expired session(s)", n)
 
     def drain(self) -> None:

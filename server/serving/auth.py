@@ -22,7 +22,7 @@ def token_ok(expected: str, presented: str | None) -> bool:
 def bearer(metadata: tuple | None) -> str | None:
     for key, value in metadata or ():
         if key == "authorization" and isinstance(value, str) and value.startswith("Bearer "):
-            return value[len("Bearer "):]
+            return value[len("Bearer ") :]
     return None
 
 
@@ -45,4 +45,6 @@ class TokenAuthInterceptor(grpc.ServerInterceptor):
             return continuation(handler_call_details)
         if token_ok(self._token, bearer(handler_call_details.invocation_metadata)):
             return continuation(handler_call_details)
-        return self._deny_stream if handler_call_details.method.startswith("/grpc.reflection.") else self._deny
+        return (
+            self._deny_stream if handler_call_details.method.startswith("/grpc.reflection.") else self._deny
+        )

@@ -37,8 +37,13 @@ class _Job:
 
 
 class MicroBatcher:
-    def __init__(self, policy: TacForcingPolicy, max_batch: int = 32, max_wait_s: float = 0.002,
-                 busy_hint: Callable[[], int] = lambda: 0) -> None:
+    def __init__(
+        self,
+        policy: TacForcingPolicy,
+        max_batch: int = 32,
+        max_wait_s: float = 0.002,
+        busy_hint: Callable[[], int] = lambda: 0,
+    ) -> None:
         self.policy, self.max_batch, self.max_wait_s = policy, max(1, max_batch), max_wait_s
         self.busy_hint = busy_hint
         self._queue: queue.SimpleQueue[_Job | None] = queue.SimpleQueue()
@@ -47,7 +52,9 @@ class MicroBatcher:
         self._thread.start()
 
     # ---------------------------------------------------------------- caller side
-    def start(self, obs: dict, tactile: np.ndarray | None, seed: int, deadline: float | None = None) -> Result:
+    def start(
+        self, obs: dict, tactile: np.ndarray | None, seed: int, deadline: float | None = None
+    ) -> Result:
         return self._submit(_Job("start", (obs, tactile, seed), deadline))
 
     def step(self, state: StreamState, tactile: np.ndarray | None, deadline: float | None = None) -> Result:
@@ -101,7 +108,9 @@ class MicroBatcher:
     @staticmethod
     def _alive(job: _Job) -> bool:
         if job.deadline is not None and time.monotonic() > job.deadline:
-            job.future.set_exception(PolicyError(Code.DEADLINE_EXCEEDED, "deadline passed before the model ran"))
+            job.future.set_exception(
+                PolicyError(Code.DEADLINE_EXCEEDED, "deadline passed before the model ran")
+            )
             return False
         return True
 
@@ -119,8 +128,11 @@ class MicroBatcher:
             return
         done = time.perf_counter()
         for job, state, block in zip(jobs, states, blocks, strict=True):
-            timing = Timing(queue_us=int((began - job.enqueued) * 1e6), compute_us=int((done - began) * 1e6),
-                            batch_size=len(jobs))
+            timing = Timing(
+                queue_us=int((began - job.enqueued) * 1e6),
+                compute_us=int((done - began) * 1e6),
+                batch_size=len(jobs),
+            )
             job.future.set_result((state, block, timing))
 
     def _call(self, kind: str, jobs: list[_Job]) -> tuple[list[StreamState], np.ndarray]:

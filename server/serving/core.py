@@ -47,8 +47,13 @@ class CoreLimits:
 
 
 class PolicyCore:
-    def __init__(self, policy: TacForcingPolicy, store: SessionStore, batcher: MicroBatcher,
-                 limits: CoreLimits | None = None) -> None:
+    def __init__(
+        self,
+        policy: TacForcingPolicy,
+        store: SessionStore,
+        batcher: MicroBatcher,
+        limits: CoreLimits | None = None,
+    ) -> None:
         self.policy, self.store, self.batcher = policy, store, batcher
         self.limits = limits or CoreLimits()
         self.config = policy.config
@@ -90,17 +95,33 @@ class PolicyCore:
             self.store.discard(session.id)
             raise
 
-    def _start_on(self, session: Session, req: StartChunk, obs: dict, tactile: np.ndarray | None,
-                  ctx: CallContext, received: float) -> Block:
+    def _start_on(
+        self,
+        session: Session,
+        req: StartChunk,
+        obs: dict,
+        tactile: np.ndarray | None,
+        ctx: CallContext,
+        received: float,
+    ) -> Block:
         with session.lock:
             replay = self._replay_or_check(session, req.sequence, "start")
             if replay is not None:
                 return replay
             seed = secrets.randbits(63) if req.seed is None else req.seed
             state, block, timing = self.batcher.start(obs, tactile, seed, ctx.deadline)
-            reply = Block(session.id, req.sequence, session.chunk_id + 1, 1, 0, block, self.config.num_blocks == 1,
-                          seed, timing=_total(timing, received),
-                          flow_times=self.policy.unfinished_flow_times(state, 1))
+            reply = Block(
+                session.id,
+                req.sequence,
+                session.chunk_id + 1,
+                1,
+                0,
+                block,
+                self.config.num_blocks == 1,
+                seed,
+                timing=_total(timing, received),
+                flow_times=self.policy.unfinished_flow_times(state, 1),
+            )
             self._commit(session, req.sequence, "start", reply, state)
             session.chunk_id, session.seed = reply.chunk_id, seed
         return reply
@@ -116,9 +137,18 @@ class PolicyCore:
             state = self._current_state(session, req.chunk_id)
             state, block, timing = self.batcher.step(state, tactile, ctx.deadline)
             k = int(session.last_reply.block_index) + 1
-            reply = Block(session.id, req.sequence, session.chunk_id, k, (k - 1) * self.config.block_size,
-                          block, k == self.config.num_blocks, session.seed, timing=_total(timing, received),
-                          flow_times=self.policy.unfinished_flow_times(state, k))
+            reply = Block(
+                session.id,
+                req.sequence,
+                session.chunk_id,
+                k,
+                (k - 1) * self.config.block_size,
+                block,
+                k == self.config.num_blocks,
+                session.seed,
+                timing=_total(timing, received),
+                flow_times=self.policy.unfinished_flow_times(state, k),
+            )
             self._commit(session, req.sequence, "push", reply, state)
         return reply
 
@@ -146,8 +176,9 @@ class PolicyCore:
         if chunk_id != session.chunk_id:
             raise precondition(f"chunk_id {chunk_id} is not the current chunk {session.chunk_id}")
         if session.last_reply.last_block:
-            raise precondition(f"chunk {chunk_id} is finished (all {self.config.num_blocks} blocks sent): "
-                               "send StartChunk")
+            raise precondition(
+                f"chunk {chunk_id} is finished (all {self.config.num_blocks} blocks sent): send StartChunk"
+            )
         return session.state
 
     @staticmethod
@@ -164,25 +195,45 @@ class PolicyCore:
 
     def server_info(self) -> ServerInfo:
         cfg = self.config
-        shapes = ServedShapes({cam: validation.image_shape(cfg) for cam in cfg.cameras}, (cfg.proprio_dim,),
-                              validation.tactile_shape(cfg), cfg.uses_tactile, cfg.tactile_source == "refreshed")
+        shapes = ServedShapes(
+            {cam: validation.image_shape(cfg) for cam in cfg.cameras},
+            (cfg.proprio_dim,),
+            validation.tactile_shape(cfg),
+            cfg.uses_tactile,
+            cfg.tactile_source == "refreshed",
+        )
         encodings = ("raw", "jpeg") if jpeg_supported() else ("raw",)
-        return describe_server(cfg, shapes, self.store, self.policy.model_id, str(self.policy.device),
-                               self.limits.max_message_bytes, encodings)
+        return describe_server(
+            cfg,
+            shapes,
+            self.store,
+            self.policy.model_id,
+            str(self.policy.device),
+            self.limits.max_message_bytes,
+            encodings,
+        )
 
 
 def _total(timing: Timing, received: float) -> Timing:
     return replace(timing, total_us=int((time.perf_counter() - received) * 1e6))
 
 
-def new_core(policy: TacForcingPolicy, store: SessionStore, batching: bool = AppOptions.batching,
-             max_batch: int = AppOptions.max_batch, max_wait_s: float = AppOptions.max_wait_s,
-             limits: CoreLimits | None = None) -> PolicyCore:
+def new_core(
+    policy: TacForcingPolicy,
+    store: SessionStore,
+    batching: bool = AppOptions.batching,
+    max_batch: int = AppOptions.max_batch,
+    max_wait_s: float = AppOptions.max_wait_s,
+    limits: CoreLimits | None = None,
+) -> PolicyCore:
     """A core with its batcher; the batcher's wait hint is the number of live sessions."""
     holder: list[PolicyCore] = []
-    batcher = MicroBatcher(policy, max_batch if batching else 1, max_wait_s if batching else 0.0,
-                           busy_hint=lambda: holder[0].in_progress() if holder else 0)
+    batcher = MicroBatcher(
+        policy,
+        max_batch if batching else 1,
+        max_wait_s if batching else 0.0,
+        busy_hint=lambda: holder[0].in_progress() if holder else 0,
+    )
     core = PolicyCore(policy, store, batcher, limits)
     holder.append(core)
     return core
-

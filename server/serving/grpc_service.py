@@ -72,6 +72,7 @@ def _lenient(message_type: type) -> Callable[[bytes], object]:
             return message_type.FromString(data)
         except DecodeError:
             return _Undecodable()
+
     return parse
 
 
@@ -80,6 +81,7 @@ def _guarded(method: Callable) -> Callable:
         if isinstance(request, _Undecodable):
             context.abort(grpc.StatusCode.INVALID_ARGUMENT, "request bytes are not a valid protobuf message")
         return method(request, context)
+
     return call
 
 
@@ -92,8 +94,11 @@ def _policy_handlers(servicer: PolicyServicer) -> grpc.GenericRpcHandler:
         "EndSession": (pb.EndSessionRequest, servicer.EndSession),
     }
     handlers = {
-        name: grpc.unary_unary_rpc_method_handler(_guarded(fn), request_deserializer=_lenient(req),
-                                                  response_serializer=lambda m: m.SerializeToString())
+        name: grpc.unary_unary_rpc_method_handler(
+            _guarded(fn),
+            request_deserializer=_lenient(req),
+            response_serializer=lambda m: m.SerializeToString(),
+        )
         for name, (req, fn) in methods.items()
     }
     return grpc.method_handlers_generic_handler(GRPC_SERVICE, handlers)
@@ -128,21 +133,29 @@ class GrpcServer:
 
     def __init__(self, core: PolicyCore, opt: GrpcOptions) -> None:
         interceptors = [TokenAuthInterceptor(opt.token)] if opt.token else []
-        self.server = grpc.server(futures.ThreadPoolExecutor(opt.max_workers, thread_name_prefix="grpc"),
-                                  interceptors=interceptors, options=_channel_options(opt),
-                                  maximum_concurrent_rpcs=opt.max_workers * 4)
+        self.server = grpc.server(
+            futures.ThreadPoolExecutor(opt.max_workers, thread_name_prefix="grpc"),
+            interceptors=interceptors,
+            options=_channel_options(opt),
+            maximum_concurrent_rpcs=opt.max_workers * 4,
+        )
         self.server.add_generic_rpc_handlers((_policy_handlers(PolicyServicer(core)),))
         self.health = health.HealthServicer()
         health_pb2_grpc.add_HealthServicer_to_server(self.health, self.server)
         if opt.reflection:
             from grpc_reflection.v1alpha import reflection  # server extra
 
-            names = (pb.DESCRIPTOR.services_by_name["PolicyService"].full_name, health.SERVICE_NAME,
-                     reflection.SERVICE_NAME)
+            names = (
+                pb.DESCRIPTOR.services_by_name["PolicyService"].full_name,
+                health.SERVICE_NAME,
+                reflection.SERVICE_NAME,
+            )
             reflection.enable_server_reflection(names, self.server)
         address = f"{opt.host}:{opt.port}"
         creds = _credentials(opt)
-        self.port = self.server.add_secure_port(address, creds) if creds else self.server.add_insecure_port(address)
+        self.port = (
+            self.server.add_secure_port(address, creds) if creds else self.server.add_insecure_port(address)
+        )
         if self.port == 0:
             raise OSError(f"gRPC could not bind {address}")
         self.address = f"{opt.host}:{self.port}"
@@ -151,7 +164,9 @@ class GrpcServer:
         self.set_serving(True)
 
     def set_serving(self, serving: bool) -> None:
-        status = health_pb2.HealthCheckResponse.SERVING if serving else health_pb2.HealthCheckResponse.NOT_SERVING
+        status = (
+            health_pb2.HealthCheckResponse.SERVING if serving else health_pb2.HealthCheckResponse.NOT_SERVING
+        )
         for name in ("", GRPC_SERVICE):
             self.health.set(name, status)
 

@@ -43,15 +43,20 @@ class AppOptions:
     grpc: GrpcOptions | None = GrpcOptions()
     zmq: ZmqOptions | None = ZmqOptions()
     max_sessions: int = field(default=64, metadata={"help": "open sessions at most (more are refused)"})
-    session_ttl_s: float = field(default=60.0, metadata={"flag": "session-ttl",
-                                                          "help": "idle seconds before a session is evicted"})
-    max_session_age_s: float = field(default=3600.0, metadata={"flag": "max-session-age",
-                                                                "help": "seconds before any session is evicted"})
-    batching: bool = field(default=True, metadata={"help": "batch pushes of different sessions (--no-batching: one "
-                                                           "at a time)"})
+    session_ttl_s: float = field(
+        default=60.0, metadata={"flag": "session-ttl", "help": "idle seconds before a session is evicted"}
+    )
+    max_session_age_s: float = field(
+        default=3600.0, metadata={"flag": "max-session-age", "help": "seconds before any session is evicted"}
+    )
+    batching: bool = field(
+        default=True, metadata={"help": "batch pushes of different sessions (--no-batching: one at a time)"}
+    )
     max_batch: int = field(default=32, metadata={"help": "largest cross-session batch"})
     max_wait_s: float = 0.002  # longest wait to fill a batch (flag: --max-wait-ms)
     max_message_bytes: int = MAX_MESSAGE_BYTES  # (flag: --max-message-mb)
-    drain_s: float = field(default=2.0, metadata={"flag": "drain-seconds",
-                                                   "help": "seconds new sessions are refused before stopping"})
+    drain_s: float = field(
+        default=2.0,
+        metadata={"flag": "drain-seconds", "help": "seconds new sessions are refused before stopping"},
+    )
     grace_s: float = field(default=10.0, metadata={"help": "seconds in-flight calls may finish at stop"})

@@ -46,8 +46,13 @@ class Session:
 
 
 class SessionStore:
-    def __init__(self, max_sessions: int = AppOptions.max_sessions, ttl_s: float = AppOptions.session_ttl_s,
-                 max_age_s: float = AppOptions.max_session_age_s, clock: Clock = time.monotonic) -> None:
+    def __init__(
+        self,
+        max_sessions: int = AppOptions.max_sessions,
+        ttl_s: float = AppOptions.session_ttl_s,
+        max_age_s: float = AppOptions.max_session_age_s,
+        clock: Clock = time.monotonic,
+    ) -> None:
         self.max_sessions, self.ttl_s, self.max_age_s = max_sessions, ttl_s, max_age_s
         self.clock = clock
         self._sessions: dict[str, Session] = {}
@@ -63,8 +68,10 @@ class SessionStore:
         now = self.clock()
         with self._lock:
             if len(self._sessions) >= self.max_sessions:
-                raise PolicyError(Code.RESOURCE_EXHAUSTED,
-                                   f"server is at its limit of {self.max_sessions} sessions; retry later")
+                raise PolicyError(
+                    Code.RESOURCE_EXHAUSTED,
+                    f"server is at its limit of {self.max_sessions} sessions; retry later",
+                )
             session = Session(id=secrets.token_hex(16), created=now, last_used=now)
             self._sessions[session.id] = session
         return session

@@ -155,11 +155,16 @@ class ZmqServer:
         try:
             if op == "ping":
                 return {**head, "ok": True, "op": "pong"}
-            if self.opt.token and not token_ok(self.opt.token, msg.get("token") if isinstance(
-                    msg.get("token"), str) else None):
+            if self.opt.token and not token_ok(
+                self.opt.token, msg.get("token") if isinstance(msg.get("token"), str) else None
+            ):
                 raise PolicyError(Code.UNAUTHENTICATED, "missing or wrong 'token'")
             request = msgpack_codec.request_from_map(op, msg)
-            return {**head, "ok": True, **msgpack_codec.reply_to_map(self.core.handle(request, CallContext(deadline)))}
+            return {
+                **head,
+                "ok": True,
+                **msgpack_codec.reply_to_map(self.core.handle(request, CallContext(deadline))),
+            }
         except PolicyError as exc:
             return {**head, **error_map(exc.code, exc.message)}
         except Exception:

@@ -38,18 +38,30 @@ def load_episodes(data_dir: str, successful_only: bool = True) -> list[Episode]:
         if successful_only and not entry.get("success", True):
             continue
         ep = dataset.load(i)
-        episodes.append(Episode(ep["images"], ep["proprio"].astype(np.float32), ep["actions"].astype(np.float32),
-                                ep["tactile"].astype(np.float32), ep["instruction"], entry["task"]))
+        episodes.append(
+            Episode(
+                ep["images"],
+                ep["proprio"].astype(np.float32),
+                ep["actions"].astype(np.float32),
+                ep["tactile"].astype(np.float32),
+                ep["instruction"],
+                entry["task"],
+            )
+        )
     if not episodes:
         raise ValueError(f"{data_dir}: no usable episodes")
     return episodes
 
 
 def fit_norm_stats(episodes: list[Episode]) -> NormStats:
-    return NormStats.fit(np.concatenate([e.actions for e in episodes]), np.concatenate([e.proprio for e in episodes]))
+    return NormStats.fit(
+        np.concatenate([e.actions for e in episodes]), np.concatenate([e.proprio for e in episodes])
+    )
 
 
-def split_episodes(episodes: list[Episode], val_fraction: float, seed: int) -> tuple[list[Episode], list[Episode]]:
+def split_episodes(
+    episodes: list[Episode], val_fraction: float, seed: int
+) -> tuple[list[Episode], list[Episode]]:
     """Hold out whole episodes (not steps) for validation, at least one when there are two or more."""
     order = np.random.default_rng(seed).permutation(len(episodes))
     n_val = min(len(episodes) - 1, max(1 if len(episodes) > 1 else 0, round(val_fraction * len(episodes))))
@@ -64,8 +76,10 @@ class ChunkSampler:
         self.episodes, self.config, self.norm = episodes, config, norm
         self.index = np.array([(e, t) for e, ep in enumerate(episodes) for t in range(len(ep.actions))])
         self.rng = np.random.default_rng(seed)
-        self.instructions = {ep.instruction: encode_instructions([ep.instruction], config.max_instruction_bytes)[0]
-                             for ep in episodes}
+        self.instructions = {
+            ep.instruction: encode_instructions([ep.instruction], config.max_instruction_bytes)[0]
+            for ep in episodes
+        }
 
     def __len__(self) -> int:
         return len(self.index)
@@ -79,12 +93,18 @@ class ChunkSampler:
         last = len(ep.actions) - 1
         steps = np.minimum(np.arange(t, t + cfg.horizon), last)
         frames = np.minimum(t + np.arange(cfg.num_blocks) * cfg.block_size, last)
-        return {"images": ep.images[t], "proprio": self.norm.normalize_proprio(ep.proprio[t]),
-                "actions": self.norm.normalize_actions(ep.actions[steps]), "tactile": ep.tactile[frames],
-                "instruction": ep.instruction}
+        return {
+            "images": ep.images[t],
+            "proprio": self.norm.normalize_proprio(ep.proprio[t]),
+            "actions": self.norm.normalize_actions(ep.actions[steps]),
+            "tactile": ep.tactile[frames],
+            "instruction": ep.instruction,
+        }
 
     def collate(self, chunks: list[dict[str, np.ndarray]]) -> dict[str, torch.Tensor]:
-        images = torch.from_numpy(np.stack([c["images"] for c in chunks])).permute(0, 1, 4, 2, 3).float() / 255.0
+        images = (
+            torch.from_numpy(np.stack([c["images"] for c in chunks])).permute(0, 1, 4, 2, 3).float() / 255.0
+        )
         return {
             "images": images,
             "proprio": torch.from_numpy(np.stack([c["proprio"] for c in chunks])),

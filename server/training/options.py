@@ -19,16 +19,20 @@ def _model_default(name: str, help: str) -> object:
 class TrainOptions:
     data: str = field(metadata={"help": "demonstration folder written by `tacforcing collect`"})
     out: str = field(metadata={"help": "run folder: checkpoint/, train_state.pt, log.jsonl"})
-    mode: str = field(default=_MODEL["mode"].default,
-                      metadata={"help": "ablation configuration", "choices": sorted(MODES)})
+    mode: str = field(
+        default=_MODEL["mode"].default, metadata={"help": "ablation configuration", "choices": sorted(MODES)}
+    )
     preset: str = field(default="small", metadata={"help": "network size", "choices": PRESET_NAMES})
     num_blocks: int = _model_default("num_blocks", "K, blocks per chunk")  # type: ignore[assignment]
     block_size: int = _model_default("block_size", "B, actions per block")  # type: ignore[assignment]
     steps_per_block: int = _model_default("steps_per_block", "S, sampling steps per block")  # type: ignore[assignment]
-    window: int | None = field(default=_MODEL["window"].default,
-                               metadata={"help": "schedule window w (1..K); unset = K, the paper schedule"})
+    window: int | None = field(
+        default=_MODEL["window"].default,
+        metadata={"help": "schedule window w (1..K); unset = K, the paper schedule"},
+    )
     progress_power: float = _model_default(  # type: ignore[assignment]
-        "progress_power", "train on progress p = u**POWER (1 = the paper; >1 trains the first blocks more)")
+        "progress_power", "train on progress p = u**POWER (1 = the paper; >1 trains the first blocks more)"
+    )
     steps: int = field(default=3000, metadata={"help": "optimiser steps"})
     batch_size: int = 64
     lr: float = 1e-3

@@ -44,12 +44,21 @@ def build_config(episodes: list[Episode], opts: TrainOptions) -> ModelConfig:
 
     ep = episodes[0]
     return ModelConfig(
-        mode=opts.mode, window=opts.window, progress_power=opts.progress_power, num_blocks=opts.num_blocks,
-        block_size=opts.block_size, steps_per_block=opts.steps_per_block,
-        action_dim=ep.actions.shape[1], proprio_dim=ep.proprio.shape[1], cameras=CAMERAS[: ep.images.shape[1]],
-        image_size=tuple(ep.images.shape[2:4]), num_fingertips=ep.tactile.shape[1],
-        tactile_channels=ep.tactile.shape[2], tactile_size=tuple(ep.tactile.shape[3:5]),
-        control_hz=float(SPEC.control_hz), **PRESETS[opts.preset],
+        mode=opts.mode,
+        window=opts.window,
+        progress_power=opts.progress_power,
+        num_blocks=opts.num_blocks,
+        block_size=opts.block_size,
+        steps_per_block=opts.steps_per_block,
+        action_dim=ep.actions.shape[1],
+        proprio_dim=ep.proprio.shape[1],
+        cameras=CAMERAS[: ep.images.shape[1]],
+        image_size=tuple(ep.images.shape[2:4]),
+        num_fingertips=ep.tactile.shape[1],
+        tactile_channels=ep.tactile.shape[2],
+        tactile_size=tuple(ep.tactile.shape[3:5]),
+        control_hz=float(SPEC.control_hz),
+        **PRESETS[opts.preset],
     )
 
 
@@ -62,8 +71,11 @@ def within_robot_limits(norm: NormStats) -> NormStats:
 
     if norm.action_min is None or len(norm.action_min) != len(ACTION_LOW):
         return norm
-    return replace(norm, action_min=np.maximum(norm.action_min, ACTION_LOW),
-                   action_max=np.minimum(norm.action_max, ACTION_HIGH))
+    return replace(
+        norm,
+        action_min=np.maximum(norm.action_min, ACTION_LOW),
+        action_max=np.minimum(norm.action_max, ACTION_HIGH),
+    )
 
 
 def _distributed() -> tuple[int, int]:
@@ -97,7 +109,7 @@ class Trainer:
         self.model = TacForcingModel(self.config).to(opts.device).train()
         self.ema = EMA(self.model, opts.ema_decay)
         self.optim = torch.optim.AdamW(self.model.parameters(), lr=opts.lr, weight_decay=opts.weight_decay)
-        self.ddp = (torch.nn.parallel.DistributedDataParallel(self.model) if self.world > 1 else self.model)
+        self.ddp = torch.nn.parallel.DistributedDataParallel(self.model) if self.world > 1 else self.model
         self.sampler = ChunkSampler(train_eps, self.config, self.norm, seed=opts.seed * 1000 + self.rank)
         val_sampler = ChunkSampler(val_eps or train_eps, self.config, self.norm, seed=0)
         self.val_batches = val_sampler.fixed_batches(opts.batch_size, 4, seed=opts.seed)
@@ -126,8 +138,16 @@ class Trainer:
             return
         self.out.mkdir(parents=True, exist_ok=True)
         tmp = self._state_path().with_suffix(".tmp")
-        torch.save({"model": self.model.state_dict(), "ema": self.ema.state_dict(), "optim": self.optim.state_dict(),
-                    "generator": self.generator.get_state(), "step": self.step}, tmp)
+        torch.save(
+            {
+                "model": self.model.state_dict(),
+                "ema": self.ema.state_dict(),
+                "optim": self.optim.state_dict(),
+                "generator": self.generator.get_state(),
+                "step": self.step,
+            },
+            tmp,
+        )
         os.replace(tmp, self._state_path())
         shipped = TacForcingModel(self.config)
         shipped.load_state_dict(self.ema.state_dict())
@@ -166,7 +186,12 @@ class Trainer:
             rate = (self.step - done0) * o.batch_size * self.world / max(1e-9, time.perf_counter() - t0)
             bar.update(1, f"loss {loss:.3f} | {rate:.0f} samples/s")
             if self.step % o.val_every == 0 or self.step == o.steps:
-                record = {"step": self.step, "loss": loss, "samples_per_s": rate, **validate(self.model, self.val_batches, o.seed)}
+                record = {
+                    "step": self.step,
+                    "loss": loss,
+                    "samples_per_s": rate,
+                    **validate(self.model, self.val_batches, o.seed),
+                }
                 self._log(record)
                 self._save()
         bar.close()

@@ -24,11 +24,26 @@ K, B = 4, 5
 def sim_config() -> ModelConfig:
     """The simulator's shapes with tiny networks (K=4 blocks of B=5 so an episode spans several chunks)."""
     return ModelConfig(
-        num_blocks=K, block_size=B, steps_per_block=1, action_dim=SPEC.action_dim, proprio_dim=SPEC.proprio_dim,
-        cameras=SPEC.cameras, image_size=(IMAGE, IMAGE), num_fingertips=SPEC.tactile_shape[0],
-        tactile_channels=SPEC.tactile_shape[1], tactile_size=SPEC.tactile_shape[2:], max_instruction_bytes=128,
-        control_hz=float(SPEC.control_hz), d_model=32, num_heads=2, expert_layers=1, context_layers=1,
-        mlp_ratio=2, image_grid=1, cnn_channels=(8, 8), tactile_channels_hidden=(8,),
+        num_blocks=K,
+        block_size=B,
+        steps_per_block=1,
+        action_dim=SPEC.action_dim,
+        proprio_dim=SPEC.proprio_dim,
+        cameras=SPEC.cameras,
+        image_size=(IMAGE, IMAGE),
+        num_fingertips=SPEC.tactile_shape[0],
+        tactile_channels=SPEC.tactile_shape[1],
+        tactile_size=SPEC.tactile_shape[2:],
+        max_instruction_bytes=128,
+        control_hz=float(SPEC.control_hz),
+        d_model=32,
+        num_heads=2,
+        expert_layers=1,
+        context_layers=1,
+        mlp_ratio=2,
+        image_grid=1,
+        cnn_channels=(8, 8),
+        tactile_channels_hidden=(8,),
     )
 
 
@@ -36,19 +51,30 @@ def safe_norm(config: ModelConfig) -> NormStats:
     """Un-normalise an untrained model's O(1) outputs to small moves near home, inside the limits."""
     span = ACTION_HIGH - ACTION_LOW
     mean = np.clip(0.0, ACTION_LOW + 0.2 * span, ACTION_HIGH - 0.2 * span).astype(np.float32)
-    return NormStats(mean, (span / 100).astype(np.float32), np.zeros(config.proprio_dim, np.float32),
-                     np.ones(config.proprio_dim, np.float32))
+    return NormStats(
+        mean,
+        (span / 100).astype(np.float32),
+        np.zeros(config.proprio_dim, np.float32),
+        np.ones(config.proprio_dim, np.float32),
+    )
 
 
 @pytest.fixture(scope="session")
 def sim_policy() -> TacForcingPolicy:
     cfg = sim_config()
-    return TacForcingPolicy(random_policy(cfg, seed=0).model, safe_norm(cfg), "cpu", model_id="random-sim-test")
+    return TacForcingPolicy(
+        random_policy(cfg, seed=0).model, safe_norm(cfg), "cpu", model_id="random-sim-test"
+    )
 
 
 def app_options(grpc_port: int = 0, zmq_port: int = 0) -> AppOptions:
-    return AppOptions(grpc=GrpcOptions(port=grpc_port, max_workers=8, reflection=False),
-                      zmq=ZmqOptions(port=zmq_port, max_workers=8), drain_s=0.0, grace_s=1.0, max_wait_s=0.0)
+    return AppOptions(
+        grpc=GrpcOptions(port=grpc_port, max_workers=8, reflection=False),
+        zmq=ZmqOptions(port=zmq_port, max_workers=8),
+        drain_s=0.0,
+        grace_s=1.0,
+        max_wait_s=0.0,
+    )
 
 
 @pytest.fixture
@@ -78,6 +104,8 @@ def address(app: ServingApp, transport: str) -> str:
 def sim_robot():
     from tacforcing.client.robots.sim import SimRobot
 
-    robot = SimRobot("lift_can", image_size=IMAGE, max_step_fraction=0.25)  # tight, so the tests can exceed it
+    robot = SimRobot(
+        "lift_can", image_size=IMAGE, max_step_fraction=0.25
+    )  # tight, so the tests can exceed it
     yield robot
     robot.close()

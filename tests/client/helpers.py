@@ -13,8 +13,12 @@ from tacforcing.client.api import Block, PolicyError, PolicyTransport
 class RecordingRobot:
     """Wraps a robot; ``ticks`` lists ("apply"|"hold", target) per tick; hooks run after a tick."""
 
-    def __init__(self, robot, on_apply: Callable[[int], None] | None = None,
-                 on_hold: Callable[[int], None] | None = None) -> None:
+    def __init__(
+        self,
+        robot,
+        on_apply: Callable[[int], None] | None = None,
+        on_hold: Callable[[int], None] | None = None,
+    ) -> None:
         self.robot, self.spec = robot, robot.spec
         self.ticks: list[tuple[str, np.ndarray]] = []
         self.on_apply, self.on_hold = on_apply, on_hold

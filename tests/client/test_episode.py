@@ -44,7 +44,9 @@ def test_realtime_paces_at_control_rate(app, sim_robot):
     sim_robot.reset(seed=0)
     steps = 12
     t0 = time.monotonic()
-    stats = run_episode(sim_robot, connect(address(app, "grpc"), "grpc"), LoopOptions(max_steps=steps, realtime=True))
+    stats = run_episode(
+        sim_robot, connect(address(app, "grpc"), "grpc"), LoopOptions(max_steps=steps, realtime=True)
+    )
     wall = time.monotonic() - t0
     assert stats.steps == steps and not stats.faults
     assert wall >= (steps - 1) / sim_robot.spec.control_hz  # never faster than 30 Hz
@@ -55,12 +57,24 @@ def test_incompatible_server_refused_before_moving(app, sim_robot):
     sim_robot.reset(seed=0)
     robot = RecordingRobot(sim_robot)
     spec = sim_robot.spec
-    robot.spec = RobotSpec({"top": (32, 32, 3)}, spec.proprio_shape, spec.tactile_shape, 7, 50.0,
-                           spec.action_low, spec.action_high, spec.max_step)
+    robot.spec = RobotSpec(
+        {"top": (32, 32, 3)},
+        spec.proprio_shape,
+        spec.tactile_shape,
+        7,
+        50.0,
+        spec.action_low,
+        spec.action_high,
+        spec.max_step,
+    )
     with pytest.raises(PolicyError) as err:
         run_episode(robot, connect(address(app, "zmq"), "zmq", options=ClientOptions(timeout_s=1.0)))
     assert err.value.code == "INCOMPATIBLE"
-    assert "cameras" in err.value.message and "action_dim" in err.value.message and "control_hz" in err.value.message
+    assert (
+        "cameras" in err.value.message
+        and "action_dim" in err.value.message
+        and "control_hz" in err.value.message
+    )
     assert robot.ticks == []
 
 

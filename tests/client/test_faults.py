@@ -39,7 +39,9 @@ def test_server_killed_mid_chunk_robot_holds_then_recovers(make_app, sim_robot, 
 
     def revive(holds: int) -> None:
         if holds == 2:  # the server comes back on the same port while the robot holds
-            apps.append(make_app(grpc=GrpcOptions(port=ports[0], reflection=False), zmq=ZmqOptions(port=ports[1])))
+            apps.append(
+                make_app(grpc=GrpcOptions(port=ports[0], reflection=False), zmq=ZmqOptions(port=ports[1]))
+            )
 
     sim_robot.reset(seed=0)
     robot = RecordingRobot(sim_robot, on_apply=kill, on_hold=revive)
@@ -50,14 +52,19 @@ def test_server_killed_mid_chunk_robot_holds_then_recovers(make_app, sim_robot, 
     assert stats.faults and set(stats.faults) <= {"UNAVAILABLE", "DEADLINE_EXCEEDED"}
     assert stats.reconnects >= 2 and stats.aborted is None
     assert stats.steps == 6 * B and robot.kinds().endswith("a" * B)  # playing again after recovery
-    assert stats.chunks_started == 2 and len(apps) == 2 and len(apps[1].store) == 0  # fresh chunk, new session
+    assert (
+        stats.chunks_started == 2 and len(apps) == 2 and len(apps[1].store) == 0
+    )  # fresh chunk, new session
 
 
-@pytest.mark.parametrize("reason, corrupt", [
-    ("non_finite", lambda a: a.__setitem__((2, 3), np.nan)),
-    ("out_of_limits", lambda a: a.__setitem__((0, 6), 1.0)),  # thumb closure limit is 0.07 m
-    ("step_too_large", lambda a: a.__setitem__((4, 0), a[3, 0] + 0.2)),
-])
+@pytest.mark.parametrize(
+    "reason, corrupt",
+    [
+        ("non_finite", lambda a: a.__setitem__((2, 3), np.nan)),
+        ("out_of_limits", lambda a: a.__setitem__((0, 6), 1.0)),  # thumb closure limit is 0.07 m
+        ("step_too_large", lambda a: a.__setitem__((4, 0), a[3, 0] + 0.2)),
+    ],
+)
 def test_bad_block_rejected_robot_held(app, sim_robot, reason, corrupt):
     meddle = lambda n, block: with_actions(block, corrupt) if n == 2 else block  # noqa: E731
     client = PolicyClient(lambda: MeddlingTransport(GrpcTransport(address(app, "grpc")), meddle), FAST)

@@ -6,13 +6,34 @@ import subprocess
 import sys
 
 HEAVY = ("torch", "mujoco", "rerun", "cv2", "gymnasium")
-MODULES = ("api", "policy_client", "connection", "grpc_transport", "zmq_transport", "loop", "safety", "stats",
-           "compat", "images", "commands", "run_main", "robots", "robots.sim", "robots.hardware_template", "viz")
+MODULES = (
+    "api",
+    "policy_client",
+    "connection",
+    "grpc_transport",
+    "zmq_transport",
+    "loop",
+    "safety",
+    "stats",
+    "compat",
+    "images",
+    "commands",
+    "run_main",
+    "robots",
+    "robots.sim",
+    "robots.hardware_template",
+    "viz",
+)
 
 
 def loaded_after(code: str) -> set[str]:
-    out = subprocess.run([sys.executable, "-c", code + "\nimport sys; print(' '.join(sys.modules))"],
-                         capture_output=True, text=True, check=True, timeout=60)
+    out = subprocess.run(
+        [sys.executable, "-c", code + "\nimport sys; print(' '.join(sys.modules))"],
+        capture_output=True,
+        text=True,
+        check=True,
+        timeout=60,
+    )
     return set(out.stdout.split())
 
 

@@ -11,9 +11,29 @@ from tests.client.rrd import contents
 
 def test_run_command(app, tmp_path, capsys):
     out, rrd = tmp_path / "summary.json", tmp_path / "run.rrd"
-    rc = main(["run", "--task", "lift_can", "--server", address(app, "zmq"), "--transport", "zmq",
-               "--episodes", "2", "--seed", "5", "--max-steps", "12", "--image-size", str(IMAGE),
-               "--json", str(out), "--rerun", str(rrd)])
+    rc = main(
+        [
+            "run",
+            "--task",
+            "lift_can",
+            "--server",
+            address(app, "zmq"),
+            "--transport",
+            "zmq",
+            "--episodes",
+            "2",
+            "--seed",
+            "5",
+            "--max-steps",
+            "12",
+            "--image-size",
+            str(IMAGE),
+            "--json",
+            str(out),
+            "--rerun",
+            str(rrd),
+        ]
+    )
     assert rc == 0
     printed = capsys.readouterr().out
     assert "episode 0 seed 5" in printed and "episode 1 seed 6" in printed
@@ -24,7 +44,18 @@ def test_run_command(app, tmp_path, capsys):
 
 
 def test_run_command_reports_incompatible_server(app, capsys):
-    rc = main(["run", "--task", "lift_can", "--server", address(app, "grpc"), "--episodes", "1",
-               "--image-size", "48"])
+    rc = main(
+        [
+            "run",
+            "--task",
+            "lift_can",
+            "--server",
+            address(app, "grpc"),
+            "--episodes",
+            "1",
+            "--image-size",
+            "48",
+        ]
+    )
     assert rc == 4
     assert "INCOMPATIBLE" in capsys.readouterr().err

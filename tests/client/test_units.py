@@ -13,14 +13,20 @@ from tacforcing.client.safety import SafetyLimits, check_block
 LIMITS = SafetyLimits(np.full(2, -1.0, np.float32), np.full(2, 1.0, np.float32), np.full(2, 0.5, np.float32))
 
 
-@pytest.mark.parametrize("actions, reason", [
-    (np.zeros((3, 2), np.float32), ""),
-    (np.zeros((2, 2), np.float32), "shape"),
-    (np.zeros((3, 2), np.int32), "shape"),
-    (np.array([[0, 0], [0, np.inf], [0, 0]], np.float32), "non_finite"),
-    (np.array([[0, 0], [0, 0], [0, -1.5]], np.float32), "out_of_limits"),
-    (np.array([[0.6, 0], [0.6, 0], [0.6, 0]], np.float32), "step_too_large"),  # first action vs current target
-])
+@pytest.mark.parametrize(
+    "actions, reason",
+    [
+        (np.zeros((3, 2), np.float32), ""),
+        (np.zeros((2, 2), np.float32), "shape"),
+        (np.zeros((3, 2), np.int32), "shape"),
+        (np.array([[0, 0], [0, np.inf], [0, 0]], np.float32), "non_finite"),
+        (np.array([[0, 0], [0, 0], [0, -1.5]], np.float32), "out_of_limits"),
+        (
+            np.array([[0.6, 0], [0.6, 0], [0.6, 0]], np.float32),
+            "step_too_large",
+        ),  # first action vs current target
+    ],
+)
 def test_check_block(actions, reason):
     verdict = check_block(actions, np.zeros(2, np.float32), LIMITS, block_size=3)
     assert verdict.ok == (reason == "") and verdict.reason == reason
@@ -50,8 +56,9 @@ def test_retries_reuse_the_sequence_number_then_give_up():
 
     transport = FlakyTransport(failures=2)
     client = PolicyClient(lambda: transport, ClientOptions(retries=3, backoff_s=0.001))
-    client.info = type("Info", (), {"tactile_on_start": False, "max_instruction_bytes": 64, "block_size": 1,
-                                    "action_dim": 1})()
+    client.info = type(
+        "Info", (), {"tactile_on_start": False, "max_instruction_bytes": 64, "block_size": 1, "action_dim": 1}
+    )()
     obs = Observation({}, np.zeros(1, np.float32), "go")
     assert client.start_chunk(obs, None).sequence == 1 and transport.sequences == [1, 1, 1]
     assert client.retries == 2
@@ -88,10 +95,31 @@ def test_options_helper_derives_flags_from_the_dataclass():
 
     parser = argparse.ArgumentParser()
     add_options(parser, TrainOptions)
-    opts = options_from(parser.parse_args(["--data", "d", "--out", "o", "--mode", "base", "--num-blocks", "4",
-                                           "--block-size", "3", "--steps-per-block", "5"]), TrainOptions)
+    opts = options_from(
+        parser.parse_args(
+            [
+                "--data",
+                "d",
+                "--out",
+                "o",
+                "--mode",
+                "base",
+                "--num-blocks",
+                "4",
+                "--block-size",
+                "3",
+                "--steps-per-block",
+                "5",
+            ]
+        ),
+        TrainOptions,
+    )
     assert (opts.mode, opts.num_blocks, opts.block_size, opts.steps_per_block) == ("base", 4, 3, 5)
     defaults = options_from(parser.parse_args(["--data", "d", "--out", "o"]), TrainOptions)
     model = ModelConfig()
     assert (defaults.num_blocks, defaults.block_size, defaults.steps_per_block, defaults.window) == (
-        model.num_blocks, model.block_size, model.steps_per_block, model.window)
+        model.num_blocks,
+        model.block_size,
+        model.steps_per_block,
+        model.window,
+    )

@@ -22,8 +22,13 @@ def test_shipped_checkpoint_is_small_and_records_how_it_was_made():
 
 def test_demo_runs_episodes_and_writes_a_recording(tmp_path):
     cli = Path(sys.executable).parent / "tacforcing"
-    out = subprocess.run([str(cli), "demo", "--task", "lift_can", "--episodes", "1"], cwd=tmp_path,
-                         capture_output=True, text=True, timeout=300)
+    out = subprocess.run(
+        [str(cli), "demo", "--task", "lift_can", "--episodes", "1"],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert out.returncode == 0, out.stderr[-2000:]
     assert "| | lift_can |" in out.stdout and "control steps" in out.stdout
     recording = tmp_path / "tacforcing_demo.rrd"

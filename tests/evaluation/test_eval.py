@@ -14,12 +14,25 @@ pytest.importorskip("mujoco")
 def sim_shaped_policy() -> TacForcingPolicy:
     from tacforcing.sim import ACTION_HIGH, ACTION_LOW
 
-    cfg = tiny_config(action_dim=16, proprio_dim=32, cameras=("top", "left_wrist", "right_wrist"),
-                      image_size=(16, 16), num_fingertips=4, tactile_size=(16, 16), num_blocks=10,
-                      block_size=5, max_instruction_bytes=64)
-    norm = NormStats(action_mean=(ACTION_LOW + ACTION_HIGH) / 2, action_std=(ACTION_HIGH - ACTION_LOW) / 20,
-                     proprio_mean=np.zeros(32, np.float32), proprio_std=np.ones(32, np.float32),
-                     action_min=ACTION_LOW, action_max=ACTION_HIGH)
+    cfg = tiny_config(
+        action_dim=16,
+        proprio_dim=32,
+        cameras=("top", "left_wrist", "right_wrist"),
+        image_size=(16, 16),
+        num_fingertips=4,
+        tactile_size=(16, 16),
+        num_blocks=10,
+        block_size=5,
+        max_instruction_bytes=64,
+    )
+    norm = NormStats(
+        action_mean=(ACTION_LOW + ACTION_HIGH) / 2,
+        action_std=(ACTION_HIGH - ACTION_LOW) / 20,
+        proprio_mean=np.zeros(32, np.float32),
+        proprio_std=np.ones(32, np.float32),
+        action_min=ACTION_LOW,
+        action_max=ACTION_HIGH,
+    )
     import torch
 
     torch.manual_seed(0)
@@ -30,7 +43,9 @@ def test_same_seeds_same_episodes_over_inproc_and_zmq():
     from tacforcing.server.evaluation.rollout import EvalPlan, evaluate
 
     policy = sim_shaped_policy()
-    runs = {t: evaluate(policy, EvalPlan(["lift_can"], 1, transport=t), progress=False) for t in ("inproc", "zmq")}
+    runs = {
+        t: evaluate(policy, EvalPlan(["lift_can"], 1, transport=t), progress=False) for t in ("inproc", "zmq")
+    }
     a, b = runs["inproc"][0], runs["zmq"][0]
     assert (a.steps, a.success, a.failure, a.holds) == (b.steps, b.success, b.failure, b.holds)
     assert a.steps > 0
@@ -41,6 +56,8 @@ def test_wilson_interval_and_summary():
     assert lo == 0.0 and 0.05 < hi < 0.09
     lo, hi = wilson_interval(25, 50)
     assert lo < 0.5 < hi and hi - lo < 0.3
-    results = [EpisodeResult("a", i, i % 2 == 0, None if i % 2 == 0 else "dropped", 10, 1.0, [2.0]) for i in range(4)]
+    results = [
+        EpisodeResult("a", i, i % 2 == 0, None if i % 2 == 0 else "dropped", 10, 1.0, [2.0]) for i in range(4)
+    ]
     s = summarise(results)
     assert s["a"]["success_rate"] == 0.5 and s["a"]["failures"] == {"dropped": 2}

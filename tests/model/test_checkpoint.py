@@ -20,8 +20,10 @@ from tacforcing.server.model import (
 def test_round_trip_same_blocks(tmp_path):
     cfg = tiny_config(window=2)
     policy = random_policy(cfg, seed=1)
-    norm = NormStats.fit(np.random.default_rng(0).normal(3, 2, (100, cfg.action_dim)),
-                         np.random.default_rng(1).normal(size=(100, cfg.proprio_dim)))
+    norm = NormStats.fit(
+        np.random.default_rng(0).normal(3, 2, (100, cfg.action_dim)),
+        np.random.default_rng(1).normal(size=(100, cfg.proprio_dim)),
+    )
     policy.norm = norm
     save_checkpoint(tmp_path, policy.model, norm, meta={"command": "test"})
     model, norm2, meta = load_checkpoint(tmp_path)

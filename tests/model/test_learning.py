@@ -15,7 +15,9 @@ from tacforcing.server.model import ContextInputs, TacForcingModel, tiny_config
 AMPLITUDE = 0.6  # correction size in normalised action units
 
 
-def synthetic_batch(config, batch: int, g: torch.Generator, amplitude: float = AMPLITUDE) -> dict[str, torch.Tensor]:
+def synthetic_batch(
+    config, batch: int, g: torch.Generator, amplitude: float = AMPLITUDE
+) -> dict[str, torch.Tensor]:
     """Touch frame k encodes c_k ∈ [−1, 1] as contact depth; block k+1's actions are amplitude·c_k."""
     k, m, c, (h, w) = config.num_blocks, config.num_fingertips, config.tactile_channels, config.tactile_size
     codes = torch.rand(batch, k, generator=g) * 2 - 1
@@ -24,15 +26,26 @@ def synthetic_batch(config, batch: int, g: torch.Generator, amplitude: float = A
     actions = (amplitude * codes).repeat_interleave(config.block_size, dim=1)
     actions = actions.unsqueeze(-1).expand(batch, config.horizon, config.action_dim).contiguous()
     ih, iw = config.image_size
-    return {"images": torch.rand(batch, len(config.cameras), 3, ih, iw, generator=g),
-            "proprio": torch.zeros(batch, config.proprio_dim),
-            "instruction": torch.ones(batch, config.max_instruction_bytes, dtype=torch.long),
-            "actions": actions, "tactile": frames}
+    return {
+        "images": torch.rand(batch, len(config.cameras), 3, ih, iw, generator=g),
+        "proprio": torch.zeros(batch, config.proprio_dim),
+        "instruction": torch.ones(batch, config.max_instruction_bytes, dtype=torch.long),
+        "actions": actions,
+        "tactile": frames,
+    }
 
 
 def train(mode: str, steps: int, seed: int = 0, amplitude: float = AMPLITUDE, **config) -> TacForcingModel:
-    cfg = tiny_config(mode=mode, num_blocks=4, block_size=2, steps_per_block=2, action_dim=2, d_model=64,
-                      expert_layers=2, **config)
+    cfg = tiny_config(
+        mode=mode,
+        num_blocks=4,
+        block_size=2,
+        steps_per_block=2,
+        action_dim=2,
+        d_model=64,
+        expert_layers=2,
+        **config,
+    )
     torch.manual_seed(seed)
     model = TacForcingModel(cfg)
     opt = torch.optim.AdamW(model.parameters(), lr=2e-3)
@@ -45,7 +58,9 @@ def train(mode: str, steps: int, seed: int = 0, amplitude: float = AMPLITUDE, **
     return model.eval()
 
 
-def per_block_error(model: TacForcingModel, episodes: int = 256, amplitude: float = AMPLITUDE) -> torch.Tensor:
+def per_block_error(
+    model: TacForcingModel, episodes: int = 256, amplitude: float = AMPLITUDE
+) -> torch.Tensor:
     """Closed-loop streaming: push frame k−1 before block k; mean squared error per block."""
     cfg = model.config
     batch = synthetic_batch(cfg, episodes, torch.Generator().manual_seed(123), amplitude)
@@ -62,9 +77,13 @@ def per_block_error(model: TacForcingModel, episodes: int = 256, amplitude: floa
 
 def test_tacforcing_learns_execution_time_touch_better_than_base():
     t0 = time.perf_counter()
-    errors = {mode: per_block_error(train(mode, steps=400)) for mode in ("base", "fixed_tactile", "tacforcing")}
+    errors = {
+        mode: per_block_error(train(mode, steps=400)) for mode in ("base", "fixed_tactile", "tacforcing")
+    }
     chance = AMPLITUDE**2 / 3  # variance of AMPLITUDE·U[−1, 1]: what a touch-blind policy is left with
-    print({m: [round(v, 4) for v in e.tolist()] for m, e in errors.items()}, f"{time.perf_counter() - t0:.0f}s")
+    print(
+        {m: [round(v, 4) for v in e.tolist()] for m, e in errors.items()}, f"{time.perf_counter() - t0:.0f}s"
+    )
     later = slice(1, None)  # blocks 2…K: only execution-time touch tells them apart
     assert errors["tacforcing"][later].mean() < 0.5 * errors["base"][later].mean()
     assert errors["tacforcing"][later].mean() < 0.5 * errors["fixed_tactile"][later].mean()

@@ -49,7 +49,7 @@ def test_two_layers_leak_unless_strict_isolation():
         steps = torch.zeros(2, dtype=torch.long)
         a = velocity_for_touch(model, ctx, noise, steps, frames[:, 0])
         b = velocity_for_touch(model, ctx, noise, steps, frames[:, 1] * 5)
-        far = (a - b)[:, cfg.block_size:].abs().max().item()
+        far = (a - b)[:, cfg.block_size :].abs().max().item()
         assert (far > 1e-5) == leaks, (strict, far)
 
 

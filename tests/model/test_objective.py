@@ -37,8 +37,9 @@ def test_synchronous_targets_share_one_time_and_train_every_position():
 
 def test_loss_averages_only_unfinished_positions():
     pred = torch.zeros(2, 4, 2)
-    target = torch.tensor([[[1.0, 1.0], [2.0, 0.0], [9.0, 9.0], [9.0, 9.0]],
-                           [[3.0, 0.0], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0]]])
+    target = torch.tensor(
+        [[[1.0, 1.0], [2.0, 0.0], [9.0, 9.0], [9.0, 9.0]], [[3.0, 0.0], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0]]]
+    )
     active = torch.tensor([[1.0, 1.0, 0.0, 0.0], [1.0, 1.0, 1.0, 1.0]])
     # sample 0: (2 + 4) / 2 = 3; sample 1: 9 / 4 = 2.25; mean 2.625 — finished 9s are ignored
     assert unfinished_position_loss(pred, target, active).item() == 2.625
@@ -48,8 +49,13 @@ def test_compute_loss_uses_the_frame_of_k_star_and_gradients_flow():
     cfg = tiny_config(mode="tacforcing")
     model = make_model(cfg).train()
     ctx, frames, _ = make_inputs(cfg, batch=4)
-    batch = {"images": ctx.images, "proprio": ctx.proprio, "instruction": ctx.instruction,
-             "actions": torch.randn(4, cfg.horizon, cfg.action_dim), "tactile": frames}
+    batch = {
+        "images": ctx.images,
+        "proprio": ctx.proprio,
+        "instruction": ctx.instruction,
+        "actions": torch.randn(4, cfg.horizon, cfg.action_dim),
+        "tactile": frames,
+    }
     loss, info = model.compute_loss(batch, generator=torch.Generator().manual_seed(0))
     loss.backward()
     assert torch.isfinite(loss) and info["per_block"].shape == (cfg.num_blocks,)
@@ -64,7 +70,9 @@ def test_progress_power_shifts_training_towards_the_first_blocks():
     u = torch.rand(20000)
     cfg = tiny_config(num_blocks=10)
     paper = training_targets(cfg, torch.zeros(20000, cfg.horizon, 3), torch.zeros(20000, cfg.horizon, 3), u)
-    skewed = training_targets(cfg, torch.zeros(20000, cfg.horizon, 3), torch.zeros(20000, cfg.horizon, 3), u**2)
+    skewed = training_targets(
+        cfg, torch.zeros(20000, cfg.horizon, 3), torch.zeros(20000, cfg.horizon, 3), u**2
+    )
     first = slice(0, cfg.block_size)
     assert abs(paper.active[:, first].mean().item() - 0.1) < 0.01  # block 1 trains on 1/K of the samples
     assert abs(skewed.active[:, first].mean().item() - 0.1**0.5) < 0.02

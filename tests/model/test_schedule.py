@@ -28,7 +28,7 @@ def test_completion_exactly_at_kS_monotone_and_finished_never_move():
     for k in range(1, 11):
         assert table[k * 2 - 1, k - 1] < 1.0
         assert table[k * 2, k - 1] == 1.0  # exactly, not approximately
-        assert torch.all(table[k * 2:, k - 1] == 1.0)
+        assert torch.all(table[k * 2 :, k - 1] == 1.0)
     assert torch.all(table[1:] >= table[:-1])
     assert torch.all(table[0] == 0.0)
 
@@ -40,7 +40,9 @@ def test_window_tables_by_hand():
     w2 = schedule_table(tiny_config(num_blocks=3, steps_per_block=1, window=2))
     assert w2.tolist() == [[0, 0, 0], [1, 0.5, 0], [1, 1, 0.5], [1, 1, 1]]
     w3 = schedule_table(tiny_config(num_blocks=3, steps_per_block=1, window=3))
-    assert torch.allclose(w3, torch.tensor([[0, 0, 0], [1, 0.5, 1 / 3], [1, 1, 2 / 3], [1, 1, 1]], dtype=torch.float64))
+    assert torch.allclose(
+        w3, torch.tensor([[0, 0, 0], [1, 0.5, 1 / 3], [1, 1, 2 / 3], [1, 1, 1]], dtype=torch.float64)
+    )
 
 
 def test_window_k_is_the_paper_schedule():

@@ -71,8 +71,9 @@ def test_policy_replays_bit_for_bit_and_batched_equals_serial():
     outs[1].append(b1)
     for _k in range(cfg.num_blocks - 1):
         live = [i for i in range(3) if len(outs[i]) < cfg.num_blocks]
-        new, blocks = policy.step_batch([states[i] for i in live],
-                                        [sessions[i][1] * (len(outs[i]) + 1) for i in live])
+        new, blocks = policy.step_batch(
+            [states[i] for i in live], [sessions[i][1] * (len(outs[i]) + 1) for i in live]
+        )
         for j, i in enumerate(live):
             states[i] = new[j]
             outs[i].append(blocks[j])

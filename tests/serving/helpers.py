@@ -22,9 +22,17 @@ class Wire:
     def info(self) -> ServerInfo:
         return self.transport.server_info(TIMEOUT_S)
 
-    def start(self, obs: dict, tactile: np.ndarray | None, sequence: int, session_id: str = "",
-              seed: int | None = None) -> Block:
-        request = StartChunk(session_id, sequence, obs["images"], obs["proprio"], obs["instruction"], tactile, seed)
+    def start(
+        self,
+        obs: dict,
+        tactile: np.ndarray | None,
+        sequence: int,
+        session_id: str = "",
+        seed: int | None = None,
+    ) -> Block:
+        request = StartChunk(
+            session_id, sequence, obs["images"], obs["proprio"], obs["instruction"], tactile, seed
+        )
         return self.transport.start_chunk(request, TIMEOUT_S)
 
     def push(self, session_id: str, sequence: int, chunk_id: int, tactile: np.ndarray | None) -> Block:

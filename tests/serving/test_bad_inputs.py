@@ -40,24 +40,47 @@ def _nan(cfg):
 
 
 CASES = {  # name -> (request maker (client, cfg) -> None, expected code)
-    "wrong_shape": (lambda c, cfg: c.push(_live(c, cfg).session_id, 11, 1, _tactile(cfg, shape=(1, 2, 3))),
-                    "INVALID_ARGUMENT"),
-    "wrong_dtype": (lambda c, cfg: c.push(_live(c, cfg).session_id, 11, 1, _tactile(cfg, dtype=np.float64)),
-                    "INVALID_ARGUMENT"),
+    "wrong_shape": (
+        lambda c, cfg: c.push(_live(c, cfg).session_id, 11, 1, _tactile(cfg, shape=(1, 2, 3))),
+        "INVALID_ARGUMENT",
+    ),
+    "wrong_dtype": (
+        lambda c, cfg: c.push(_live(c, cfg).session_id, 11, 1, _tactile(cfg, dtype=np.float64)),
+        "INVALID_ARGUMENT",
+    ),
     "nan": (lambda c, cfg: c.push(_live(c, cfg).session_id, 11, 1, _nan(cfg)), "INVALID_ARGUMENT"),
     "missing_tactile": (lambda c, cfg: c.push(_live(c, cfg).session_id, 11, 1, None), "INVALID_ARGUMENT"),
-    "sequence_zero": (lambda c, cfg: c.push(_live(c, cfg).session_id, 0, 1, _tactile(cfg)), "INVALID_ARGUMENT"),
-    "oversize": (lambda c, cfg: c.push("x", 1, 1, np.zeros(MAX_BYTES // 4 + 1024, np.float32)), "RESOURCE_EXHAUSTED"),
+    "sequence_zero": (
+        lambda c, cfg: c.push(_live(c, cfg).session_id, 0, 1, _tactile(cfg)),
+        "INVALID_ARGUMENT",
+    ),
+    "oversize": (
+        lambda c, cfg: c.push("x", 1, 1, np.zeros(MAX_BYTES // 4 + 1024, np.float32)),
+        "RESOURCE_EXHAUSTED",
+    ),
     "unknown_session": (lambda c, cfg: c.push("no-such-session", 1, 1, _tactile(cfg)), "NOT_FOUND"),
-    "stale_sequence": (lambda c, cfg: c.push(_live(c, cfg).session_id, 9, 1, _tactile(cfg)), "FAILED_PRECONDITION"),
-    "wrong_chunk": (lambda c, cfg: c.push(_live(c, cfg).session_id, 11, 7, _tactile(cfg)), "FAILED_PRECONDITION"),
-    "after_last_block": (lambda c, cfg: (b := _live(c, cfg, finish=True)) and c.push(b.session_id, b.sequence + 1, 1,
-                                                                                      _tactile(cfg)),
-                         "FAILED_PRECONDITION"),
-    "missing_camera": (lambda c, cfg: c.start({**episode_inputs(cfg, 1)[0], "images": {}}, _tactile(cfg), 1),
-                       "INVALID_ARGUMENT"),
-    "long_instruction": (lambda c, cfg: c.start({**episode_inputs(cfg, 1)[0], "instruction": "x" * 999},
-                                                _tactile(cfg), 1), "INVALID_ARGUMENT"),
+    "stale_sequence": (
+        lambda c, cfg: c.push(_live(c, cfg).session_id, 9, 1, _tactile(cfg)),
+        "FAILED_PRECONDITION",
+    ),
+    "wrong_chunk": (
+        lambda c, cfg: c.push(_live(c, cfg).session_id, 11, 7, _tactile(cfg)),
+        "FAILED_PRECONDITION",
+    ),
+    "after_last_block": (
+        lambda c, cfg: (
+            (b := _live(c, cfg, finish=True)) and c.push(b.session_id, b.sequence + 1, 1, _tactile(cfg))
+        ),
+        "FAILED_PRECONDITION",
+    ),
+    "missing_camera": (
+        lambda c, cfg: c.start({**episode_inputs(cfg, 1)[0], "images": {}}, _tactile(cfg), 1),
+        "INVALID_ARGUMENT",
+    ),
+    "long_instruction": (
+        lambda c, cfg: c.start({**episode_inputs(cfg, 1)[0], "instruction": "x" * 999}, _tactile(cfg), 1),
+        "INVALID_ARGUMENT",
+    ),
 }
 
 
@@ -66,7 +89,12 @@ class Healthy(threading.Thread):
 
     def __init__(self, app, policy) -> None:
         super().__init__(daemon=True)
-        self.client, self.policy, self.stop, self.error = connect(app, "grpc"), policy, threading.Event(), None
+        self.client, self.policy, self.stop, self.error = (
+            connect(app, "grpc"),
+            policy,
+            threading.Event(),
+            None,
+        )
         self.chunks: list[tuple[int, list]] = []
 
     def run(self) -> None:
@@ -74,8 +102,9 @@ class Healthy(threading.Thread):
             obs, frames = episode_inputs(self.policy.config, seed=77)
             session, seq = "", 1
             while not self.stop.is_set() or not self.chunks:
-                blocks = stream_chunk(self.client, obs, frames, seed=len(self.chunks), session_id=session,
-                                      first_sequence=seq)
+                blocks = stream_chunk(
+                    self.client, obs, frames, seed=len(self.chunks), session_id=session, first_sequence=seq
+                )
                 session, seq = blocks[0].session_id, blocks[-1].sequence + 1
                 self.chunks.append((len(self.chunks), blocks))
             self.obs, self.frames = obs, frames
@@ -86,8 +115,9 @@ class Healthy(threading.Thread):
         assert self.error is None, self.error
         for seed, blocks in self.chunks:
             streamed = np.concatenate([b.actions for b in blocks])
-            np.testing.assert_allclose(streamed, reference_chunk(self.policy, self.obs, self.frames, seed),
-                                       atol=1e-5, rtol=1e-5)
+            np.testing.assert_allclose(
+                streamed, reference_chunk(self.policy, self.obs, self.frames, seed), atol=1e-5, rtol=1e-5
+            )
 
 
 @pytest.mark.parametrize("transport", list(TRANSPORTS))
@@ -101,7 +131,7 @@ def test_bad_inputs_get_their_codes(make_app, policy, transport):
         with pytest.raises(PolicyError) as err:
             make(client, policy.config)
         codes[name] = err.value.code
-        assert "Traceback" not in err.value.message and "File \"" not in err.value.message
+        assert "Traceback" not in err.value.message and 'File "' not in err.value.message
     healthy.stop.set()
     healthy.join(timeout=30)
     assert codes == {name: code for name, (_, code) in CASES.items()}
@@ -117,7 +147,9 @@ def test_garbage_bytes_grpc(app):
     assert err.value.code() == grpc.StatusCode.INVALID_ARGUMENT
 
 
-@pytest.mark.parametrize("payload", [b"\xc1 not msgpack", b"\x93\x01\x02", b"\xc7\x03\x05abc", b"\x81\xa2op\x07"])
+@pytest.mark.parametrize(
+    "payload", [b"\xc1 not msgpack", b"\x93\x01\x02", b"\xc7\x03\x05abc", b"\x81\xa2op\x07"]
+)
 def test_garbage_bytes_zmq(app, payload):
     reply = raw.zmq_exchange(app.address("zmq"), payload)
     assert reply["ok"] is False and reply["error"]["code"] == "INVALID_ARGUMENT"

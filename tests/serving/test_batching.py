@@ -39,7 +39,10 @@ def test_batched_equals_serial(policy):
     inputs = [episode_inputs(policy.config, seed=100 + i) for i in range(SESSIONS)]
     out: list = [None] * SESSIONS
     barrier = threading.Barrier(SESSIONS)
-    threads = [threading.Thread(target=_session, args=(core, *inputs[i], i, out, i, barrier)) for i in range(SESSIONS)]
+    threads = [
+        threading.Thread(target=_session, args=(core, *inputs[i], i, out, i, barrier))
+        for i in range(SESSIONS)
+    ]
     for t in threads:
         t.start()
     for t in threads:
@@ -60,8 +63,12 @@ def test_sessions_at_different_blocks_share_a_batch(policy):
     core.handle(PushTactile(a.session_id, 2, 1, a_frames[1]))  # a is now one block ahead
     b = core.handle(StartChunk("", 1, b_obs["images"], b_obs["proprio"], "", b_frames[0], 2))
     results = {}
-    ta = threading.Thread(target=lambda: results.update(a=core.handle(PushTactile(a.session_id, 3, 1, a_frames[2]))))
-    tb = threading.Thread(target=lambda: results.update(b=core.handle(PushTactile(b.session_id, 2, 1, b_frames[1]))))
+    ta = threading.Thread(
+        target=lambda: results.update(a=core.handle(PushTactile(a.session_id, 3, 1, a_frames[2])))
+    )
+    tb = threading.Thread(
+        target=lambda: results.update(b=core.handle(PushTactile(b.session_id, 2, 1, b_frames[1])))
+    )
     ta.start(), tb.start()
     ta.join(30), tb.join(30)
     core.batcher.stop()

@@ -22,8 +22,15 @@ def test_ndarray_round_trip(dtype):
     assert out["a"].dtype == a.dtype.newbyteorder("<") and out["nested"][0].shape == (3, 4)
 
 
-@pytest.mark.parametrize("bad", [np.array([object()]), np.array(["text"]), np.zeros(2, dtype="V4"),
-                                 np.array(["2020-01-01"], dtype="datetime64[D]")])
+@pytest.mark.parametrize(
+    "bad",
+    [
+        np.array([object()]),
+        np.array(["text"]),
+        np.zeros(2, dtype="V4"),
+        np.array(["2020-01-01"], dtype="datetime64[D]"),
+    ],
+)
 def test_non_numeric_arrays_are_refused(bad):
     with pytest.raises(mc.CodecError):
         mc.packb(bad)
@@ -33,14 +40,17 @@ def _ext(payload: list) -> bytes:
     return msgpack.packb(msgpack.ExtType(mc.NDARRAY_EXT, msgpack.packb(payload)))
 
 
-@pytest.mark.parametrize("data", [
-    _ext(["|O", [1], b"\x00" * 8]),  # object dtype from a peer
-    _ext(["<f4", [2], b"\x00" * 4]),  # too few bytes
-    _ext(["<f4", [-1], b""]),  # negative dim
-    _ext(["<f4", [1]]),  # missing field
-    msgpack.packb(msgpack.ExtType(9, b"x")),  # unknown ext type
-    b"\x80\x80",  # trailing bytes
-])
+@pytest.mark.parametrize(
+    "data",
+    [
+        _ext(["|O", [1], b"\x00" * 8]),  # object dtype from a peer
+        _ext(["<f4", [2], b"\x00" * 4]),  # too few bytes
+        _ext(["<f4", [-1], b""]),  # negative dim
+        _ext(["<f4", [1]]),  # missing field
+        msgpack.packb(msgpack.ExtType(9, b"x")),  # unknown ext type
+        b"\x80\x80",  # trailing bytes
+    ],
+)
 def test_hostile_payloads_raise_codec_error(data):
     with pytest.raises(mc.CodecError):
         mc.unpackb(data)
@@ -64,8 +74,14 @@ def test_proto_tensor_round_trip_and_errors():
 
 
 def test_protocol_package_imports_no_torch_or_server():
-    code = ("import tacforcing.client.protocol.policy_pb2_grpc, tacforcing.client.protocol.tensors, "
-            "tacforcing.client.protocol.msgpack_codec, tacforcing.client.protocol.proto_codec, sys; print(' '.join(sys.modules))")
-    loaded = set(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split())
+    code = (
+        "import tacforcing.client.protocol.policy_pb2_grpc, tacforcing.client.protocol.tensors, "
+        "tacforcing.client.protocol.msgpack_codec, tacforcing.client.protocol.proto_codec, sys; print(' '.join(sys.modules))"
+    )
+    loaded = set(
+        subprocess.run(
+            [sys.executable, "-c", code], capture_output=True, text=True, check=True
+        ).stdout.split()
+    )
     assert not {"torch", "cv2", "mujoco"} & loaded
     assert not [m for m in loaded if m.startswith(("tacforcing.server", "tacforcing.sim"))]

@@ -13,22 +13,34 @@ from tests.serving.helpers import episode_inputs, reference_chunk, stream_chunk
 
 def _info_fields(client) -> dict:
     info = client.info()
-    return {"version": info.protocol_version, "K": info.num_blocks, "B": info.block_size,
-            "d_a": info.action_dim, "tactile": list(info.tactile_shape)}
+    return {
+        "version": info.protocol_version,
+        "K": info.num_blocks,
+        "B": info.block_size,
+        "d_a": info.action_dim,
+        "tactile": list(info.tactile_shape),
+    }
 
 
 def test_info_start_push_end_matches_reference(client, policy):
     cfg = policy.config
     info = _info_fields(client)
-    assert info == {"version": "tacforcing.v1", "K": cfg.num_blocks, "B": cfg.block_size, "d_a": cfg.action_dim,
-                    "tactile": [cfg.num_fingertips, cfg.tactile_channels, *cfg.tactile_size]}
+    assert info == {
+        "version": "tacforcing.v1",
+        "K": cfg.num_blocks,
+        "B": cfg.block_size,
+        "d_a": cfg.action_dim,
+        "tactile": [cfg.num_fingertips, cfg.tactile_channels, *cfg.tactile_size],
+    }
     obs, frames = episode_inputs(cfg, seed=11)
     blocks = stream_chunk(client, obs, frames, seed=1234)
     assert [b.block_index for b in blocks] == list(range(1, cfg.num_blocks + 1))
     assert [b.first_step for b in blocks] == [k * cfg.block_size for k in range(cfg.num_blocks)]
     assert [b.last_block for b in blocks] == [False] * (cfg.num_blocks - 1) + [True]
     assert {b.chunk_id for b in blocks} == {1} and {b.seed for b in blocks} == {1234}
-    assert all(b.actions.shape == (cfg.block_size, cfg.action_dim) and b.actions.dtype == np.float32 for b in blocks)
+    assert all(
+        b.actions.shape == (cfg.block_size, cfg.action_dim) and b.actions.dtype == np.float32 for b in blocks
+    )
     assert all(b.timing.total_us >= b.timing.compute_us > 0 and b.timing.batch_size >= 1 for b in blocks)
     streamed = np.concatenate([b.actions for b in blocks])
     np.testing.assert_allclose(streamed, reference_chunk(policy, obs, frames, 1234), atol=1e-5, rtol=1e-5)
@@ -42,11 +54,16 @@ def test_second_chunk_on_live_session(client, policy):
     cfg = policy.config
     obs, frames = episode_inputs(cfg, seed=3)
     first = stream_chunk(client, obs, frames, seed=5)
-    second = stream_chunk(client, obs, frames, seed=6, session_id=first[0].session_id,
-                          first_sequence=first[-1].sequence + 1)
+    second = stream_chunk(
+        client, obs, frames, seed=6, session_id=first[0].session_id, first_sequence=first[-1].sequence + 1
+    )
     assert {b.chunk_id for b in second} == {2} and second[0].session_id == first[0].session_id
-    np.testing.assert_allclose(np.concatenate([b.actions for b in second]),
-                               reference_chunk(policy, obs, frames, 6), atol=1e-5, rtol=1e-5)
+    np.testing.assert_allclose(
+        np.concatenate([b.actions for b in second]),
+        reference_chunk(policy, obs, frames, 6),
+        atol=1e-5,
+        rtol=1e-5,
+    )
 
 
 def test_retried_push_returns_the_same_block(client, policy):
@@ -91,7 +108,7 @@ def test_block_replies_carry_the_schedule_of_the_unfinished_blocks(make_app, win
         blocks = stream_chunk(client, obs, frames, seed=3)
         table = schedule.schedule_table(cfg).numpy()  # λ_k(n), n = 0 … N
         for b in blocks:  # after block k the server has run k·S steps
-            expected = table[b.block_index * cfg.steps_per_block, b.block_index:]
+            expected = table[b.block_index * cfg.steps_per_block, b.block_index :]
             np.testing.assert_allclose(b.flow_times, expected, rtol=1e-6)
         assert blocks[-1].flow_times == ()
     finally:

@@ -66,16 +66,68 @@ def _openssl(*args: str, cwd) -> None:
 
 @pytest.mark.skipif(shutil.which("openssl") is None, reason="needs the openssl command")
 def test_mutual_tls(make_app, tmp_path):
-    _openssl("req", "-x509", "-newkey", "rsa:2048", "-nodes", "-keyout", "ca.key", "-out", "ca.pem", "-days", "1",
-             "-subj", "/CN=test-ca", cwd=tmp_path)
+    _openssl(
+        "req",
+        "-x509",
+        "-newkey",
+        "rsa:2048",
+        "-nodes",
+        "-keyout",
+        "ca.key",
+        "-out",
+        "ca.pem",
+        "-days",
+        "1",
+        "-subj",
+        "/CN=test-ca",
+        cwd=tmp_path,
+    )
     for name in ("server", "client"):
-        _openssl("req", "-newkey", "rsa:2048", "-nodes", "-keyout", f"{name}.key", "-out", f"{name}.csr",
-                 "-subj", "/CN=localhost", "-addext", "subjectAltName=DNS:localhost,IP:127.0.0.1", cwd=tmp_path)
-        _openssl("x509", "-req", "-in", f"{name}.csr", "-CA", "ca.pem", "-CAkey", "ca.key", "-CAcreateserial",
-                 "-out", f"{name}.pem", "-days", "1", "-copy_extensions", "copy", cwd=tmp_path)
-    app = make_app(grpc=GrpcOptions(port=0, tls_cert=tmp_path / "server.pem", tls_key=tmp_path / "server.key",
-                                    tls_client_ca=tmp_path / "ca.pem"), zmq=None)
-    good = GrpcSecurity(tls_ca=tmp_path / "ca.pem", tls_cert=tmp_path / "client.pem", tls_key=tmp_path / "client.key")
+        _openssl(
+            "req",
+            "-newkey",
+            "rsa:2048",
+            "-nodes",
+            "-keyout",
+            f"{name}.key",
+            "-out",
+            f"{name}.csr",
+            "-subj",
+            "/CN=localhost",
+            "-addext",
+            "subjectAltName=DNS:localhost,IP:127.0.0.1",
+            cwd=tmp_path,
+        )
+        _openssl(
+            "x509",
+            "-req",
+            "-in",
+            f"{name}.csr",
+            "-CA",
+            "ca.pem",
+            "-CAkey",
+            "ca.key",
+            "-CAcreateserial",
+            "-out",
+            f"{name}.pem",
+            "-days",
+            "1",
+            "-copy_extensions",
+            "copy",
+            cwd=tmp_path,
+        )
+    app = make_app(
+        grpc=GrpcOptions(
+            port=0,
+            tls_cert=tmp_path / "server.pem",
+            tls_key=tmp_path / "server.key",
+            tls_client_ca=tmp_path / "ca.pem",
+        ),
+        zmq=None,
+    )
+    good = GrpcSecurity(
+        tls_ca=tmp_path / "ca.pem", tls_cert=tmp_path / "client.pem", tls_key=tmp_path / "client.key"
+    )
     assert GrpcTransport(app.grpc.address, good).server_info(10.0).num_blocks > 0
     anonymous = GrpcSecurity(tls_ca=tmp_path / "ca.pem")
     with pytest.raises(PolicyError):
@@ -89,10 +141,14 @@ def test_curve_allow_list(make_app, tmp_path):
     _, server_secret = zmq.auth.create_certificates(server_dir, "server")
     zmq.auth.create_certificates(allowed, "robot")
     zmq.auth.create_certificates(other, "intruder")
-    app = make_app(grpc=None, zmq=ZmqOptions(port=0, curve_secret_key=server_secret, curve_clients_dir=allowed))
+    app = make_app(
+        grpc=None, zmq=ZmqOptions(port=0, curve_secret_key=server_secret, curve_clients_dir=allowed)
+    )
 
     def client(folder, name) -> ZmqTransport:
-        sec = ZmqSecurity(curve_server_cert=server_dir / "server.key", curve_client_cert=folder / f"{name}.key_secret")
+        sec = ZmqSecurity(
+            curve_server_cert=server_dir / "server.key", curve_client_cert=folder / f"{name}.key_secret"
+        )
         return ZmqTransport(app.zmq.address, sec, context=zmq.Context())
 
     assert client(allowed, "robot").server_info(10.0).protocol_version == "tacforcing.v1"

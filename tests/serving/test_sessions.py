@@ -33,8 +33,9 @@ def core(policy, clock):
 
 def _start(core, policy, session_id: str = "", sequence: int = 1):
     obs, frames = episode_inputs(policy.config, 0)
-    return core.handle(StartChunk(session_id, sequence, obs["images"], obs["proprio"], obs["instruction"],
-                                  frames[0], seed=0)), frames
+    return core.handle(
+        StartChunk(session_id, sequence, obs["images"], obs["proprio"], obs["instruction"], frames[0], seed=0)
+    ), frames
 
 
 def _code(fn) -> Code:
@@ -93,7 +94,9 @@ def test_end_session_frees_everything(core, policy):
 
 def test_sequence_reuse_across_kinds_is_refused(core, policy):
     reply, frames = _start(core, policy)
-    assert _code(lambda: core.handle(PushTactile(reply.session_id, 1, 1, frames[1]))) is Code.FAILED_PRECONDITION
+    assert (
+        _code(lambda: core.handle(PushTactile(reply.session_id, 1, 1, frames[1]))) is Code.FAILED_PRECONDITION
+    )
     again, _ = _start(core, policy, reply.session_id, 1)  # a retried start: same reply, same chunk
     assert again.replayed and again.chunk_id == 1 and len(core.store) == 1
 

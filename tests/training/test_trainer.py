@@ -25,7 +25,9 @@ def write_demo_dir(root, episodes: int = 3, length: int = 30) -> str:
 
 
 def options(tmp_path, data, **kw) -> TrainOptions:
-    base = dict(data=data, out=str(tmp_path / "run"), steps=4, batch_size=4, warmup=2, val_every=2, preset="small")
+    base = dict(
+        data=data, out=str(tmp_path / "run"), steps=4, batch_size=4, warmup=2, val_every=2, preset="small"
+    )
     return TrainOptions(**{**base, **kw})
 
 
@@ -59,7 +61,9 @@ def _free_port() -> int:
 def _ddp_worker(rank: int, world: int, port: int, data: str, out: str) -> None:
     os.environ.update(RANK=str(rank), WORLD_SIZE=str(world), MASTER_ADDR="127.0.0.1", MASTER_PORT=str(port))
     torch.set_num_threads(1)
-    trainer = Trainer(TrainOptions(data=data, out=out, steps=3, batch_size=2, warmup=1, val_every=3, preset="small"))
+    trainer = Trainer(
+        TrainOptions(data=data, out=out, steps=3, batch_size=2, warmup=1, val_every=3, preset="small")
+    )
     trainer.run()
     flat = torch.cat([p.detach().flatten() for p in trainer.model.parameters()])
     torch.save(flat, f"{out}/params-{rank}.pt")
@@ -82,5 +86,7 @@ def test_the_chunk_comes_from_the_train_options_not_the_simulator(tmp_path):
     from tacforcing.server.training.trainer import build_config
 
     episodes = load_episodes(write_demo_dir(tmp_path / "demos", episodes=1, length=12))
-    cfg = build_config(episodes, TrainOptions(data="d", out="o", num_blocks=3, block_size=4, steps_per_block=6))
+    cfg = build_config(
+        episodes, TrainOptions(data="d", out="o", num_blocks=3, block_size=4, steps_per_block=6)
+    )
     assert (cfg.num_blocks, cfg.block_size, cfg.steps_per_block) == (3, 4, 6)

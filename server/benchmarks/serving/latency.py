@@ -40,15 +40,24 @@ def tcp_round_trips(port: int, payload: bytes, rounds: int) -> list[float]:
 TIMEOUT_S = 10.0
 
 
-def start(client: PolicyTransport, obs: dict, tactile: np.ndarray, sequence: int, session_id: str = "",
-          seed: int = 0):  # noqa: ANN201 - a Block
+def start(
+    client: PolicyTransport,
+    obs: dict,
+    tactile: np.ndarray,
+    sequence: int,
+    session_id: str = "",
+    seed: int = 0,
+):  # noqa: ANN201 - a Block
     """StartChunk of the benchmark's fixed observation over the robot client's transport."""
-    request = StartRequest(session_id, sequence, obs["images"], obs["proprio"], obs["instruction"], tactile, seed)
+    request = StartRequest(
+        session_id, sequence, obs["images"], obs["proprio"], obs["instruction"], tactile, seed
+    )
     return client.start_chunk(request, TIMEOUT_S)
 
 
-def push_round_trips(client: PolicyTransport, obs: dict, tactile: np.ndarray, rounds: int
-                     ) -> tuple[list[float], list[float]]:
+def push_round_trips(
+    client: PolicyTransport, obs: dict, tactile: np.ndarray, rounds: int
+) -> tuple[list[float], list[float]]:
     """Full round trips, and round trips minus the server's model time (the serving overhead)."""
     full, overhead, seq = [], [], 1
     block = start(client, obs, tactile, seq)

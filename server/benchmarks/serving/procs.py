@@ -18,7 +18,9 @@ def _rss_bytes() -> int:
     return 0
 
 
-def _server_main(conn: Connection, config_name: str, batching: bool, torch_threads: int, max_sessions: int) -> None:
+def _server_main(
+    conn: Connection, config_name: str, batching: bool, torch_threads: int, max_sessions: int
+) -> None:
     import logging
 
     import torch
@@ -31,8 +33,14 @@ def _server_main(conn: Connection, config_name: str, batching: bool, torch_threa
     logging.basicConfig(level=logging.WARNING)
     torch.set_num_threads(torch_threads)
     policy = random_policy(tiny_config() if config_name == "tiny" else ModelConfig())
-    opts = AppOptions(grpc=GrpcOptions(port=0, max_workers=128), zmq=ZmqOptions(port=0, max_workers=128),
-                      batching=batching, max_sessions=max_sessions, drain_s=0.0, grace_s=2.0)
+    opts = AppOptions(
+        grpc=GrpcOptions(port=0, max_workers=128),
+        zmq=ZmqOptions(port=0, max_workers=128),
+        batching=batching,
+        max_sessions=max_sessions,
+        drain_s=0.0,
+        grace_s=2.0,
+    )
     app = ServingApp(policy, opts)
     conn.send({name: app.address(name) for name in app.listeners})
     while True:

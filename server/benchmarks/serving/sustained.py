@@ -14,8 +14,17 @@ from tacforcing.server.benchmarks.serving.latency import TIMEOUT_S, start
 BLOCK_HZ = 6.0
 
 
-def _robot(address: str, ctx: zmq.Context, obs: dict, tactile: np.ndarray, phase: float, until: float,
-           out: list[float], errors: list[str], start_gate: threading.Barrier) -> None:
+def _robot(
+    address: str,
+    ctx: zmq.Context,
+    obs: dict,
+    tactile: np.ndarray,
+    phase: float,
+    until: float,
+    out: list[float],
+    errors: list[str],
+    start_gate: threading.Barrier,
+) -> None:
     client = ZmqTransport(address, context=ctx)
     try:
         start_gate.wait()
@@ -43,9 +52,24 @@ def run_level(address: str, sessions: int, seconds: float, obs: dict, tactile: n
     ctx, latencies, errors = zmq.Context(), [], []
     gate = threading.Barrier(sessions + 1)
     until = time.perf_counter() + 1.0 + seconds  # 1 s for every robot to start its first chunk
-    threads = [threading.Thread(target=_robot, args=(address, ctx, obs, tactile, 1.0 + i / (sessions * BLOCK_HZ),
-                                                     until, latencies, errors, gate), daemon=True)
-               for i in range(sessions)]
+    threads = [
+        threading.Thread(
+            target=_robot,
+            args=(
+                address,
+                ctx,
+                obs,
+                tactile,
+                1.0 + i / (sessions * BLOCK_HZ),
+                until,
+                latencies,
+                errors,
+                gate,
+            ),
+            daemon=True,
+        )
+        for i in range(sessions)
+    ]
     for t in threads:
         t.start()
     gate.wait()
@@ -53,13 +77,19 @@ def run_level(address: str, sessions: int, seconds: float, obs: dict, tactile: n
         t.join(timeout=seconds + 30)
     ctx.term()
     a = np.asarray(latencies) if latencies else np.asarray([np.inf])
-    return {"sessions": sessions, "blocks": len(latencies), "errors": len(errors),
-            "p50_ms": float(np.percentile(a, 50)), "p99_ms": float(np.percentile(a, 99)),
-            "expected_blocks": int(sessions * seconds * BLOCK_HZ)}
+    return {
+        "sessions": sessions,
+        "blocks": len(latencies),
+        "errors": len(errors),
+        "p50_ms": float(np.percentile(a, 50)),
+        "p99_ms": float(np.percentile(a, 99)),
+        "expected_blocks": int(sessions * seconds * BLOCK_HZ),
+    }
 
 
-def capacity(address: str, obs: dict, tactile: np.ndarray, budget_ms: float, seconds: float, max_level: int,
-             log) -> dict:  # noqa: ANN001 - print-like
+def capacity(
+    address: str, obs: dict, tactile: np.ndarray, budget_ms: float, seconds: float, max_level: int, log
+) -> dict:  # noqa: ANN001 - print-like
     """Grow the session count until p99 exceeds the budget; the largest passing count is the capacity."""
     levels, best, n = [], 0, 1
     while n <= max_level:
@@ -67,8 +97,10 @@ def capacity(address: str, obs: dict, tactile: np.ndarray, budget_ms: float, sec
         ok = result["p99_ms"] <= budget_ms and result["errors"] == 0
         result["ok"] = ok
         levels.append(result)
-        log(f"  {n:3d} sessions: p50 {result['p50_ms']:7.1f} ms  p99 {result['p99_ms']:7.1f} ms  "
-            f"blocks {result['blocks']}/{result['expected_blocks']}  {'ok' if ok else 'over budget'}")
+        log(
+            f"  {n:3d} sessions: p50 {result['p50_ms']:7.1f} ms  p99 {result['p99_ms']:7.1f} ms  "
+            f"blocks {result['blocks']}/{result['expected_blocks']}  {'ok' if ok else 'over budget'}"
+        )
         if not ok:
             break
         best = n
