@@ -24,24 +24,15 @@ from typing import Protocol
 
 import numpy as np
 
-from tacforcing.client.api import (
-    FAILED_PRECONDITION,
-    INCOMPATIBLE,
-    INVALID_ARGUMENT,
-    NOT_FOUND,
-    UNAUTHENTICATED,
-    Block,
-    PolicyError,
-    ServerInfo,
-)
+from tacforcing.client.api import Block, Code, PolicyError, ServerInfo
 from tacforcing.client.policy_client import PolicyClient
 from tacforcing.client.robots.base import Robot, RobotSpec
 from tacforcing.client.safety import SafetyLimits, check_block
 from tacforcing.client.stats import EpisodeStats
 
 log = logging.getLogger("tacforcing.client.loop")
-FATAL = (INCOMPATIBLE, UNAUTHENTICATED, INVALID_ARGUMENT)  # retrying cannot help
-NO_RECONNECT = (FAILED_PRECONDITION, NOT_FOUND)  # the server is fine: just start a fresh chunk
+FATAL = (Code.INCOMPATIBLE, Code.UNAUTHENTICATED, Code.INVALID_ARGUMENT)  # retrying cannot help
+NO_RECONNECT = (Code.FAILED_PRECONDITION, Code.NOT_FOUND)  # the server is fine: just start a fresh chunk
 
 
 @dataclass(frozen=True)
@@ -69,8 +60,14 @@ class LoopObserver(Protocol):
 
 
 class ControlLoop:
-    def __init__(self, robot: Robot, client: PolicyClient, options: LoopOptions | None = None,
-                 safety: SafetyLimits | None = None, observer: LoopObserver | None = None) -> None:
+    def __init__(
+        self,
+        robot: Robot,
+        client: PolicyClient,
+        options: LoopOptions | None = None,
+        safety: SafetyLimits | None = None,
+        observer: LoopObserver | None = None,
+    ) -> None:
         self.robot, self.client = robot, client
         self.opt = options or LoopOptions()
         self.safety = safety or SafetyLimits.from_spec(robot.spec)
@@ -257,7 +254,12 @@ class ControlLoop:
         s.wall_s = time.monotonic() - started
 
 
-def run_episode(robot: Robot, client: PolicyClient, options: LoopOptions | None = None,
-                safety: SafetyLimits | None = None, observer: LoopObserver | None = None) -> EpisodeStats:
+def run_episode(
+    robot: Robot,
+    client: PolicyClient,
+    options: LoopOptions | None = None,
+    safety: SafetyLimits | None = None,
+    observer: LoopObserver | None = None,
+) -> EpisodeStats:
     """One episode of ``robot`` driven by ``client``'s server; see :class:`ControlLoop`."""
     return ControlLoop(robot, client, options, safety, observer).run()

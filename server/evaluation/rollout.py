@@ -16,10 +16,12 @@ from tacforcing.client.api import PolicyTransport
 from tacforcing.client.loop import LoopObserver, LoopOptions, run_episode
 from tacforcing.client.policy_client import ClientOptions, PolicyClient
 from tacforcing.client.robots.sim import SimRobot
+from tacforcing.client.transports import TRANSPORTS, open_transport
 from tacforcing.server.evaluation.inproc import InProcessTransport
 from tacforcing.server.evaluation.report import EpisodeResult
+from tacforcing.server.evaluation.transports import EVAL_TRANSPORTS, INPROC
 from tacforcing.server.model import TacForcingPolicy, load_checkpoint, model_id
-from tacforcing.server.serving.app import AppOptions, ServingApp
+from tacforcing.server.serving.app import AppOptions, ServingApp, only
 from tacforcing.server.serving.core import new_core
 from tacforcing.server.serving.grpc_service import GrpcOptions
 from tacforcing.server.serving.sessions import SessionStore
@@ -29,34 +31,31 @@ from tacforcing.server.training.progress import Progress
 EVAL_SEED0 = 100_000
 
 
-def load_policy(checkpoint: str, device: str = "cpu") -> TacForcingPolicy:
-    model, norm, _ = load_checkpoint(checkpoint, device)
+def load_policy(checkpoint: str, device: str = "cpu", steps_per_block: int | None = None) -> TacForcingPolicy:
+    """The checkpoint's policy; ``steps_per_block`` samples with another S (the progress p is
+    continuous in training, so any S is a valid sampler of the same weights)."""
+    changes = {} if steps_per_block is None else {"steps_per_block": steps_per_block}
+    model, norm, _ = load_checkpoint(checkpoint, device, **changes)
     return TacForcingPolicy(model, norm, device, model_id=model_id(checkpoint))
 
 
 @contextlib.contextmanager
 def transport_factory(policy: TacForcingPolicy, transport: str) -> Iterator[Callable[[], PolicyTransport]]:
     """A connect function for the robot client, backed by a server that lives for the ``with`` block."""
-    if transport == "inproc":
-        core = new_core(policy, SessionStore(max_sessions=64, ttl_s=60.0, max_age_s=3600.0))
+    if transport == INPROC:
+        core = new_core(policy, SessionStore())
         try:
             yield lambda: InProcessTransport(core)
         finally:
             core.batcher.stop()
         return
-    from tacforcing.client.grpc_transport import GrpcTransport
-    from tacforcing.client.zmq_transport import ZmqTransport
-
-    if transport not in ("grpc", "zmq"):
-        raise ValueError(f"transport must be inproc, grpc or zmq, got {transport!r}")
-    app = ServingApp(policy, AppOptions(grpc=GrpcOptions(port=0) if transport == "grpc" else None,
-                                        zmq=ZmqOptions(port=0) if transport == "zmq" else None,
-                                        drain_s=0.0, grace_s=1.0))
+    if transport not in TRANSPORTS:
+        raise ValueError(f"transport must be one of {', '.join(EVAL_TRANSPORTS)}, got {transport!r}")
+    loopback = AppOptions(grpc=GrpcOptions(port=0), zmq=ZmqOptions(port=0), drain_s=0.0, grace_s=1.0)
+    app = ServingApp(policy, only([transport], loopback))
     try:
-        if transport == "grpc":
-            yield lambda: GrpcTransport(f"127.0.0.1:{app.grpc.port}")
-        else:
-            yield lambda: ZmqTransport(app.zmq.address)
+        address = app.address(transport)
+        yield lambda: open_transport(transport, address)
     finally:
         app.drain()
 
@@ -66,11 +65,15 @@ class EvalPlan:
     tasks: Sequence[str]
     episodes: int
     seed0: int = EVAL_SEED0
-    transport: str = "inproc"
+    transport: str = INPROC
 
 
-def evaluate(policy: TacForcingPolicy, plan: EvalPlan, progress: bool = True,
-             observer_for: Callable[[str, int], LoopObserver | None] | None = None) -> list[EpisodeResult]:
+def evaluate(
+    policy: TacForcingPolicy,
+    plan: EvalPlan,
+    progress: bool = True,
+    observer_for: Callable[[str, int], LoopObserver | None] | None = None,
+) -> list[EpisodeResult]:
     """Run ``plan.episodes`` seeded episodes of every task; one robot per task, one session per episode."""
     image_size = policy.config.image_size[0]
     results: list[EpisodeResult] = []
@@ -82,15 +85,29 @@ def evaluate(policy: TacForcingPolicy, plan: EvalPlan, progress: bool = True,
                 seed = plan.seed0 + i
                 robot.reset(seed=seed)
                 client = PolicyClient(connect, ClientOptions(timeout_s=30.0, budget_s=60.0))
-                stats = run_episode(robot, client, LoopOptions(seed=seed),
-                                    observer=observer_for(task, seed) if observer_for else None)
+                stats = run_episode(
+                    robot,
+                    client,
+                    LoopOptions(seed=seed),
+                    observer=observer_for(task, seed) if observer_for else None,
+                )
                 client.close()
-                results.append(EpisodeResult(
-                    task=task, seed=seed, success=bool(stats.success),
-                    failure=stats.failure or ("aborted" if stats.aborted else None),
-                    steps=stats.steps, mean_stall_ms=1e3 * sum(stats.stall_s) / max(1, len(stats.stall_s)),
-                    rtt_ms=[1e3 * x for x in stats.rtt_s], holds=stats.hold_ticks))
+                results.append(
+                    EpisodeResult(
+                        task=task,
+                        seed=seed,
+                        success=bool(stats.success),
+                        failure=stats.failure or ("aborted" if stats.aborted else None),
+                        steps=stats.steps,
+                        mean_stall_ms=1e3 * sum(stats.stall_s) / max(1, len(stats.stall_s)),
+                        rtt_ms=[1e3 * x for x in stats.rtt_s],
+                        holds=stats.hold_ticks,
+                    )
+                )
                 wins = sum(r.success for r in results)
-                bar.update(1, f"{task} seed {seed}: {'success' if stats.success else stats.failure} | {wins}/{len(results)}")
+                bar.update(
+                    1,
+                    f"{task} seed {seed}: {'success' if stats.success else stats.failure} | {wins}/{len(results)}",
+                )
     bar.close()
     return results

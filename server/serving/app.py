@@ -7,65 +7,102 @@ transports stop taking calls, in-flight calls finish (up to ``grace_s``), the mo
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import signal
 import threading
-from dataclasses import dataclass
+from collections.abc import Iterable
 
+from tacforcing.client.transports import TRANSPORTS
 from tacforcing.server.model import TacForcingPolicy
 from tacforcing.server.serving.core import CoreLimits, PolicyCore, new_core
-from tacforcing.server.serving.grpc_service import GrpcOptions, GrpcServer
+from tacforcing.server.serving.grpc_service import GrpcServer
+from tacforcing.server.serving.options import AppOptions
 from tacforcing.server.serving.sessions import SessionStore
-from tacforcing.server.serving.zmq_service import ZmqOptions, ZmqServer
+from tacforcing.server.serving.zmq_service import ZmqServer
 
 log = logging.getLogger("tacforcing.serve")
 
 
-@dataclass(frozen=True)
-class AppOptions:
-    grpc: GrpcOptions | None = GrpcOptions()
-    zmq: ZmqOptions | None = ZmqOptions()
-    max_sessions: int = 64
-    session_ttl_s: float = 60.0
-    max_session_age_s: float = 3600.0
-    batching: bool = True
-    max_batch: int = 32
-    max_wait_s: float = 0.002
-    max_message_bytes: int = 4 << 20
-    drain_s: float = 2.0
-    grace_s: float = 10.0
+def only(transports: Iterable[str], opt: AppOptions | None = None) -> AppOptions:
+    """``opt`` with just the listeners named (keys of ``TRANSPORTS``, which are also the names of
+    :class:`AppOptions`' listener fields), each on a free port when it had none configured."""
+    opt, wanted = opt or AppOptions(), set(transports)
+    unknown = wanted - set(TRANSPORTS)
+    if unknown:
+        raise ValueError(f"unknown transport(s) {sorted(unknown)} (one of {', '.join(TRANSPORTS)})")
+    return dataclasses.replace(opt, **{name: None for name in TRANSPORTS if name not in wanted})
 
 
 class ServingApp:
     def __init__(self, policy: TacForcingPolicy, opt: AppOptions, store: SessionStore | None = None) -> None:
         self.opt = opt
         self.store = store or SessionStore(opt.max_sessions, opt.session_ttl_s, opt.max_session_age_s)
-        self.core: PolicyCore = new_core(policy, self.store, opt.batching, opt.max_batch, opt.max_wait_s,
-                                         CoreLimits(opt.max_message_bytes))
+        self.core: PolicyCore = new_core(
+            policy, self.store, opt.batching, opt.max_batch, opt.max_wait_s, CoreLimits(opt.max_message_bytes)
+        )
         self.grpc = GrpcServer(self.core, opt.grpc) if opt.grpc else None
         self.zmq = ZmqServer(self.core, opt.zmq) if opt.zmq else None
+        # Listeners by transport name (the keys of the client's TRANSPORTS registry).
+        self.listeners: dict[str, GrpcServer | ZmqServer] = {
+            name: server
+            for name, server in zip(TRANSPORTS, self._servers(), strict=True)
+            if server is not None
+        }
         self._stopped = threading.Event()
         self._sweeper = threading.Thread(target=self._sweep, name="session-sweeper", daemon=True)
         self._sweeper.start()
         self._log_ready(policy)
 
+    def _servers(self) -> tuple[GrpcServer | None, ZmqServer | None]:
+        """The listeners in the order of :data:`TRANSPORTS` (a test checks the order)."""
+        return self.grpc, self.zmq
+
+    def address(self, transport: str) -> str:
+        """Where clients of ``transport`` (a key of ``TRANSPORTS``) connect."""
+        if transport not in self.listeners:
+            raise ValueError(f"no {transport!r} listener (serving {', '.join(self.listeners) or 'nothing'})")
+        return self.listeners[transport].address
+
     def _log_ready(self, policy: TacForcingPolicy) -> None:
         cfg = policy.config
-        log.info("model %s (mode %s, K=%d B=%d S=%d, d_a=%d) on %s", policy.model_id, cfg.mode, cfg.num_blocks,
-                 cfg.block_size, cfg.steps_per_block, cfg.action_dim, policy.device)
+        log.info(
+            "model %s (mode %s, K=%d B=%d S=%d, d_a=%d) on %s",
+            policy.model_id,
+            cfg.mode,
+            cfg.num_blocks,
+            cfg.block_size,
+            cfg.steps_per_block,
+            cfg.action_dim,
+            policy.device,
+        )
         if self.grpc:
-            log.info("gRPC listening on %s (%s%s)", self.grpc.address, "TLS" if self.grpc.tls else "insecure",
-                     ", token auth" if self.opt.grpc.token else "")
+            log.info(
+                "gRPC listening on %s (%s%s)",
+                self.grpc.address,
+                "TLS" if self.grpc.tls else "insecure",
+                ", token auth" if self.opt.grpc.token else "",
+            )
         if self.zmq:
-            log.info("ZeroMQ listening on %s%s", self.zmq.address, " (CURVE)" if self.opt.zmq.curve_secret_key else "")
-        log.info("sessions: max %d, idle TTL %g s, age cap %g s; batching %s", self.opt.max_sessions,
-                 self.opt.session_ttl_s, self.opt.max_session_age_s,
-                 f"on (max {self.opt.max_batch}, wait {self.opt.max_wait_s * 1e3:g} ms)" if self.opt.batching else "off")
+            log.info(
+                "ZeroMQ listening on %s%s",
+                self.zmq.address,
+                " (CURVE)" if self.opt.zmq.curve_secret_key else "",
+            )
+        log.info(
+            "sessions: max %d, idle TTL %g s, age cap %g s; batching %s",
+            self.opt.max_sessions,
+            self.opt.session_ttl_s,
+            self.opt.max_session_age_s,
+            f"on (max {self.opt.max_batch}, wait {self.opt.max_wait_s * 1e3:g} ms)"
+            if self.opt.batching
+            else "off",
+        )
 
     def _sweep(self) -> None:
         period = max(0.05, min(5.0, self.opt.session_ttl_s / 4))
         while not self._stopped.wait(period):
-            if (n := self.store.sweep()):
+            if n := self.store.sweep():
                 log.info("evicted %d expired session(s)", n)
 
     def drain(self) -> None:

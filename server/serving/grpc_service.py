@@ -10,7 +10,6 @@ import logging
 import time
 from collections.abc import Callable
 from concurrent import futures
-from dataclasses import dataclass
 from pathlib import Path
 
 import grpc
@@ -20,27 +19,15 @@ from grpc_health.v1 import health, health_pb2, health_pb2_grpc
 from tacforcing.client.protocol import GRPC_SERVICE
 from tacforcing.client.protocol import policy_pb2 as pb
 from tacforcing.client.protocol import policy_pb2_grpc as pb_grpc
-from tacforcing.server.serving import proto_convert as conv
+from tacforcing.client.protocol import proto_codec as conv
+from tacforcing.client.protocol.errors import Code, PolicyError
+from tacforcing.client.protocol.messages import GetServerInfo, Request
 from tacforcing.server.serving.auth import TokenAuthInterceptor
 from tacforcing.server.serving.core import PolicyCore
-from tacforcing.server.serving.errors import Code, ServingError
-from tacforcing.server.serving.messages import CallContext, GetServerInfo, Request
+from tacforcing.server.serving.messages import CallContext
+from tacforcing.server.serving.options import GrpcOptions
 
 log = logging.getLogger(__name__)
-
-
-@dataclass(frozen=True)
-class GrpcOptions:
-    host: str = "127.0.0.1"
-    port: int = 50051  # 0 = any free port
-    max_workers: int = 64  # each in-flight call holds a thread while the batcher works
-    max_message_bytes: int = 4 << 20
-    keepalive_s: float = 20.0
-    reflection: bool = True
-    token: str | None = None
-    tls_cert: Path | None = None
-    tls_key: Path | None = None
-    tls_client_ca: Path | None = None  # set = mutual TLS (clients must present a cert it signed)
 
 
 def _context(context: grpc.ServicerContext) -> CallContext:
@@ -55,7 +42,7 @@ class PolicyServicer(pb_grpc.PolicyServiceServicer):
     def _call(self, context: grpc.ServicerContext, build: Callable[[], Request], out: Callable):  # noqa: ANN202
         try:
             return out(self.core.handle(build(), _context(context)))
-        except ServingError as exc:
+        except PolicyError as exc:
             context.abort(grpc.StatusCode[exc.code.value], exc.message)
         except Exception:  # a bug: log it here, tell the client nothing but the code
             log.exception("internal error in %s", getattr(build, "__name__", "request"))
@@ -64,14 +51,14 @@ class PolicyServicer(pb_grpc.PolicyServiceServicer):
     def GetServerInfo(self, request: pb.GetServerInfoRequest, context: grpc.ServicerContext) -> pb.ServerInfo:
         return self._call(context, GetServerInfo, conv.info_to_proto)
 
-    def StartChunk(self, request: pb.StartChunkRequest, context: grpc.ServicerContext) -> pb.BlockReply:
+    def StartChunk(self, request: pb.StartChunkRequest, context: grpc.ServicerContext) -> pb.Block:
         return self._call(context, lambda: conv.start_from_proto(request), conv.block_to_proto)
 
-    def PushTactile(self, request: pb.PushTactileRequest, context: grpc.ServicerContext) -> pb.BlockReply:
+    def PushTactile(self, request: pb.PushTactileRequest, context: grpc.ServicerContext) -> pb.Block:
         return self._call(context, lambda: conv.push_from_proto(request), conv.block_to_proto)
 
     def EndSession(self, request: pb.EndSessionRequest, context: grpc.ServicerContext) -> pb.EndSessionReply:
-        return self._call(context, lambda: conv.end_from_proto(request), conv.end_to_proto)
+        return self._call(context, lambda: conv.end_from_proto(request), conv.end_reply_to_proto)
 
 
 class _Undecodable:
@@ -85,6 +72,7 @@ def _lenient(message_type: type) -> Callable[[bytes], object]:
             return message_type.FromString(data)
         except DecodeError:
             return _Undecodable()
+
     return parse
 
 
@@ -93,6 +81,7 @@ def _guarded(method: Callable) -> Callable:
         if isinstance(request, _Undecodable):
             context.abort(grpc.StatusCode.INVALID_ARGUMENT, "request bytes are not a valid protobuf message")
         return method(request, context)
+
     return call
 
 
@@ -105,8 +94,11 @@ def _policy_handlers(servicer: PolicyServicer) -> grpc.GenericRpcHandler:
         "EndSession": (pb.EndSessionRequest, servicer.EndSession),
     }
     handlers = {
-        name: grpc.unary_unary_rpc_method_handler(_guarded(fn), request_deserializer=_lenient(req),
-                                                  response_serializer=lambda m: m.SerializeToString())
+        name: grpc.unary_unary_rpc_method_handler(
+            _guarded(fn),
+            request_deserializer=_lenient(req),
+            response_serializer=lambda m: m.SerializeToString(),
+        )
         for name, (req, fn) in methods.items()
     }
     return grpc.method_handlers_generic_handler(GRPC_SERVICE, handlers)
@@ -141,21 +133,29 @@ class GrpcServer:
 
     def __init__(self, core: PolicyCore, opt: GrpcOptions) -> None:
         interceptors = [TokenAuthInterceptor(opt.token)] if opt.token else []
-        self.server = grpc.server(futures.ThreadPoolExecutor(opt.max_workers, thread_name_prefix="grpc"),
-                                  interceptors=interceptors, options=_channel_options(opt),
-                                  maximum_concurrent_rpcs=opt.max_workers * 4)
+        self.server = grpc.server(
+            futures.ThreadPoolExecutor(opt.max_workers, thread_name_prefix="grpc"),
+            interceptors=interceptors,
+            options=_channel_options(opt),
+            maximum_concurrent_rpcs=opt.max_workers * 4,
+        )
         self.server.add_generic_rpc_handlers((_policy_handlers(PolicyServicer(core)),))
         self.health = health.HealthServicer()
         health_pb2_grpc.add_HealthServicer_to_server(self.health, self.server)
         if opt.reflection:
             from grpc_reflection.v1alpha import reflection  # server extra
 
-            names = (pb.DESCRIPTOR.services_by_name["PolicyService"].full_name, health.SERVICE_NAME,
-                     reflection.SERVICE_NAME)
+            names = (
+                pb.DESCRIPTOR.services_by_name["PolicyService"].full_name,
+                health.SERVICE_NAME,
+                reflection.SERVICE_NAME,
+            )
             reflection.enable_server_reflection(names, self.server)
         address = f"{opt.host}:{opt.port}"
         creds = _credentials(opt)
-        self.port = self.server.add_secure_port(address, creds) if creds else self.server.add_insecure_port(address)
+        self.port = (
+            self.server.add_secure_port(address, creds) if creds else self.server.add_insecure_port(address)
+        )
         if self.port == 0:
             raise OSError(f"gRPC could not bind {address}")
         self.address = f"{opt.host}:{self.port}"
@@ -164,7 +164,9 @@ class GrpcServer:
         self.set_serving(True)
 
     def set_serving(self, serving: bool) -> None:
-        status = health_pb2.HealthCheckResponse.SERVING if serving else health_pb2.HealthCheckResponse.NOT_SERVING
+        status = (
+            health_pb2.HealthCheckResponse.SERVING if serving else health_pb2.HealthCheckResponse.NOT_SERVING
+        )
         for name in ("", GRPC_SERVICE):
             self.health.set(name, status)
 

@@ -14,9 +14,10 @@ from collections import OrderedDict
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
+from tacforcing.client.protocol.errors import Code, PolicyError
+from tacforcing.client.protocol.messages import Block
 from tacforcing.server.model import StreamState
-from tacforcing.server.serving.errors import Code, ServingError
-from tacforcing.server.serving.messages import BlockReply
+from tacforcing.server.serving.options import AppOptions
 
 Clock = Callable[[], float]
 _TOMBSTONES = 1024  # recently evicted ids remembered, so a client hears "expired", not "unknown"
@@ -35,7 +36,7 @@ class Session:
     state: StreamState | None = None  # None before the first chunk
     last_sequence: int = 0
     last_kind: str = ""  # "start" | "push": which request produced last_reply
-    last_reply: BlockReply | None = None
+    last_reply: Block | None = None
     closed: bool = False  # set when evicted or ended while a request waited for the lock
 
     def nbytes(self) -> int:
@@ -45,8 +46,13 @@ class Session:
 
 
 class SessionStore:
-    def __init__(self, max_sessions: int = 64, ttl_s: float = 60.0, max_age_s: float = 3600.0,
-                 clock: Clock = time.monotonic) -> None:
+    def __init__(
+        self,
+        max_sessions: int = AppOptions.max_sessions,
+        ttl_s: float = AppOptions.session_ttl_s,
+        max_age_s: float = AppOptions.max_session_age_s,
+        clock: Clock = time.monotonic,
+    ) -> None:
         self.max_sessions, self.ttl_s, self.max_age_s = max_sessions, ttl_s, max_age_s
         self.clock = clock
         self._sessions: dict[str, Session] = {}
@@ -62,8 +68,10 @@ class SessionStore:
         now = self.clock()
         with self._lock:
             if len(self._sessions) >= self.max_sessions:
-                raise ServingError(Code.RESOURCE_EXHAUSTED,
-                                   f"server is at its limit of {self.max_sessions} sessions; retry later")
+                raise PolicyError(
+                    Code.RESOURCE_EXHAUSTED,
+                    f"server is at its limit of {self.max_sessions} sessions; retry later",
+                )
             session = Session(id=secrets.token_hex(16), created=now, last_used=now)
             self._sessions[session.id] = session
         return session
@@ -79,7 +87,7 @@ class SessionStore:
             if session is None or why is not None:
                 gone = why or self._gone.get(session_id)
                 # At most 64 characters of a client's string go back to it in a message.
-                raise ServingError(Code.NOT_FOUND, f"session {session_id[:64]!r} " + (gone or "is unknown"))
+                raise PolicyError(Code.NOT_FOUND, f"session {session_id[:64]!r} " + (gone or "is unknown"))
             session.last_used = now
         return session
 

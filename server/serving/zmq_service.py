@@ -12,33 +12,20 @@ import logging
 import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import zmq
 
 from tacforcing.client.protocol import msgpack_codec
-from tacforcing.server.serving import zmq_convert
+from tacforcing.client.protocol.errors import Code, PolicyError
+from tacforcing.client.protocol.msgpack_codec import error_map
 from tacforcing.server.serving.auth import token_ok
 from tacforcing.server.serving.core import PolicyCore
-from tacforcing.server.serving.errors import Code, ServingError
 from tacforcing.server.serving.messages import CallContext
+from tacforcing.server.serving.options import ZmqOptions
 
 log = logging.getLogger(__name__)
 _ids = itertools.count()
-
-
-@dataclass(frozen=True)
-class ZmqOptions:
-    host: str = "127.0.0.1"
-    port: int = 5555  # 0 = any free port
-    max_workers: int = 64
-    max_message_bytes: int = 4 << 20
-    heartbeat_s: float = 5.0
-    token: str | None = None
-    curve_secret_key: Path | None = None  # a zmq certificate file holding the server's secret key
-    curve_clients_dir: Path | None = None  # allow-list: one public-key certificate file per client
 
 
 def _deadline(timeout_ms: object) -> float | None:
@@ -46,10 +33,6 @@ def _deadline(timeout_ms: object) -> float | None:
     if isinstance(timeout_ms, int) and not isinstance(timeout_ms, bool) and timeout_ms > 0:
         return time.monotonic() + timeout_ms / 1000
     return None
-
-
-def error_map(code: Code, message: str) -> dict:
-    return {"ok": False, "error": {"code": code.value, "message": message}}
 
 
 class ZmqServer:
@@ -172,12 +155,17 @@ class ZmqServer:
         try:
             if op == "ping":
                 return {**head, "ok": True, "op": "pong"}
-            if self.opt.token and not token_ok(self.opt.token, msg.get("token") if isinstance(
-                    msg.get("token"), str) else None):
-                raise ServingError(Code.UNAUTHENTICATED, "missing or wrong 'token'")
-            request = zmq_convert.request_from_map(op, msg)
-            return {**head, "ok": True, **zmq_convert.reply_to_map(self.core.handle(request, CallContext(deadline)))}
-        except ServingError as exc:
+            if self.opt.token and not token_ok(
+                self.opt.token, msg.get("token") if isinstance(msg.get("token"), str) else None
+            ):
+                raise PolicyError(Code.UNAUTHENTICATED, "missing or wrong 'token'")
+            request = msgpack_codec.request_from_map(op, msg)
+            return {
+                **head,
+                "ok": True,
+                **msgpack_codec.reply_to_map(self.core.handle(request, CallContext(deadline))),
+            }
+        except PolicyError as exc:
             return {**head, **error_map(exc.code, exc.message)}
         except Exception:
             log.exception("internal error in zmq %s", op)

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import pytest
 
+from tacforcing.client.protocol.errors import Code, PolicyError
+from tacforcing.client.protocol.messages import EndSession, PushTactile, StartChunk
 from tacforcing.server.serving.core import new_core
-from tacforcing.server.serving.errors import Code, ServingError
-from tacforcing.server.serving.messages import EndSession, PushTactile, StartChunk
 from tacforcing.server.serving.sessions import SessionStore
 from tests.serving.helpers import episode_inputs
 
@@ -33,12 +33,13 @@ def core(policy, clock):
 
 def _start(core, policy, session_id: str = "", sequence: int = 1):
     obs, frames = episode_inputs(policy.config, 0)
-    return core.handle(StartChunk(session_id, sequence, obs["images"], obs["proprio"], obs["instruction"],
-                                  frames[0], seed=0)), frames
+    return core.handle(
+        StartChunk(session_id, sequence, obs["images"], obs["proprio"], obs["instruction"], frames[0], seed=0)
+    ), frames
 
 
 def _code(fn) -> Code:
-    with pytest.raises(ServingError) as err:
+    with pytest.raises(PolicyError) as err:
         fn()
     return err.value.code
 
@@ -50,7 +51,7 @@ def test_idle_ttl_evicts(core, policy, clock):
     clock.now += 9.0
     assert core.handle(PushTactile(reply.session_id, 3, 1, frames[2])).block_index == 3
     clock.now += 10.5
-    with pytest.raises(ServingError) as err:
+    with pytest.raises(PolicyError) as err:
         core.handle(PushTactile(reply.session_id, 4, 1, frames[3]))
     assert err.value.code is Code.NOT_FOUND and "expired" in err.value.message
     assert len(core.store) == 0
@@ -70,7 +71,7 @@ def test_age_cap_evicts_active_sessions(core, policy, clock):
         seq += 1
         reply, _ = _start(core, policy, reply.session_id, seq)
     clock.now += 9.0
-    with pytest.raises(ServingError) as err:
+    with pytest.raises(PolicyError) as err:
         core.handle(PushTactile(reply.session_id, seq + 1, reply.chunk_id, frames[1]))
     assert err.value.code is Code.NOT_FOUND and "age cap" in err.value.message
 
@@ -93,7 +94,9 @@ def test_end_session_frees_everything(core, policy):
 
 def test_sequence_reuse_across_kinds_is_refused(core, policy):
     reply, frames = _start(core, policy)
-    assert _code(lambda: core.handle(PushTactile(reply.session_id, 1, 1, frames[1]))) is Code.FAILED_PRECONDITION
+    assert (
+        _code(lambda: core.handle(PushTactile(reply.session_id, 1, 1, frames[1]))) is Code.FAILED_PRECONDITION
+    )
     again, _ = _start(core, policy, reply.session_id, 1)  # a retried start: same reply, same chunk
     assert again.replayed and again.chunk_id == 1 and len(core.store) == 1
 
