@@ -27,8 +27,9 @@ SPREAD = 1.5e-3  # m: Gaussian sigma of the skin's point spread (a little over o
 _CENTRES = (np.arange(TACTILE_RES) - (TACTILE_RES - 1) / 2) * TACTILE_PITCH
 _HALF = TACTILE_RES * TACTILE_PITCH / 2
 _MIN_FORCE = 1e-6  # N: below this a taxel carries no slip estimate
-# Per-taxel sensor noise (1 sigma), in the channels' units: N, N, N, m/s, m/s. Slip noise only where
-# the taxel is loaded (elsewhere the sensor has no slip estimate and reads 0); normal force >= 0.
+# Per-taxel sensor noise (1 sigma), in the channels' units: N, N, N, m/s, m/s; zero-mean (a calibrated
+# sensor's offset is removed, so an unloaded taxel reads ±noise). Slip noise only where the taxel is
+# loaded (elsewhere the sensor has no slip estimate and reads 0).
 NOISE_SIGMA = (0.002, 0.001, 0.001, 0.0005, 0.0005)
 _THREE = np.arange(3)
 
@@ -133,4 +134,3 @@ def add_noise(maps: np.ndarray, rng: np.random.Generator) -> None:
     noise = rng.standard_normal(maps.shape).astype(np.float32) * np.asarray(NOISE_SIGMA, np.float32)[:, None, None]
     noise[:, 3:] *= loaded[:, None]
     maps += noise
-    np.clip(maps[:, 0], 0.0, None, out=maps[:, 0])

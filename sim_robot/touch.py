@@ -19,9 +19,9 @@ FEATURES = ("normal_n", "shear_x_n", "shear_y_n", "slip_x_mps", "slip_y_mps", "c
 def pad_summary(maps: np.ndarray) -> np.ndarray:
     """(4, 7) per pad: total normal force, total shear x / y (N), load-weighted slip x / y (m/s),
     and the pressure centroid x / y (m from the pad centre); zeros where a pad feels nothing."""
+    total = maps[:, NORMAL].sum(axis=(1, 2))  # noise is zero-mean: summing it unclipped keeps it unbiased
     normal = np.clip(maps[:, NORMAL], 0.0, None)
-    total = normal.sum(axis=(1, 2))
-    w = normal / np.maximum(total, 1e-9)[:, None, None]
+    w = normal / np.maximum(normal.sum(axis=(1, 2)), 1e-9)[:, None, None]
     return np.stack(
         [
             total,
@@ -49,7 +49,8 @@ def grip_force(maps: np.ndarray, hand: str) -> float:
 
 
 def pad_force(maps: np.ndarray, fingertip: str) -> float:
-    return float(np.clip(maps[FINGERTIPS.index(fingertip), NORMAL], 0.0, None).sum())
+    """One pad's total normal force (N)."""
+    return float(maps[FINGERTIPS.index(fingertip), NORMAL].sum())
 
 
 def feature_vector(maps: np.ndarray) -> np.ndarray:

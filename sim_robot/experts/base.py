@@ -37,7 +37,9 @@ class Expert:
         self.env, self.reactive = env, reactive
         self.params = {**self.default_plan, **(plan or {})}
         self.t = 0
-        self.corrections: list[tuple[np.ndarray, np.ndarray]] | None = None  # set to a list to record
+        # Set to a list to record (step, touch, proprio, change of the next block's mean action) at
+        # each reaction.
+        self.corrections: list[tuple[int, np.ndarray, np.ndarray, np.ndarray]] | None = None
 
     @classmethod
     def touch_free_grid(cls) -> list[dict[str, float]]:
@@ -65,7 +67,8 @@ class Expert:
         after = self._twin()
         unchanged = np.array([before.plan(self.t + i) for i in range(BLOCK)])
         changed = np.array([after.plan(self.t + i) for i in range(BLOCK)])
-        self.corrections.append((obs["tactile"].copy(), (changed - unchanged).mean(axis=0)))
+        delta = (changed - unchanged).mean(axis=0)
+        self.corrections.append((self.t, obs["tactile"].copy(), obs["proprio"].copy(), delta))
 
     def _twin(self) -> Expert:
         twin = copy.copy(self)

@@ -20,8 +20,6 @@ WIPE_DZ = -0.12  # wrist height offset that puts the pads at the board's mid hei
 TARGET_FORCE = 3.75  # N, middle of the band
 NOMINAL_CLOSURE = CONTACT_CLOSURE - FACE_Y + TARGET_FORCE / FINGER_KP  # the nominal board's face
 TRIM_GAIN = 0.8  # of the force error, per block
-CONTACT_FORCE = 0.2  # N: below this the pad has lost the board; search forward faster
-SEARCH_STEP = 0.004  # m of closure per block while out of contact
 
 
 @register_expert("wipe_board")
@@ -38,11 +36,9 @@ class WipeBoardExpert(Expert):
     def react(self, obs: dict[str, Any]) -> None:
         if self.t < STROKE_START:
             return
-        force = pad_force(obs["tactile"], "rh_index")
-        if force < CONTACT_FORCE:
-            self.closure += SEARCH_STEP  # no contact: the spring law says nothing about the distance
-        else:  # proportional trim towards the band's middle (the index servo is a spring of FINGER_KP)
-            self.closure += TRIM_GAIN * (TARGET_FORCE - force) / FINGER_KP
+        # Proportional trim towards the band's middle (the index servo is a spring of FINGER_KP); out
+        # of contact the same law moves the pad 6 mm closer per block, a search towards the board.
+        self.closure += TRIM_GAIN * (TARGET_FORCE - pad_force(obs["tactile"], "rh_index")) / FINGER_KP
 
     def plan(self, t: int) -> np.ndarray:
         x = STROKE[0] + (STROKE[1] - STROKE[0]) * ramp(t, STROKE_START, STROKE_START + STROKE_STEPS)
