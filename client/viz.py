@@ -4,7 +4,7 @@ One recording, timelines ``step`` (control ticks, counted across episodes) and `
 since the session started). Entities:
 
     cameras/<name>                 camera frames (every ``image_every`` ticks)
-    tactile/<fingertip>/depth      depth channel as a heat map (``tactile/<fingertip>/slip`` too)
+    tactile/<fingertip>/normal     normal force per taxel as a heat map (``.../shear``, ``.../slip``: magnitudes)
     actions/executed               the action sent each tick (held ticks included), one series per dim
     actions/planned                each block as the server planned it, at the steps it was due
     robot/held                     1 on held ticks
@@ -122,9 +122,11 @@ class SessionViz:
     def _log_tactile(self, tactile: np.ndarray) -> None:
         rr = self.rr
         for tip, pads in zip(self.fingertips, np.asarray(tactile, np.float32), strict=False):
-            self.rec.log(f"tactile/{tip}/depth", rr.DepthImage(pads[0], meter=1.0, colormap="turbo"))
-            if pads.shape[0] > 1:
-                self.rec.log(f"tactile/{tip}/slip", rr.DepthImage(pads[1], meter=1.0, colormap="viridis"))
+            self.rec.log(f"tactile/{tip}/normal", rr.DepthImage(pads[0], meter=1.0, colormap="turbo"))
+            if pads.shape[0] >= 5:  # shear x/y and slip x/y: show their magnitudes
+                shear, slip = np.hypot(pads[1], pads[2]), np.hypot(pads[3], pads[4])
+                self.rec.log(f"tactile/{tip}/shear", rr.DepthImage(shear, meter=1.0, colormap="viridis"))
+                self.rec.log(f"tactile/{tip}/slip", rr.DepthImage(slip, meter=1.0, colormap="viridis"))
 
     def on_block(self, step: int, block: Block, stall_s: float) -> None:
         rr = self.rr

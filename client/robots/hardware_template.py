@@ -10,9 +10,11 @@ Units and layout (those the served model was trained on; the simulator's are the
     (0 = open). Absolute position *targets*, not velocities. Convert to your arm's joint or Cartesian
     frame in :meth:`apply`.
   * proprio, float32 (32,): per hand 8 measured positions in the action layout, then their 8 velocities.
-  * tactile, float32 (4, 3, 16, 16): fingertips lh_thumb, lh_index, rh_thumb, rh_index; channel 0
-    depth (m), 1 |slip| (m/s), 2 |normal velocity| (m/s) on a 16 x 16 taxel grid. Resample your sensor
-    to this grid and these physical units; the model normalises them itself.
+  * tactile, float32 (4, 5, 16, 16): fingertips lh_thumb, lh_index, rh_thumb, rh_index; channels per
+    taxel: 0 normal force (N), 1 shear along the pad's width and 2 along the finger (N, signed, the
+    force the object exerts on the pad), 3 and 4 the object's slip velocity relative to the pad along
+    the same axes (m/s, signed), on a 16 x 16 grid over the 20 mm pad (sim_robot/README.md). Resample
+    your sensor to this grid and these physical units; the model normalises them itself.
   * images: uint8 RGB (h, w, 3) per camera name the server lists (``top``, ``left_wrist``, ``right_wrist``).
 
 Rates and timing:

@@ -42,7 +42,7 @@ class ModelConfig:
     cameras: tuple[str, ...] = ("top", "left_wrist", "right_wrist")
     image_size: tuple[int, int] = (64, 64)
     num_fingertips: int = 4  # M
-    tactile_channels: int = 3
+    tactile_channels: int = 5  # the simulator's: normal, shear x, shear y (N), slip x, slip y (m/s)
     tactile_size: tuple[int, int] = (16, 16)
     max_instruction_bytes: int = 64
     control_hz: float = 30.0
@@ -56,7 +56,7 @@ class ModelConfig:
     cnn_channels: tuple[int, ...] = (16, 32, 64)
     tactile_channels_hidden: tuple[int, ...] = (16, 32)
     # physical-unit scales of the tactile normalisation log1p(x / scale), per channel
-    tactile_scales: tuple[float, ...] = (1e-4, 1e-3, 1e-3)
+    tactile_scales: tuple[float, ...] = (1e-2, 1e-2, 1e-2, 1e-3, 1e-3)
     extra: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:

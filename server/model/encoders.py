@@ -82,7 +82,7 @@ def build_context_encoder(config: ModelConfig) -> nn.Module:
 
 
 def normalise_tactile(maps: torch.Tensor, scales: Sequence[float]) -> torch.Tensor:
-    """Physical units → sign(x)·log1p(|x| / scale) per channel (depth in 0.1 mm, slip in mm/s)."""
+    """Physical units → sign(x)·log1p(|x| / scale) per channel (the simulator: force in 10 mN, slip in mm/s)."""
     scale = torch.tensor(scales, dtype=maps.dtype, device=maps.device).view(-1, 1, 1)
     return torch.sign(maps) * torch.log1p(maps.abs() / scale)
 

@@ -2,7 +2,7 @@
 
 The plan (where to grasp) uses privileged object poses; the reaction uses only touch: at a block
 boundary, a hand whose pads report slip faster than SLIP_THRESHOLD tightens its grip by GRIP_GAIN and
-the lift pauses for a block while the grip catches up."""
+the hand goes back down for a block while the grip catches up, then accelerates again."""
 
 from __future__ import annotations
 
@@ -51,7 +51,7 @@ class PinchLiftExpert(Expert):
     def setup(self) -> None:
         self.points = self.grasp_points()
         self.grip = dict.fromkeys(self.points, GRIP_START if self.reactive else self.params["grip"])
-        self.lift, self.hold_until = 0.0, 0
+        self.lift, self.speed, self.hold_until = 0.0, 0.0, 0
 
     def react(self, obs: dict[str, Any]) -> None:
         if self.t <= T_CLOSE:
@@ -59,12 +59,14 @@ class PinchLiftExpert(Expert):
         for hand in self.points:
             if slip_speed(obs["tactile"], hand) > SLIP_THRESHOLD:
                 self.grip[hand] = min(self.grip[hand] * GRIP_GAIN, GRIP_MAX)
-                self.hold_until = self.t + BLOCK  # pause the lift while the grip catches up
-                self.lift = max(self.lift - LIFT_RATE * BLOCK, 0.0)  # back to where the object is
+                self.hold_until = self.t + BLOCK  # a block back down, while the grip catches up
 
     def plan(self, t: int) -> np.ndarray:
-        if t >= T_CLOSE and t >= self.hold_until:
-            self.lift = min(self.lift + LIFT_RATE, LIFT_TOP)
+        if t < self.hold_until:  # back to where the slipping object is
+            self.lift, self.speed = max(self.lift - LIFT_RATE, 0.0), 0.0
+        elif t >= T_CLOSE:  # accelerate gently: a jerk adds inertial load the grip was not set for
+            self.speed = min(self.speed + LIFT_RATE / 3, LIFT_RATE)
+            self.lift = min(self.lift + self.speed, LIFT_TOP)
         action = np.concatenate([hand_action(h, HOME[h], 0.0) for h in ("lh", "rh")])
         for hand, point in self.points.items():
             palm = point + np.array([0.0, 0.0, TIP_BELOW_PALM])

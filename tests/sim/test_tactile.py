@@ -1,55 +1,80 @@
-"""Tactile sanity: no contact gives zero maps, pressing harder goes deeper, sliding shows slip."""
+"""The fingertip sensor: channels mean what the README says, pads are covered to their edges, and
+steady contact never reads as no contact."""
 
 import numpy as np
 import pytest
 
-from tacforcing.sim import SPEC, make_env
-
-RH_THUMB, RH_INDEX = 2, 3
-
-
-@pytest.fixture()
-def env():
-    e = make_env("lift_can", seed=0, render=False)
-    e.reset()
-    yield e
-    e.close()
+from tacforcing.sim import SPEC, make_env, make_expert
+from tacforcing.sim.tactile import NOISE_SIGMA, add_noise
+from tacforcing.sim.touch import PADS_OF_HAND, pad_force, pad_summary
 
 
-def _pinch(env, closure: float, steps: int = 10, dz: float = -0.11) -> dict:
-    """Right hand down around the can, fingers closed to `closure` (m)."""
-    action = np.zeros(SPEC.action_dim, np.float32)
-    action[8 + 2] = dz
-    for _ in range(12):
-        obs, *_ = env.step(action)
-    action[8 + 6 : 8 + 8] = closure
+def _run(task: str, seed: int, steps: int, plan=None, noise: bool = False):
+    from tacforcing.sim.env import TacForcingEnv
+
+    env = TacForcingEnv(task, seed=seed, render=False, tactile_noise=noise)
+    expert = make_expert(task, env, reactive=plan is None, plan=plan)
+    obs, info = env.reset()
+    expert.reset()
+    frames = []
     for _ in range(steps):
-        obs, *_ = env.step(action)
-    return obs
+        obs, _, terminated, truncated, info = env.step(expert.act(obs))
+        frames.append(obs["tactile"])
+        if terminated or truncated:
+            break
+    env.close()
+    return frames, info
 
 
-def test_no_contact_gives_zero_maps(env):
-    for _ in range(5):
-        obs, *_ = env.step(np.zeros(SPEC.action_dim, np.float32))
-    assert np.all(obs["tactile"] == 0.0)
+def test_channels_and_shape_follow_the_spec():
+    assert SPEC.tactile_shape == (4, 5, 16, 16)
+    assert SPEC.tactile_channels == ("normal_n", "shear_x_n", "shear_y_n", "slip_x_mps", "slip_y_mps")
 
 
-def test_pressing_harder_goes_deeper(env):
-    light = _pinch(env, 0.022 + 0.004)["tactile"][RH_THUMB:, 0].sum()
-    env.reset(seed=0)
-    hard = _pinch(env, 0.022 + 0.04)["tactile"][RH_THUMB:, 0].sum()
-    assert light > 0.0
-    assert hard > 2 * light
+def test_a_held_can_reads_grip_as_normal_force_and_its_weight_as_shear():
+    frames, info = _run("lift_can", seed=3, steps=200)
+    assert info["success"]
+    s = pad_summary(frames[-1])
+    weight = info["hidden"]["mass"] * 9.81
+    for pad in PADS_OF_HAND["rh"]:
+        assert s[pad, 2] == pytest.approx(-weight / 2, rel=0.1)  # each pad carries half the weight, downwards
+        assert s[pad, 0] > weight / 2  # and squeezes harder than friction needs
+    assert np.abs(frames[-1][PADS_OF_HAND["lh"], :]).max() == 0.0  # the idle hand feels nothing
 
 
-def test_sliding_shows_slip(env):
-    obs = _pinch(env, 0.022 + 0.002)  # light pinch: the can stays on the table while the hand rises
-    assert obs["tactile"][RH_THUMB:, 1].max() < 0.005  # sticking: below the 5 mm/s slip threshold
-    action = np.zeros(SPEC.action_dim, np.float32)
-    action[8 + 2], action[8 + 6 : 8 + 8] = -0.11, 0.024
-    slips = []
-    for k in range(6):
-        action[8 + 2] = -0.11 + 0.005 * (k + 1)
-        obs, *_ = env.step(action)
-        slips.append(obs["tactile"][RH_THUMB:, 1].max())
-    assert max(slips) > 0.01
+def test_a_light_pinch_at_the_pad_centre_is_felt():
+    frames, _ = _run("lift_can", seed=3, steps=25, plan={"grip": 0.5})
+    force = pad_force(frames[-1], "rh_thumb")
+    assert force == pytest.approx(0.5, rel=0.25)
+    assert frames[-1][2, 0].max() > 0.0 and (frames[-1][2, 0] > 1e-4).sum() >= 4  # a patch, not a point
+
+
+def test_sliding_along_the_pad_width_is_sensed_with_its_sign():
+    frames, info = _run("wipe_board", seed=1, steps=85)
+    stroke = [pad_summary(f)[3] for f in frames[30:75]]  # the index pad while the stroke runs
+    slip_x = np.median([s[3] for s in stroke])
+    # The board moves at −(stroke speed) relative to the pad, mirrored into "seen from the object".
+    assert abs(slip_x) == pytest.approx(0.14 / 2.0, rel=0.2)
+    assert abs(np.median([s[1] for s in stroke])) > 0.3  # friction of the stroke shows as shear x
+
+
+def test_steady_sliding_contact_never_reads_zero():
+    zero = total = 0
+    for seed in range(4):
+        frames, _ = _run("wipe_board", seed=seed, steps=85)
+        for f in frames[28:78]:
+            total += 1
+            zero += pad_force(f, "rh_index") < 0.05
+    assert zero / total < 0.02
+
+
+def test_noise_is_zero_mean_with_the_documented_sigma_and_only_slip_where_loaded():
+    maps = np.zeros((4, 5, 16, 16), np.float32)
+    maps[2, 0, 8, 8] = 1.0
+    add_noise(maps, np.random.default_rng(0))
+    unloaded = np.ones(maps.shape[2:], bool)
+    unloaded[8, 8] = False
+    for ch, sigma in enumerate(NOISE_SIGMA[:3]):
+        values = maps[:, ch][:, unloaded]
+        assert abs(values.mean()) < sigma / 10 and values.std() == pytest.approx(sigma, rel=0.1)
+    assert np.count_nonzero(maps[:, 3:]) == 2  # one loaded taxel, two slip channels
