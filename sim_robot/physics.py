@@ -25,6 +25,7 @@ _JOINTS = tuple(f"{h}_{n}" for h in HANDS for n in HAND_ACTION_NAMES)
 # Model fields a task may change per episode; restored from the XML's values at every reset.
 _HIDDEN_FIELDS = ("body_mass", "body_inertia", "body_ipos", "body_sameframe", "body_pos", "body_quat",
                   "geom_friction")
+TACTILE_STRIDE = 3  # physics steps between tactile samples
 # Warnings that mean the physics is no longer trustworthy (MuJoCo may even have reset the state).
 UNSTABLE_WARNINGS = ("mjWARN_INERTIA", "mjWARN_CONTACTFULL", "mjWARN_CNSTRFULL", "mjWARN_BADQPOS",
                      "mjWARN_BADQVEL", "mjWARN_BADQACC", "mjWARN_BADCTRL")
@@ -106,7 +107,9 @@ class Physics:
         for k in range(1, self.substeps + 1):
             self.data.ctrl[self._act] = start + (target - start) * (k / self.substeps)
             mujoco.mj_step(self.model, self.data)
-            if self.tactile_enabled:  # every step: a last-sample read misses slip events and chatters
+            # Every third physics step, the last included (200 Hz): a last-step-only read misses slip
+            # events, every step costs 3x more, and an odd stride does not alias the 300 Hz chatter.
+            if self.tactile_enabled and (self.substeps - k) % TACTILE_STRIDE == 0:
                 self.sensor.sample(self.data)
         if self.tactile_enabled:
             self._tactile[:] = self.sensor.end_period()
@@ -151,9 +154,10 @@ class Physics:
 
     def warnings(self) -> dict[str, int]:
         """MuJoCo warnings raised so far (instability, contact buffer, bad qacc ...), by name."""
-        return {
-            mujoco.mjtWarning(i).name: int(w.number) for i, w in enumerate(self.data.warning) if w.number > 0
-        }
+        counts = self.data.warning.number  # one vectorised read: this runs after every control step
+        if not counts.any():
+            return {}
+        return {mujoco.mjtWarning(int(i)).name: int(counts[i]) for i in np.flatnonzero(counts)}
 
     # ---- rendering ---------------------------------------------------------------------------
     def render(self, cameras: dict[str, str], size: int) -> dict[str, np.ndarray]:

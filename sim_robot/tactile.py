@@ -118,14 +118,14 @@ def _kernel(coord: np.ndarray) -> np.ndarray:
 
 
 def _splat(s: np.ndarray, weight: np.ndarray, steps: int) -> np.ndarray:
-    out = np.zeros((len(TACTILE_CHANNELS), TACTILE_RES, TACTILE_RES), np.float64)
-    for ch, col in enumerate((3, 4, 5)):
-        out[ch] = np.tensordot(s[:, col], weight, axes=1) / steps
-    load = np.tensordot(s[:, 3], weight, axes=1)
-    for ch, col in ((3, 6), (4, 7)):
-        num = np.tensordot(s[:, 3] * s[:, col], weight, axes=1)
-        out[ch] = np.where(load > _MIN_FORCE, num / np.maximum(load, _MIN_FORCE), 0.0)
-    return out.astype(np.float32)
+    """One pad's rows onto the grid in one product: forces averaged over the period's physics steps,
+    slip as the load-weighted mean velocity of the contacts under each taxel."""
+    fn = s[:, 3:4]
+    values = np.concatenate([s[:, 3:6] / steps, fn, fn * s[:, 6:8]], axis=1)  # (n, 6)
+    grid = values.T @ weight.reshape(len(s), -1)  # (6, 256)
+    load = grid[3]
+    slip = np.where(load > _MIN_FORCE, grid[4:6] / np.maximum(load, _MIN_FORCE), 0.0)
+    return np.concatenate([grid[:3], slip]).reshape(len(TACTILE_CHANNELS), TACTILE_RES, TACTILE_RES)
 
 
 def add_noise(maps: np.ndarray, rng: np.random.Generator) -> None:

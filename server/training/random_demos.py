@@ -11,7 +11,7 @@ import numpy as np
 def write_random_demos(
     root: str | Path, episodes: int = 3, length: int = 30, image_size: int = 16, seed: int = 0
 ) -> str:
-    from tacforcing.sim.dataset import save_episode, write_manifest
+    from tacforcing.sim.dataset import FORMAT, save_episode, write_manifest
     from tacforcing.sim.spec import SPEC
 
     rng, root = np.random.default_rng(seed), Path(root)
@@ -41,5 +41,5 @@ def write_random_demos(
                 "sha256": save_episode(root, rel, arrays),
             }
         )
-    write_manifest(root, {"format": "tacforcing-sim-demos/1", "episodes": entries})
+    write_manifest(root, {"format": FORMAT, "episodes": entries})
     return str(root)

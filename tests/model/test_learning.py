@@ -18,11 +18,11 @@ AMPLITUDE = 0.6  # correction size in normalised action units
 def synthetic_batch(
     config, batch: int, g: torch.Generator, amplitude: float = AMPLITUDE
 ) -> dict[str, torch.Tensor]:
-    """Touch frame k encodes c_k ∈ [−1, 1] as contact depth; block k+1's actions are amplitude·c_k."""
+    """Touch frame k encodes c_k ∈ [−1, 1] as normal force; block k+1's actions are amplitude·c_k."""
     k, m, c, (h, w) = config.num_blocks, config.num_fingertips, config.tactile_channels, config.tactile_size
     codes = torch.rand(batch, k, generator=g) * 2 - 1
     frames = torch.zeros(batch, k, m, c, h, w)
-    frames[:, :, :, 0] = ((codes + 1.2) * 2e-4).view(batch, k, 1, 1, 1)  # depth in metres
+    frames[:, :, :, 0] = ((codes + 1.2) * 0.05).view(batch, k, 1, 1, 1)  # normal force per taxel (N)
     actions = (amplitude * codes).repeat_interleave(config.block_size, dim=1)
     actions = actions.unsqueeze(-1).expand(batch, config.horizon, config.action_dim).contiguous()
     ih, iw = config.image_size
