@@ -1,11 +1,15 @@
 """The fingertip sensor: contact forces and sliding velocities on each pad, spread over a 16×16 grid.
 
-Each fingertip's pad is a 20 mm × 20 mm box face. Every physics step, the contacts between a pad and
-anything else give a point, a force (normal and tangential, from the constraint solver) and the other
-body's velocity relative to the pad at that point. Over a control period those are averaged and
-spread onto the taxel grid with a Gaussian of width ``SPREAD`` (an elastomer skin spreads a point
-load over neighbouring taxels), normalised over the grid so a contact at the pad's edge loses
-nothing: the pad is covered to its edges and a light pinch at the centre is never a dead zone.
+Each fingertip's pad is a 20 mm × 20 mm box face. Every third physics step, the contacts between a
+pad and anything else give a point, a force (normal and tangential, from the constraint solver) and
+the other body's velocity relative to the pad at that point. MuJoCo resolves a flat contact into the
+corners of the overlap (box on box) or the ends of a line (cylinder on box); to turn those points back
+into a patch, each contact's force is spread uniformly over the rectangle between it and the
+force-weighted centre of its contact group (the pad against one object in one physics step), which
+tiles the overlap and keeps the centre of pressure. That is blurred with a Gaussian of width
+``SPREAD`` (an elastomer skin), normalised over the grid so a contact at the pad's edge loses nothing:
+the pad is covered to its edges and a light pinch at the centre is never a dead zone. Over a control
+period the samples are averaged.
 
 Channels (see ``TACTILE_CHANNELS``), pad axes: x along the pad's width (the hand's x axis), y along
 the finger (up when the hand is level), both as seen on the pad's contact face:
@@ -72,8 +76,9 @@ class PadSensor:
         other = np.where(pad_second, g[:, 0], g[:, 1])
         bodies = self.model.geom_bodyid[np.stack([other, pad], axis=1)]
         adr = contact.efc_address[rows]
+        group = (len(self._samples) * self.model.ngeom + pad) * self.model.ngeom + other
         self._samples.append((
-            pad, pad_second, contact.pos[rows], contact.frame[rows],
+            group, pad, pad_second, contact.pos[rows], contact.frame[rows],
             data.efc_force[adr[:, None] + _THREE],  # elliptic cone: force in the contact frame
             data.cvel[bodies], data.subtree_com[self.model.body_rootid[bodies]],
             data.geom_xpos[pad], data.geom_xmat[pad],
@@ -83,8 +88,10 @@ class PadSensor:
         """Average the period's samples onto the grid; returns the (pads, 5, 16, 16) maps."""
         self.maps[:] = 0.0
         if self._samples and self._steps:
-            s = self._rows([np.concatenate(parts) for parts in zip(*self._samples, strict=True)])
-            weight = _kernel(s[:, 1])[:, :, None] * _kernel(s[:, 2])[:, None, :]  # (n, 16, 16)
+            parts = [np.concatenate(p) for p in zip(*self._samples, strict=True)]
+            s = self._rows(parts[1:])
+            centre = _group_centres(parts[0], s[:, 1:3], s[:, 3])
+            weight = _patch_kernel(s[:, 1], centre[:, 0])[:, :, None] * _patch_kernel(s[:, 2], centre[:, 1])[:, None, :]
             for p in np.unique(s[:, 0]).astype(int):
                 sel = s[:, 0] == p
                 self.maps[p] = _splat(s[sel], weight[sel], self._steps)
@@ -110,10 +117,20 @@ class PadSensor:
         )
 
 
-def _kernel(coord: np.ndarray) -> np.ndarray:
-    """(n, 16) Gaussian weights along one pad axis, summing to 1 (contacts clipped to the pad)."""
-    c = np.clip(coord, -_HALF, _HALF)[:, None]
-    w = np.exp(-0.5 * ((_CENTRES[None, :] - c) / SPREAD) ** 2)
+def _group_centres(group: np.ndarray, xy: np.ndarray, fn: np.ndarray) -> np.ndarray:
+    """(n, 2) each contact's group's force-weighted centre (its own point when the group has no load)."""
+    _, inverse = np.unique(group, return_inverse=True)
+    load = np.bincount(inverse, fn)
+    centre = np.stack([np.bincount(inverse, fn * xy[:, i]) for i in range(2)], axis=1)
+    centre = centre[inverse] / np.maximum(load[inverse], 1e-12)[:, None]
+    return np.where((load[inverse] > 1e-12)[:, None], centre, xy)
+
+
+def _patch_kernel(a: np.ndarray, b: np.ndarray, points: int = 5) -> np.ndarray:
+    """(n, 16) weights along one pad axis of a load spread uniformly from a to b, blurred by the skin's
+    Gaussian and summing to 1 (clipped to the pad)."""
+    along = np.clip(a[:, None] + (b - a)[:, None] * np.linspace(0.0, 1.0, points), -_HALF, _HALF)
+    w = np.exp(-0.5 * ((_CENTRES[None, None, :] - along[:, :, None]) / SPREAD) ** 2).sum(axis=1)
     return w / w.sum(axis=1, keepdims=True)
 
 

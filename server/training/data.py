@@ -70,11 +70,17 @@ def split_episodes(
 
 
 class ChunkSampler:
-    """Random (episode, t) chunk batches, model-ready tensors."""
+    """Random (episode, t) chunk batches, model-ready tensors; chunks start at t = 0 mod ``start_stride``."""
 
-    def __init__(self, episodes: list[Episode], config: ModelConfig, norm: NormStats, seed: int) -> None:
+    def __init__(
+        self, episodes: list[Episode], config: ModelConfig, norm: NormStats, seed: int, start_stride: int = 1
+    ) -> None:
+        if start_stride < 1:
+            raise ValueError("start_stride must be >= 1")
         self.episodes, self.config, self.norm = episodes, config, norm
-        self.index = np.array([(e, t) for e, ep in enumerate(episodes) for t in range(len(ep.actions))])
+        self.index = np.array(
+            [(e, t) for e, ep in enumerate(episodes) for t in range(0, len(ep.actions), start_stride)]
+        )
         self.rng = np.random.default_rng(seed)
         self.instructions = {
             ep.instruction: encode_instructions([ep.instruction], config.max_instruction_bytes)[0]

@@ -30,6 +30,14 @@ class TrainOptions:
         default=_MODEL["window"].default,
         metadata={"help": "schedule window w (1..K); unset = K, the paper schedule"},
     )
+    strict_isolation: bool = _model_default(  # type: ignore[assignment]
+        "strict_isolation", "far blocks are also masked from the next block's tokens (no EATA leak)"
+    )
+    start_stride: int = field(
+        default=1,
+        metadata={"help": "training chunks start at t = 0 mod STRIDE (B aligns them with the experts' "
+                  "block-boundary reactions; validation always uses block-aligned starts)"},
+    )
     progress_power: float = _model_default(  # type: ignore[assignment]
         "progress_power", "train on progress p = u**POWER (1 = the paper; >1 trains the first blocks more)"
     )

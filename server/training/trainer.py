@@ -46,6 +46,7 @@ def build_config(episodes: list[Episode], opts: TrainOptions) -> ModelConfig:
     return ModelConfig(
         mode=opts.mode,
         window=opts.window,
+        strict_isolation=opts.strict_isolation,
         progress_power=opts.progress_power,
         num_blocks=opts.num_blocks,
         block_size=opts.block_size,
@@ -110,8 +111,13 @@ class Trainer:
         self.ema = EMA(self.model, opts.ema_decay)
         self.optim = torch.optim.AdamW(self.model.parameters(), lr=opts.lr, weight_decay=opts.weight_decay)
         self.ddp = torch.nn.parallel.DistributedDataParallel(self.model) if self.world > 1 else self.model
-        self.sampler = ChunkSampler(train_eps, self.config, self.norm, seed=opts.seed * 1000 + self.rank)
-        val_sampler = ChunkSampler(val_eps or train_eps, self.config, self.norm, seed=0)
+        self.sampler = ChunkSampler(
+            train_eps, self.config, self.norm, seed=opts.seed * 1000 + self.rank, start_stride=opts.start_stride
+        )
+        # Validation chunks start at block boundaries, as evaluation's chunks do, whatever training uses.
+        val_sampler = ChunkSampler(
+            val_eps or train_eps, self.config, self.norm, seed=0, start_stride=self.config.block_size
+        )
         self.val_batches = val_sampler.fixed_batches(opts.batch_size, 4, seed=opts.seed)
         self.generator = torch.Generator().manual_seed(opts.seed * 1000 + self.rank)
         self.step = 0
