@@ -1,57 +1,78 @@
 #!/usr/bin/env bash
-# The paper's ablation in our simulator, plus the schedule-window sweep of issue 7:
-#   collect → train every configuration with the same budget, for each training seed → evaluate every
-#   checkpoint on every task (test seeds; windows also on validation seeds) → tables.
-# Usage: bash deploy/ablation.sh [collect|train|eval|report|all]   (default all; finished work is skipped)
-# Knobs: EPISODES demos per task (50), STEPS (1500), SEEDS ("0 1 2"), EVAL_EPISODES per task (50),
-#        VAL_EPISODES per task (20), CONFIGS, WINDOWS ("1 2 5"; K = 10 is the paper schedule).
-# Logs and results: runs/ablation/ (train-*.log, */checkpoint, eval-*.json, table.md).
+# The ablation of issue 11 in our simulator: the paper's four arms plus strict isolation and the
+# schedule window chosen on validation seeds, every arm under one protocol (same demonstrations, same
+# steps, same progress sampling, same chunk starts, same expert evaluations per chunk), several
+# training seeds, paired test episodes.
+#   bash deploy/ablation.sh [collect|train|eval|report|all]      (default all)
+# Resumable from what is committed: a run whose deploy/results/runs/eval-<arm>-s<seed>.json exists is
+# skipped whole; an interrupted training resumes from its train_state.pt; finished checkpoints are kept.
+# Knobs: STEPS (budget, from the pilot's learning curves), SEEDS ("0 1 2"), EVAL_EPISODES per task (100),
+#        VAL_EPISODES per task (20), ARMS, WINDOWS ("5"), JOBS parallel runs (2, one thread each),
+#        PROTOCOL (the flags every arm shares), DEVICE (cpu).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 stage=${1:-all}
 bin=.venv/bin/tacforcing
-root=runs/ablation
-data=data/demos32
-EPISODES=${EPISODES:-50}; STEPS=${STEPS:-1500}; SEEDS=${SEEDS:-"0 1 2"}
-EVAL_EPISODES=${EVAL_EPISODES:-50}; VAL_EPISODES=${VAL_EPISODES:-20}
-CONFIGS=${CONFIGS:-"tacforcing base fixed_tactile no_eata"}; WINDOWS=${WINDOWS-"1 2 5"}  # set WINDOWS="" for none
-VAL_SEED0=200000  # validation scenes; test scenes start at 100000; demonstrations use 0..EPISODES-1
-mkdir -p "$root"
+py=.venv/bin/python
+root=runs/ablation; results=deploy/results; data=data/demos32v2
+STEPS=${STEPS:-4000}; SEEDS=${SEEDS:-"0 1 2"}; EVAL_EPISODES=${EVAL_EPISODES:-100}; VAL_EPISODES=${VAL_EPISODES:-20}
+ARMS=${ARMS:-"base fixed_tactile no_eata tacforcing tacforcing_strict"}; WINDOWS=${WINDOWS-"5"}
+JOBS=${JOBS:-2}; DEVICE=${DEVICE:-cpu}
+PROTOCOL=${PROTOCOL:-"--progress-power 2 --start-stride 5 --preset small"}
+TEST_SEED0=300000  # fresh test scenes; validation scenes start at 200000; demonstrations use 0..49
+VAL_SEED0=200000
+mkdir -p "$root" "$results/runs"
+export OMP_NUM_THREADS=1 OMP_WAIT_POLICY=PASSIVE  # JOBS processes share the cores without spinning
 
-runs() {  # name config window
-  for cfg in $CONFIGS; do echo "$cfg $cfg -"; done
-  for w in $WINDOWS; do echo "tacforcing_w$w tacforcing $w"; done
+arm_flags() {  # arm -> train flags
+  case $1 in
+    tacforcing_strict) echo "--mode tacforcing --strict-isolation" ;;
+    tacforcing_w*) echo "--mode tacforcing --window ${1#tacforcing_w}" ;;
+    *) echo "--mode $1" ;;
+  esac
+}
+arms() { for a in $ARMS; do echo "$a"; done; for w in $WINDOWS; do echo "tacforcing_w$w"; done; }
+committed() { [[ -f $results/runs/eval-$1-s$2.json ]]; }
+trained() { [[ -f $root/$1-s$2/checkpoint/meta.json ]] && grep -q "\"step\": $STEPS" "$root/$1-s$2/checkpoint/meta.json"; }
+throttle() { while (( $(jobs -rp | wc -l) >= JOBS )); do wait -n || true; done; }
+
+train_one() {  # arm seed
+  # shellcheck disable=SC2046
+  $bin train --data "$data" $(arm_flags "$1") $PROTOCOL --steps "$STEPS" --seed "$2" --device "$DEVICE" \
+    --out "$root/$1-s$2" > "$root/train-$1-s$2.log" 2>&1 < /dev/null
+}
+eval_one() {  # arm seed: test seeds -> the committed slim record (and seed 0's checkpoint of the paper arms)
+  local ckpt=$root/$1-s$2/checkpoint
+  $bin eval --checkpoint "$ckpt" --task all --episodes "$EVAL_EPISODES" --seed0 $TEST_SEED0 \
+    --json "$root/eval-$1-s$2.json" > "$root/eval-$1-s$2.log" 2>&1 < /dev/null
+  $py -m tacforcing.server.evaluation.ablation_stats "$root/eval-$1-s$2.json" "$ckpt" "$results/runs/eval-$1-s$2.json"
+  if [[ $2 == 0 && " base fixed_tactile no_eata tacforcing " == *" $1 "* ]]; then
+    mkdir -p "$results/checkpoints/$1" && cp "$ckpt"/* "$results/checkpoints/$1/"
+  fi
+  if [[ $1 == tacforcing_w* || $1 == tacforcing ]]; then  # windows are chosen on validation scenes
+    mkdir -p "$root/val" "$results/runs/val"
+    $bin eval --checkpoint "$ckpt" --task all --episodes "$VAL_EPISODES" --seed0 $VAL_SEED0 \
+      --json "$root/val/eval-$1-s$2.json" > "$root/val/eval-$1-s$2.log" 2>&1 < /dev/null
+    $py -m tacforcing.server.evaluation.ablation_stats "$root/val/eval-$1-s$2.json" "$ckpt" "$results/runs/val/eval-$1-s$2.json"
+  fi
 }
 
 if [[ $stage == collect || $stage == all ]]; then
-  $bin collect --task all --episodes "$EPISODES" --out "$data" --image-size 32 --seed 0
+  $bin collect --task all --episodes 50 --out "$data" --image-size 32 --seed 0
 fi
 if [[ $stage == train || $stage == all ]]; then
-  for seed in $SEEDS; do
-    runs | while read -r name cfg w; do
-      out="$root/$name-s$seed"
-      [[ -f $out/checkpoint/meta.json ]] && grep -q "\"step\": $STEPS" "$out/checkpoint/meta.json" && continue
-      window=(); [[ $w != - ]] && window=(--window "$w")
-      $bin train --data "$data" --mode "$cfg" "${window[@]}" --steps "$STEPS" --seed "$seed" --out "$out" \
-        > "$root/train-$name-s$seed.log" 2>&1 < /dev/null
-    done
-  done
+  for seed in $SEEDS; do for arm in $(arms); do
+    committed "$arm" "$seed" || trained "$arm" "$seed" || { throttle; train_one "$arm" "$seed" & }
+  done; done
+  wait
 fi
 if [[ $stage == eval || $stage == all ]]; then
-  for seed in $SEEDS; do
-    runs | while read -r name cfg w; do
-      ckpt="$root/$name-s$seed/checkpoint"; [[ -d $ckpt ]] || continue
-      [[ -f $root/eval-$name-s$seed.json ]] || $bin eval --checkpoint "$ckpt" --task all \
-        --episodes "$EVAL_EPISODES" --json "$root/eval-$name-s$seed.json" > "$root/eval-$name-s$seed.log" 2>&1 < /dev/null
-      if [[ $w != - ]] && [[ ! -f $root/val/eval-$name-s$seed.json ]]; then
-        mkdir -p "$root/val"
-        $bin eval --checkpoint "$ckpt" --task all --episodes "$VAL_EPISODES" --seed0 $VAL_SEED0 \
-          --json "$root/val/eval-$name-s$seed.json" > "$root/val/eval-$name-s$seed.log" 2>&1 < /dev/null
-      fi
-    done
-  done
+  for seed in $SEEDS; do for arm in $(arms); do
+    committed "$arm" "$seed" || ! trained "$arm" "$seed" || { throttle; eval_one "$arm" "$seed" & }
+  done; done
+  wait
 fi
 if [[ $stage == report || $stage == all ]]; then
-  .venv/bin/python -m tacforcing.server.evaluation.ablation_report "$root"
-  [[ -d $root/val ]] && .venv/bin/python -m tacforcing.server.evaluation.ablation_report "$root/val"
+  $py -m tacforcing.server.evaluation.ablation_report "$results/runs"
+  $py -m tacforcing.server.evaluation.ablation_plot "$results/runs" "$results/ablation.png"
 fi

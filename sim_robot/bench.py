@@ -79,7 +79,10 @@ def run_bench(task: str = "lift_can", image_size: int = 64) -> dict[str, Any]:
     from tacforcing.sim import make_env
 
     actions = _expert_actions(task)
-    touch, bare = make_env(task, image_size=image_size, render=False), make_env(task, render=False, tactile=False)
+    touch, bare = (
+        make_env(task, image_size=image_size, render=False),
+        make_env(task, render=False, tactile=False),
+    )
     bare_ms, touch_ms = _ms_per_control_step(bare, actions), _ms_per_control_step(touch, actions)
     create_ms, frame_ms = _render(touch, image_size)
     result = {

@@ -23,12 +23,26 @@ from tacforcing.sim.tactile import PadSensor  # noqa: E402
 ASSETS = Path(__file__).resolve().parent / "assets"
 _JOINTS = tuple(f"{h}_{n}" for h in HANDS for n in HAND_ACTION_NAMES)
 # Model fields a task may change per episode; restored from the XML's values at every reset.
-_HIDDEN_FIELDS = ("body_mass", "body_inertia", "body_ipos", "body_sameframe", "body_pos", "body_quat",
-                  "geom_friction")
+_HIDDEN_FIELDS = (
+    "body_mass",
+    "body_inertia",
+    "body_ipos",
+    "body_sameframe",
+    "body_pos",
+    "body_quat",
+    "geom_friction",
+)
 TACTILE_STRIDE = 3  # physics steps between tactile samples
 # Warnings that mean the physics is no longer trustworthy (MuJoCo may even have reset the state).
-UNSTABLE_WARNINGS = ("mjWARN_INERTIA", "mjWARN_CONTACTFULL", "mjWARN_CNSTRFULL", "mjWARN_BADQPOS",
-                     "mjWARN_BADQVEL", "mjWARN_BADQACC", "mjWARN_BADCTRL")
+UNSTABLE_WARNINGS = (
+    "mjWARN_INERTIA",
+    "mjWARN_CONTACTFULL",
+    "mjWARN_CNSTRFULL",
+    "mjWARN_BADQPOS",
+    "mjWARN_BADQVEL",
+    "mjWARN_BADQACC",
+    "mjWARN_BADCTRL",
+)
 
 
 class Physics:
@@ -57,7 +71,9 @@ class Physics:
         """Mass and inertia (same shape, new density) from the nominal values, never the current ones."""
         bid = self.model.body(body).id
         self.model.body_mass[bid] = mass
-        self.model.body_inertia[bid] = self._nominal["body_inertia"][bid] * mass / self._nominal["body_mass"][bid]
+        self.model.body_inertia[bid] = (
+            self._nominal["body_inertia"][bid] * mass / self._nominal["body_mass"][bid]
+        )
 
     def set_com(self, body: str, offset: np.ndarray) -> None:
         """Move the centre of mass in the body frame (the body's frame no longer coincides with it)."""
@@ -76,7 +92,9 @@ class Physics:
 
     def reset(self) -> None:
         """Start state; recomputes the constants MuJoCo derives from the (possibly changed) model."""
-        mujoco.mj_setConst(self.model, self.data)  # mass matrix, invweights: else gravity and inertia disagree
+        mujoco.mj_setConst(
+            self.model, self.data
+        )  # mass matrix, invweights: else gravity and inertia disagree
         mujoco.mj_resetData(self.model, self.data)
         self.data.ctrl[:] = 0.0
         mujoco.mj_forward(self.model, self.data)

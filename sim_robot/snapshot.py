@@ -27,7 +27,9 @@ def _heat(values: np.ndarray, size: int, unit: str) -> np.ndarray:
     img[scaled <= 0.02] = 0
     img = cv2.resize(img, (size, size), interpolation=cv2.INTER_NEAREST)
     if peak > 1e-4:
-        cv2.putText(img, f"{peak * 1000:.0f} m{unit}", (3, 12), cv2.FONT_HERSHEY_SIMPLEX, 0.33, (255, 255, 255), 1)
+        cv2.putText(
+            img, f"{peak * 1000:.0f} m{unit}", (3, 12), cv2.FONT_HERSHEY_SIMPLEX, 0.33, (255, 255, 255), 1
+        )
     return img
 
 
@@ -44,13 +46,17 @@ def task_panel(task: str, size: int, step: int) -> np.ndarray:
         if term or trunc:
             break
     frames = env.camera_frames()
-    cams = np.concatenate([cv2.cvtColor(frames[c], cv2.COLOR_RGB2BGR) for c in ("top", "left_wrist", "right_wrist")], 1)
+    cams = np.concatenate(
+        [cv2.cvtColor(frames[c], cv2.COLOR_RGB2BGR) for c in ("top", "left_wrist", "right_wrist")], 1
+    )
     tile = size * 3 // 4
     touch = obs["tactile"]
     normal = np.concatenate([_heat(touch[m, 0], tile, "N") for m in range(4)], 1)
     shear = np.concatenate([_heat(np.hypot(touch[m, 1], touch[m, 2]), tile, "N") for m in range(4)], 1)
     maps = np.concatenate([normal, shear], 0)
-    maps = cv2.copyMakeBorder(maps, 0, 0, 0, cams.shape[1] - maps.shape[1], cv2.BORDER_CONSTANT, value=(255, 255, 255))
+    maps = cv2.copyMakeBorder(
+        maps, 0, 0, 0, cams.shape[1] - maps.shape[1], cv2.BORDER_CONSTANT, value=(255, 255, 255)
+    )
     panel = np.concatenate([cams, maps], 0)
     label = f"{task}: top | left wrist | right wrist; normal / shear per taxel: lh thumb, lh index, rh thumb, rh index"
     head = np.full((28, panel.shape[1], 3), 255, np.uint8)

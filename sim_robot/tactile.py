@@ -77,12 +77,20 @@ class PadSensor:
         bodies = self.model.geom_bodyid[np.stack([other, pad], axis=1)]
         adr = contact.efc_address[rows]
         group = (len(self._samples) * self.model.ngeom + pad) * self.model.ngeom + other
-        self._samples.append((
-            group, pad, pad_second, contact.pos[rows], contact.frame[rows],
-            data.efc_force[adr[:, None] + _THREE],  # elliptic cone: force in the contact frame
-            data.cvel[bodies], data.subtree_com[self.model.body_rootid[bodies]],
-            data.geom_xpos[pad], data.geom_xmat[pad],
-        ))
+        self._samples.append(
+            (
+                group,
+                pad,
+                pad_second,
+                contact.pos[rows],
+                contact.frame[rows],
+                data.efc_force[adr[:, None] + _THREE],  # elliptic cone: force in the contact frame
+                data.cvel[bodies],
+                data.subtree_com[self.model.body_rootid[bodies]],
+                data.geom_xpos[pad],
+                data.geom_xmat[pad],
+            )
+        )
 
     def end_period(self) -> np.ndarray:
         """Average the period's samples onto the grid; returns the (pads, 5, 16, 16) maps."""
@@ -91,7 +99,10 @@ class PadSensor:
             parts = [np.concatenate(p) for p in zip(*self._samples, strict=True)]
             s = self._rows(parts[1:])
             centre = _group_centres(parts[0], s[:, 1:3], s[:, 3])
-            weight = _patch_kernel(s[:, 1], centre[:, 0])[:, :, None] * _patch_kernel(s[:, 2], centre[:, 1])[:, None, :]
+            weight = (
+                _patch_kernel(s[:, 1], centre[:, 0])[:, :, None]
+                * _patch_kernel(s[:, 2], centre[:, 1])[:, None, :]
+            )
             for p in np.unique(s[:, 0]).astype(int):
                 sel = s[:, 0] == p
                 self.maps[p] = _splat(s[sel], weight[sel], self._steps)
@@ -112,8 +123,17 @@ class PadSensor:
         x_sign = -normal_sign  # mirror x so both faces read "as seen from the object"
         fn = np.maximum(f_pad[:, 1] * normal_sign, 0.0)
         return np.stack(
-            [self._pad_index[pad], offset[:, 0] * x_sign, offset[:, 2], fn, f_pad[:, 0] * x_sign,
-             f_pad[:, 2], s_pad[:, 0] * x_sign, s_pad[:, 2]], axis=1,
+            [
+                self._pad_index[pad],
+                offset[:, 0] * x_sign,
+                offset[:, 2],
+                fn,
+                f_pad[:, 0] * x_sign,
+                f_pad[:, 2],
+                s_pad[:, 0] * x_sign,
+                s_pad[:, 2],
+            ],
+            axis=1,
         )
 
 
@@ -148,6 +168,9 @@ def _splat(s: np.ndarray, weight: np.ndarray, steps: int) -> np.ndarray:
 def add_noise(maps: np.ndarray, rng: np.random.Generator) -> None:
     """Add the sensor's per-taxel Gaussian noise (``NOISE_SIGMA``) to (pads, 5, 16, 16) maps in place."""
     loaded = maps[:, 0] > _MIN_FORCE
-    noise = rng.standard_normal(maps.shape).astype(np.float32) * np.asarray(NOISE_SIGMA, np.float32)[:, None, None]
+    noise = (
+        rng.standard_normal(maps.shape).astype(np.float32)
+        * np.asarray(NOISE_SIGMA, np.float32)[:, None, None]
+    )
     noise[:, 3:] *= loaded[:, None]
     maps += noise

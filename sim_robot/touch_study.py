@@ -37,7 +37,12 @@ def record(task: str, seeds: range) -> tuple[np.ndarray, np.ndarray]:
             obs, _, terminated, truncated, _ = env.step(expert.act(obs))
             done = terminated or truncated
     env.close()
-    x = np.array([np.concatenate([feature_vector(touch), proprio, [step]]) for step, touch, proprio, _ in expert.corrections])
+    x = np.array(
+        [
+            np.concatenate([feature_vector(touch), proprio, [step]])
+            for step, touch, proprio, _ in expert.corrections
+        ]
+    )
     y = np.array([delta for *_, delta in expert.corrections])
     return x, y
 
@@ -58,7 +63,9 @@ def quadratic(x: np.ndarray) -> np.ndarray:
     return np.concatenate([x, x[:, i] * x[:, j]], axis=1)
 
 
-def ridge_predict(x_train: np.ndarray, y_train: np.ndarray, x_test: np.ndarray, lam: float = 1e-3) -> np.ndarray:
+def ridge_predict(
+    x_train: np.ndarray, y_train: np.ndarray, x_test: np.ndarray, lam: float = 1e-3
+) -> np.ndarray:
     mu, sd = x_train.mean(0), x_train.std(0) + 1e-9
     a, b = quadratic((x_train - mu) / sd), quadratic((x_test - mu) / sd)
     am, bm = a.mean(0), a.std(0) + 1e-9
@@ -67,8 +74,14 @@ def ridge_predict(x_train: np.ndarray, y_train: np.ndarray, x_test: np.ndarray, 
     return b @ w + y_train.mean(0)
 
 
-def mlp_predict(x_train: np.ndarray, y_train: np.ndarray, x_test: np.ndarray, epochs: int = 400,
-                hidden: int = 64, seed: int = 0) -> np.ndarray:
+def mlp_predict(
+    x_train: np.ndarray,
+    y_train: np.ndarray,
+    x_test: np.ndarray,
+    epochs: int = 400,
+    hidden: int = 64,
+    seed: int = 0,
+) -> np.ndarray:
     """A two-hidden-layer tanh MLP trained with full-batch Adam on standardised inputs and outputs."""
     rng = np.random.default_rng(seed)
     mu, sd = x_train.mean(0), x_train.std(0) + 1e-9
@@ -76,7 +89,11 @@ def mlp_predict(x_train: np.ndarray, y_train: np.ndarray, x_test: np.ndarray, ep
     ys = np.where(ys > 0, ys, 1.0)
     a, target = (x_train - mu) / sd, (y_train - ym) / ys
     sizes = [a.shape[1], hidden, hidden, y_train.shape[1]]
-    params = [p for i, o in zip(sizes, sizes[1:], strict=False) for p in (rng.normal(0, i**-0.5, (i, o)), np.zeros(o))]
+    params = [
+        p
+        for i, o in zip(sizes, sizes[1:], strict=False)
+        for p in (rng.normal(0, i**-0.5, (i, o)), np.zeros(o))
+    ]
     moments = [[np.zeros_like(p), np.zeros_like(p)] for p in params]
     for step in range(1, epochs + 1):
         grads = _mlp_grads(params, a, target)
@@ -133,11 +150,15 @@ def study(task: str, train: range, test: range) -> dict[str, Any]:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("--task", default="all", choices=["all", *TASKS])
     parser.add_argument("--train-episodes", type=int, default=200)
     parser.add_argument("--test-episodes", type=int, default=100)
-    parser.add_argument("--seed0", type=int, default=800_000, help="training seeds start here, test seeds follow")
+    parser.add_argument(
+        "--seed0", type=int, default=800_000, help="training seeds start here, test seeds follow"
+    )
     parser.add_argument("--json", help="write the records here")
     args = parser.parse_args()
     train = range(args.seed0, args.seed0 + args.train_episodes)

@@ -1,6 +1,6 @@
 """Collect ``eval-<config>-s<seed>.json`` files into the ablation table (one row per configuration).
 
-    python -m tacforcing.server.evaluation.ablation_report runs/ablation
+    python -m tacforcing.server.evaluation.ablation_report deploy/results/runs
 
 Per task: success % pooled over seeds (with the 95 % Wilson interval of the pooled episodes) and,
 where there are several seeds, the per-seed rates; the average column is the mean over tasks.
@@ -19,12 +19,31 @@ ORDER = ["base", "fixed_tactile", "no_eata", "tacforcing"]
 
 
 def load_runs(root: Path) -> dict[str, list[dict]]:
+    """``eval-<name>-s<seed>.json`` files under root, by configuration name (each tagged train_seed)."""
     runs: dict[str, list[dict]] = defaultdict(list)
     for path in sorted(root.glob("eval-*.json")):
         data = json.loads(path.read_text())
-        name = path.stem.removeprefix("eval-").rsplit("-s", 1)[0]
+        name, seed = path.stem.removeprefix("eval-").rsplit("-s", 1)
+        data["train_seed"] = int(seed)
         runs[name].append(data)
     return runs
+
+
+def differences_table(runs: dict[str, list[dict]], pairs: list[tuple[str, str]]) -> str:
+    """Paired differences of the average success (points), 95 % bootstrap interval, per seed."""
+    from tacforcing.server.evaluation.ablation_stats import paired_difference
+
+    lines = ["| difference | points | 95 % paired bootstrap | per seed |", "|---|---|---|---|"]
+    for a, b in pairs:
+        if a not in runs or b not in runs:
+            continue
+        d = paired_difference(runs[a], runs[b])
+        per_seed = "/".join(f"{100 * v:+.0f}" for v in d["per_seed"].values())
+        lo, hi = d["ci95"]
+        lines.append(
+            f"| {a} − {b} | {100 * d['difference']:+.1f} | [{100 * lo:+.1f}, {100 * hi:+.1f}] | {per_seed} |"
+        )
+    return "\n".join(lines)
 
 
 def _cell(runs: list[dict], task: str) -> tuple[str, float]:
@@ -38,13 +57,14 @@ def _cell(runs: list[dict], task: str) -> tuple[str, float]:
 
 
 def best_window(root: Path) -> str | None:
-    """The windowed run with the highest pooled success on the validation seeds (``root/val``)."""
+    """The schedule (a windowed run, or the paper's w = K ``tacforcing``) with the highest pooled
+    success on the validation seeds (``root/val``)."""
     val = load_runs(root / "val") if (root / "val").is_dir() else {}
     scores = {
         name: sum(r["summary"]["all"]["successes"] for r in rs)
         / sum(r["summary"]["all"]["episodes"] for r in rs)
         for name, rs in val.items()
-        if "_w" in name
+        if "_w" in name or name == "tacforcing"
     }
     return max(sorted(scores), key=scores.get) if scores else None
 
@@ -54,7 +74,9 @@ def ablation_table(root: Path) -> str:
     if not runs:
         raise SystemExit(f"no eval-*.json under {root}")
     chosen = best_window(root)
-    if chosen in runs:  # the fifth row of issue 7: the window picked on validation seeds, on the test seeds
+    if (
+        chosen in runs and chosen != "tacforcing"
+    ):  # the fifth row of issue 7: the window picked on validation seeds, on the test seeds
         runs[f"{chosen} (chosen on validation)"] = runs.pop(chosen)
     tasks = [t for t in next(iter(runs.values()))[0]["summary"] if t != "all"]
     names = sorted(runs, key=lambda n: (ORDER.index(n) if n in ORDER else len(ORDER), n))
@@ -69,10 +91,25 @@ def ablation_table(root: Path) -> str:
     return "\n".join(lines)
 
 
+PAIRS = [
+    ("tacforcing", "base"),
+    ("tacforcing", "no_eata"),
+    ("tacforcing", "fixed_tactile"),
+    ("no_eata", "fixed_tactile"),
+    ("fixed_tactile", "base"),
+    ("tacforcing_strict", "tacforcing"),
+]
+
+
 def main() -> None:
-    root = Path(sys.argv[1] if len(sys.argv) > 1 else "runs/ablation")
-    table = ablation_table(root)
+    """``python -m tacforcing.server.evaluation.ablation_report ROOT``: table.md (success table and
+    paired differences) and, beside the eval files' folder, ablation.json (the records)."""
+    from tacforcing.server.evaluation.ablation_stats import records
+
+    root = Path(sys.argv[1] if len(sys.argv) > 1 else "deploy/results/runs")
+    table = ablation_table(root) + "\n\n" + differences_table(load_runs(root), PAIRS)
     (root / "table.md").write_text(table + "\n")
+    (root.parent / "ablation.json").write_text(json.dumps(records(load_runs(root)), indent=1) + "\n")
     print(table)
 
 

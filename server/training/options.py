@@ -35,8 +35,10 @@ class TrainOptions:
     )
     start_stride: int = field(
         default=1,
-        metadata={"help": "training chunks start at t = 0 mod STRIDE (B aligns them with the experts' "
-                  "block-boundary reactions; validation always uses block-aligned starts)"},
+        metadata={
+            "help": "training chunks start at t = 0 mod STRIDE (B aligns them with the experts' "
+            "block-boundary reactions; validation always uses block-aligned starts)"
+        },
     )
     progress_power: float = _model_default(  # type: ignore[assignment]
         "progress_power", "train on progress p = u**POWER (1 = the paper; >1 trains the first blocks more)"

@@ -112,7 +112,11 @@ class Trainer:
         self.optim = torch.optim.AdamW(self.model.parameters(), lr=opts.lr, weight_decay=opts.weight_decay)
         self.ddp = torch.nn.parallel.DistributedDataParallel(self.model) if self.world > 1 else self.model
         self.sampler = ChunkSampler(
-            train_eps, self.config, self.norm, seed=opts.seed * 1000 + self.rank, start_stride=opts.start_stride
+            train_eps,
+            self.config,
+            self.norm,
+            seed=opts.seed * 1000 + self.rank,
+            start_stride=opts.start_stride,
         )
         # Validation chunks start at block boundaries, as evaluation's chunks do, whatever training uses.
         val_sampler = ChunkSampler(

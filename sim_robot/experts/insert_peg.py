@@ -39,7 +39,9 @@ class InsertPegExpert(Expert):
         wiggles = [{**base, "wiggle": a, "period": p} for a in (0.002, 0.004) for p in (6.0, 12.0, 24.0)]
         pecks = [
             {**base, "pecks": n, "wiggle": a, "period": p}
-            for n in (2.0, 3.0) for a in (0.0015, 0.0025) for p in (12.0, 16.0)
+            for n in (2.0, 3.0)
+            for a in (0.0015, 0.0025)
+            for p in (12.0, 16.0)
         ]
         return aims + wiggles + pecks
 

@@ -65,7 +65,10 @@ class LiftBar(Task):
             "friction": friction,
             "com_offset": com,
             "crush_limit": crush_limit(mass),
-            **{f"required_grip_{h}": load_share(com, h) * mass * GRAVITY / (2 * friction) for h in ("lh", "rh")},
+            **{
+                f"required_grip_{h}": load_share(com, h) * mass * GRAVITY / (2 * friction)
+                for h in ("lh", "rh")
+            },
         }
         self._peak, self._held = 0.0, 0
 

@@ -38,7 +38,9 @@ class WipeBoard(Task):
     def reset(self, physics: Physics, rng: np.random.Generator) -> None:
         offset = rng.uniform(-FACE_RANGE, FACE_RANGE)
         tilt = np.deg2rad(rng.uniform(-TILT_RANGE_DEG, TILT_RANGE_DEG))
-        physics.set_pose("board", [BOARD_X, FACE_Y - 0.005 + offset, 0.04], [np.cos(tilt / 2), 0.0, 0.0, np.sin(tilt / 2)])
+        physics.set_pose(
+            "board", [BOARD_X, FACE_Y - 0.005 + offset, 0.04], [np.cos(tilt / 2), 0.0, 0.0, np.sin(tilt / 2)]
+        )
         physics.reset()
         self.hidden = {"face_offset_y": offset, "tilt_rad": tilt}
         self._in_band, self._counted, self._high, self._recent = 0, 0, 0, []

@@ -15,6 +15,7 @@ def test_table_pools_seeds_and_picks_window(tmp_path):
     write_eval(tmp_path, "tacforcing", 0, 6)
     write_eval(tmp_path, "tacforcing", 1, 8)
     write_eval(tmp_path, "base", 0, 2)
+    write_eval(tmp_path / "val", "tacforcing", 0, 3)
     for w, wins in ((1, 9), (2, 5)):
         write_eval(tmp_path, f"tacforcing_w{w}", 0, 7)
         write_eval(tmp_path / "val", f"tacforcing_w{w}", 0, wins)
@@ -23,3 +24,12 @@ def test_table_pools_seeds_and_picks_window(tmp_path):
     assert rows[2].startswith("| base | 1 | 20 [")
     assert rows[3].startswith("| tacforcing | 2 | 70 [") and "(60/80)" in rows[3]
     assert any(r.startswith("| tacforcing_w1 (chosen on validation) |") for r in rows)
+
+
+def test_the_paper_schedule_can_win_validation(tmp_path):
+    write_eval(tmp_path / "val", "tacforcing", 0, 9)
+    write_eval(tmp_path / "val", "tacforcing_w5", 0, 4)
+    write_eval(tmp_path, "tacforcing", 0, 9)
+    write_eval(tmp_path, "tacforcing_w5", 0, 4)
+    assert best_window(tmp_path) == "tacforcing"
+    assert not any("chosen on validation" in r for r in ablation_table(tmp_path).splitlines())

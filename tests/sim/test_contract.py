@@ -99,10 +99,34 @@ def test_gymnasium_ids_are_registered():
 
 
 def test_camera_frames_on_demand_equal_per_step_rendering():
-    eager, lazy = make_env("lift_can", seed=3, image_size=32), make_env("lift_can", seed=3, image_size=32, render=False)
+    eager, lazy = (
+        make_env("lift_can", seed=3, image_size=32),
+        make_env("lift_can", seed=3, image_size=32, render=False),
+    )
     obs_eager, _ = eager.reset(seed=3)
     lazy.reset(seed=3)
     frames = lazy.camera_frames()
     for cam, image in obs_eager["images"].items():
         np.testing.assert_array_equal(frames[cam], image)
     assert frames["top"].max() > 0  # a real picture, not the black placeholder
+
+
+def test_the_two_hands_differ_only_by_prefix_and_home_pose():
+    from tacforcing.sim.physics import ASSETS
+
+    left = (ASSETS / "lh_hand.xml").read_text().splitlines()
+    right = (ASSETS / "rh_hand.xml").read_text().splitlines()
+    assert len(left) == len(right)
+    differ = [(a, b) for a, b in zip(left, right, strict=True) if a.replace("lh_", "rh_") != b]
+    assert len(differ) == 2, differ  # the comment naming the hand, and the palm's home x
+    assert "Left hand" in differ[0][0] and "Right hand" in differ[0][1]
+    assert 'pos="-0.15 0 0.25"' in differ[1][0] and 'pos="0.15 0 0.25"' in differ[1][1]
+
+
+def test_every_task_registers_its_scene_and_expert():
+    from tacforcing.sim.physics import ASSETS
+    from tacforcing.sim.registry import expert_class, make_task
+
+    for task in TASKS:
+        assert (ASSETS / f"scene_{make_task(task).scene}.xml").exists()
+        assert expert_class(task).touch_free_grid()  # a touch-free baseline to search

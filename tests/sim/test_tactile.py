@@ -4,7 +4,7 @@ steady contact never reads as no contact."""
 import numpy as np
 import pytest
 
-from tacforcing.sim import SPEC, make_env, make_expert
+from tacforcing.sim import SPEC, make_expert
 from tacforcing.sim.tactile import NOISE_SIGMA, add_noise
 from tacforcing.sim.touch import PADS_OF_HAND, pad_force, pad_summary
 
