@@ -4,7 +4,7 @@ Layout of DIR:
   manifest.json            {"format": "tacforcing-sim-demos/2", "episodes": [entry, ...]}
   <task>/ep_<seed>.npz     np.savez_compressed arrays, step t = the observation before action t:
       images (T, 3, h, w, 3) uint8  cameras in SPEC.cameras order
-      proprio (T, D_s) float32, actions (T, D_a) float32, tactile (T, 4, 3, 16, 16) float32
+      proprio (T, D_s) float32, actions (T, D_a) float32, tactile (T, 4, 5, 16, 16) float32
       instruction () str, success () bool
 An entry: file, task, seed, hidden, success, failure, length, sha256 (of the file's bytes).
 Both files are written to a temporary name and renamed, so a crash leaves no half-written episode

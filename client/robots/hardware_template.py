@@ -52,7 +52,7 @@ def template_spec(image_size: int = 64) -> RobotSpec:
     return RobotSpec(
         cameras={c: (image_size, image_size, 3) for c in ("top", "left_wrist", "right_wrist")},
         proprio_shape=(32,),
-        tactile_shape=(4, 3, 16, 16),
+        tactile_shape=(4, 5, 16, 16),
         action_dim=16,
         control_hz=30.0,
         action_low=low,
