@@ -1,7 +1,7 @@
 """Command lines derived from option dataclasses: each option is written once, in its dataclass.
 
 A field becomes ``--field-name`` with the field's type and default; ``field(metadata=...)`` may add
-``help``, ``choices``, ``flag`` (another spelling) and ``required``. Booleans that default to False
+``help``, ``choices``, ``flag`` (another spelling), ``metavar`` and ``required``. Booleans that default to False
 become switches, those that default to True get ``--no-…``. Fields typed ``X | None`` take an X.
 """
 
@@ -53,7 +53,11 @@ def add_options(
         required = meta.get(
             "required", f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING
         )
-        shown = f"{meta.get('help', '')} (default: {default})".strip() if not required else meta.get("help")
+        shown = (
+            meta.get("help")
+            if required or default is None
+            else f"{meta.get('help', '')} (default: {default})".strip()
+        )
         if kind is bool:
             action = argparse.BooleanOptionalAction if default else "store_true"
             parser.add_argument(
@@ -67,8 +71,14 @@ def add_options(
             default=default,
             required=required,
             choices=meta.get("choices"),
+            metavar=meta.get("metavar"),
             help=shown,
         )
+
+
+def default_of(cls: type, name: str) -> Any:
+    """The default of field ``name`` of the dataclass ``cls`` (to reuse it, not restate it)."""
+    return _default(cls.__dataclass_fields__[name])  # type: ignore[attr-defined]
 
 
 def options_from(args: argparse.Namespace, cls: type[T], **overrides: Any) -> T:

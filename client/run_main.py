@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-import argparse
 import json
 import logging
-import os
 import sys
 from contextlib import ExitStack
+from pathlib import Path
 
 import numpy as np
 
@@ -15,6 +14,7 @@ from tacforcing.client.api import PolicyError
 from tacforcing.client.connection import connect
 from tacforcing.client.loop import LoopOptions, run_episode
 from tacforcing.client.policy_client import ClientOptions, PolicyClient
+from tacforcing.client.run_options import RunOptions, VizOptions
 from tacforcing.client.stats import EpisodeStats, latency_summary
 from tacforcing.client.transports import Security
 
@@ -47,66 +47,62 @@ def summarize(episodes: list[EpisodeStats]) -> dict:
     }
 
 
-def _client(args: argparse.Namespace) -> PolicyClient:
+def _client(opts: RunOptions, security: Security) -> PolicyClient:
     options = ClientOptions(
-        timeout_s=args.timeout, budget_s=args.budget, image_encoding="jpeg" if args.jpeg else "raw"
+        timeout_s=opts.timeout, budget_s=opts.budget, image_encoding="jpeg" if opts.jpeg else "raw"
     )
-    security = Security(
-        args.token or os.environ.get("TACFORCING_TOKEN"),
-        args.tls_ca,
-        args.tls_cert,
-        args.tls_key,
-        args.curve_server_cert,
-        args.curve_client_cert,
-    )
-    return connect(args.server, args.transport, security=security, options=options)
+    return connect(opts.server, opts.transport, security=security, options=options)
 
 
-def _viz(args: argparse.Namespace, stack: ExitStack):  # noqa: ANN202 - a SessionViz or None
-    if not (args.rerun or args.rerun_connect or args.rerun_serve is not None):
+def _viz(opts: VizOptions, stack: ExitStack):  # noqa: ANN202 - a SessionViz or None
+    if not opts.wanted:
         return None
     from tacforcing.client.viz import SessionViz
 
-    viz = SessionViz(save=args.rerun, connect=args.rerun_connect, serve_port=args.rerun_serve)
+    viz = SessionViz(save=opts.rerun, connect=opts.rerun_connect, serve_port=opts.rerun_serve)
     stack.callback(viz.close)
     return viz
 
 
-def run(args: argparse.Namespace) -> int:
-    logging.basicConfig(level=args.log_level.upper(), format="%(levelname)s %(name)s: %(message)s")
+def run(opts: RunOptions, viz: VizOptions | None = None, security: Security | None = None) -> int:
+    """Run the episodes, print one line each and a summary; 4 when nothing could move."""
+    logging.basicConfig(level=opts.log_level.upper(), format="%(levelname)s %(name)s: %(message)s")
     episodes: list[EpisodeStats] = []
     try:
-        _episodes(args, episodes)
+        _episodes(opts, viz or VizOptions(), security or Security(), episodes)
     except PolicyError as exc:  # incompatible model, bad token, server down at the start: nothing moved
         print(f"tacforcing run: {exc}", file=sys.stderr)
         return 4
     summary = summarize(episodes)
     text = json.dumps({k: v for k, v in summary.items() if k != "per_episode"}, indent=1)
     print(text)
-    if args.json:
-        args.json.write_text(json.dumps(summary, indent=1) + "\n")
+    if opts.json:
+        Path(opts.json).write_text(json.dumps(summary, indent=1) + "\n")
     return 0
 
 
-def _episodes(args: argparse.Namespace, episodes: list[EpisodeStats]) -> None:
+def _episodes(
+    opts: RunOptions, viz_opts: VizOptions, security: Security, episodes: list[EpisodeStats]
+) -> None:
     from tacforcing.client.robots.sim import SimRobot
 
     with ExitStack() as stack:
-        client = _client(args)
+        client = _client(opts, security)
         stack.callback(client.close)
         # Cameras as the served model wants them, unless told otherwise (then the check may refuse).
-        image_size = args.image_size or next(iter(client.server_info().cameras.values()))[0]
-        robot = SimRobot(args.task, image_size=image_size)
+        image_size = opts.image_size or next(iter(client.server_info().cameras.values()))[0]
+        robot = SimRobot(opts.task, image_size=image_size)
         stack.callback(robot.close)
-        viz = _viz(args, stack)
-        for i in range(args.episodes):
-            robot.reset(seed=args.seed + i)
-            opts = LoopOptions(max_steps=args.max_steps, realtime=args.realtime, seed=args.seed + i)
-            stats = run_episode(robot, client, opts, observer=viz)
+        viz = _viz(viz_opts, stack)
+        for i in range(opts.episodes):
+            seed = opts.seed + i
+            robot.reset(seed=seed)
+            loop = LoopOptions(max_steps=opts.max_steps, realtime=opts.realtime, seed=seed)
+            stats = run_episode(robot, client, loop, observer=viz)
             episodes.append(stats)
             s = stats.summary()
             print(
-                f"episode {i} seed {args.seed + i}: success={stats.success} failure={stats.failure} "
+                f"episode {i} seed {seed}: success={stats.success} failure={stats.failure} "
                 f"steps={stats.steps} holds={stats.hold_ticks} stall p50/max {s['stall_ms']['p50']:.1f}/"
                 f"{s['stall_ms']['max']:.1f} ms rtt p50 {s['rtt_ms']['p50']:.1f} ms faults={dict(stats.faults)}",
                 flush=True,

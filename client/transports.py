@@ -7,23 +7,35 @@ lazily, so importing this registry costs nothing.
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import Any
 
 from tacforcing.client.api import PolicyTransport
+
+TOKEN_ENV = "TACFORCING_TOKEN"
+
+
+def _path(help: str) -> Any:
+    return field(default=None, metadata={"help": help})
 
 
 @dataclass(frozen=True)
 class Security:
     """Credentials for any transport; each uses the fields it understands (token: both)."""
 
-    token: str | None = None
-    tls_ca: Path | None = None  # gRPC: trust this CA
-    tls_cert: Path | None = None  # gRPC: client certificate (mutual TLS)
-    tls_key: Path | None = None
-    curve_server_cert: Path | None = None  # ZeroMQ CURVE: the server's public certificate
-    curve_client_cert: Path | None = None  # ZeroMQ CURVE: this client's secret certificate
+    token: str | None = field(default=None, metadata={"help": f"bearer token (or env {TOKEN_ENV})"})
+    tls_ca: Path | None = _path("gRPC over TLS, trusting this CA certificate")
+    tls_cert: Path | None = _path("client certificate (mutual TLS)")
+    tls_key: Path | None = _path("client key (mutual TLS)")
+    curve_server_cert: Path | None = _path("ZeroMQ CURVE: the server's public certificate")
+    curve_client_cert: Path | None = _path("ZeroMQ CURVE: this client's secret certificate")
+
+    def with_env_token(self) -> Security:
+        """This, with the token from ``TACFORCING_TOKEN`` when none was given."""
+        return self if self.token else replace(self, token=os.environ.get(TOKEN_ENV) or None)
 
 
 def _grpc(address: str, sec: Security) -> PolicyTransport:

@@ -1,50 +1,72 @@
-"""CLI plugins: `tacforcing collect` and `tacforcing bench sim`. Light: MuJoCo loads inside the command."""
+"""CLI plugins: `tacforcing collect` and `tacforcing bench sim`. Light: MuJoCo loads inside the command.
+
+Each command's flags come from its options dataclass (:func:`tacforcing.client.options.add_options`);
+the camera size defaults to the simulator spec's.
+"""
 
 from __future__ import annotations
 
 import argparse
 import json
+from dataclasses import dataclass, field
+
+from tacforcing.client.options import add_options, options_from
+from tacforcing.sim.spec import SPEC
+
+ALL_TASKS = "all"  # the --task value that means every registered task
+
+
+@dataclass(frozen=True)
+class CollectOptions:
+    task: str = field(metadata={"help": f"a task name (e.g. lift_can) or {ALL_TASKS}"})
+    episodes: int = field(metadata={"help": "episodes per task"})
+    out: str = field(metadata={"help": "output directory (resumes if it holds a manifest)"})
+    seed: int = field(default=0, metadata={"help": "seed of the first episode; episode i uses seed+i"})
+    image_size: int = field(default=SPEC.image_size, metadata={"help": "camera size, pixels"})
+
+
+@dataclass(frozen=True)
+class BenchSimOptions:
+    json: str | None = field(default=None, metadata={"help": "also write the figures to this file"})
+    task: str = "lift_can"
+    image_size: int = field(default=SPEC.image_size, metadata={"help": "camera size, pixels"})
 
 
 def register_collect(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser("collect", help="record scripted-expert demonstrations in the simulator")
-    p.add_argument("--task", required=True, help="a task name (e.g. lift_can) or 'all'")
-    p.add_argument("--episodes", type=int, required=True, help="episodes per task")
-    p.add_argument("--out", required=True, help="output directory (resumes if it holds a manifest)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the first episode; episode i uses seed+i")
-    p.add_argument("--image-size", type=int, default=64)
-    p.set_defaults(func=_collect)
+    add_options(p, CollectOptions)
+    p.set_defaults(func=lambda args: collect_command(options_from(args, CollectOptions)))
 
 
-def _collect(args: argparse.Namespace) -> int:
+def collect_command(opts: CollectOptions) -> int:
+    """Record the demonstrations (resuming), print how many succeeded; 0 on success."""
     from tacforcing.sim.collect import collect
     from tacforcing.sim.registry import TASKS
 
-    tasks = list(TASKS) if args.task == "all" else [args.task]
+    tasks = list(TASKS) if opts.task == ALL_TASKS else [opts.task]
     unknown = [t for t in tasks if t not in TASKS]
     if unknown:
-        raise SystemExit(f"unknown task {unknown[0]!r}; choose from {', '.join(TASKS)} or all")
-    manifest = collect(tasks, args.episodes, args.out, seed=args.seed, image_size=args.image_size)
+        raise SystemExit(f"unknown task {unknown[0]!r}; choose from {', '.join(TASKS)} or {ALL_TASKS}")
+    manifest = collect(tasks, opts.episodes, opts.out, seed=opts.seed, image_size=opts.image_size)
     ok = sum(e["success"] for e in manifest["episodes"])
-    print(f"{len(manifest['episodes'])} episodes in {args.out} ({ok} successful)")
+    print(f"{len(manifest['episodes'])} episodes in {opts.out} ({ok} successful)")
     return 0
 
 
 def register_bench(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser("sim", help="simulator speed: physics, tactile, rendering, demos per minute")
-    p.add_argument("--json", default=None, help="also write the figures to this file")
-    p.add_argument("--task", default="lift_can")
-    p.add_argument("--image-size", type=int, default=64)
-    p.set_defaults(func=_bench)
+    add_options(p, BenchSimOptions)
+    p.set_defaults(func=lambda args: bench_command(options_from(args, BenchSimOptions)))
 
 
-def _bench(args: argparse.Namespace) -> int:
+def bench_command(opts: BenchSimOptions) -> int:
+    """Measure the simulator, print the figures as JSON (and write them if asked); 0 on success."""
     from tacforcing.sim.bench import run_bench
 
-    result = run_bench(task=args.task, image_size=args.image_size)
+    result = run_bench(task=opts.task, image_size=opts.image_size)
     text = json.dumps(result, indent=1)
     print(text)
-    if args.json:
-        with open(args.json, "w") as f:
+    if opts.json:
+        with open(opts.json, "w") as f:
             f.write(text + "\n")
     return 0

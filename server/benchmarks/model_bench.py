@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from tacforcing.server.benchmarks.options import BenchModelOptions
 from tacforcing.server.model import (
     ModelConfig,
     StreamState,
@@ -111,7 +112,7 @@ def print_report(r: dict) -> None:
     print(f"  retained state per session                     : {r['state_bytes_per_session']:,} bytes")
 
 
-def bench_model_command(args) -> int:
+def bench_model_command(args: BenchModelOptions) -> int:
     config = ModelConfig(mode=args.mode)
     result = run_model_bench(config, device=args.device, repeats=args.repeats)
     print_report(result)

@@ -9,6 +9,8 @@ from pathlib import Path
 
 import torch
 
+from tacforcing.server.benchmarks.options import BenchTrainOptions
+
 
 def training_throughput(steps: int, batch_size: int, image_size: int, preset: str) -> dict:
     from tacforcing.server.training.random_demos import write_random_demos
@@ -56,7 +58,7 @@ def eval_speed(checkpoint: str | None, episodes: int) -> dict:
     }
 
 
-def bench_train_command(args) -> int:
+def bench_train_command(args: BenchTrainOptions) -> int:
     result = {
         "torch_threads": torch.get_num_threads(),
         **training_throughput(args.steps, args.batch_size, args.image_size, args.preset),

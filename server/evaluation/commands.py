@@ -2,24 +2,20 @@
 
 from __future__ import annotations
 
-import argparse
 import json
 from dataclasses import asdict
 from pathlib import Path
 
+from tacforcing.server.evaluation.options import EvalOptions
 from tacforcing.server.evaluation.report import markdown_table, summarise
-from tacforcing.server.evaluation.rollout import EVAL_SEED0, EvalPlan, evaluate, load_policy
+from tacforcing.server.evaluation.rollout import EvalPlan, evaluate, load_policy, task_list
 
 
-def eval_command(args: argparse.Namespace) -> int:
-    from tacforcing.sim import TASKS
-
-    tasks = list(TASKS) if args.task == "all" else [args.task]
-    unknown = [t for t in tasks if t not in TASKS]
-    if unknown:
-        raise SystemExit(f"unknown task {unknown[0]!r}; tasks: {', '.join(TASKS)}")
+def eval_command(args: EvalOptions) -> int:
+    """Evaluate the checkpoint, print the table, write the JSON record if asked; 0 on success."""
+    tasks = task_list(args.task)
     policy = load_policy(args.checkpoint, args.device, args.steps_per_block)
-    plan = EvalPlan(tasks, args.episodes, EVAL_SEED0 if args.seed0 is None else args.seed0, args.transport)
+    plan = EvalPlan(tasks, args.episodes, args.seed0, args.transport)
     results = evaluate(policy, plan)
     summary = summarise(results)
     label = f"{policy.config.mode}" + (f" w={policy.config.window}" if policy.config.window else "")

@@ -6,21 +6,20 @@ the robot client over gRPC, prints success and timings, and records the sessions
 
 from __future__ import annotations
 
-import argparse
 import sys
 import time
 from pathlib import Path
 
 from tacforcing.server.assets import demo_checkpoint
+from tacforcing.server.evaluation.options import EVAL_SEED0, NO_RECORDING, DemoOptions
 from tacforcing.server.evaluation.report import markdown_table, summarise
-from tacforcing.server.evaluation.rollout import EVAL_SEED0, EvalPlan, evaluate, load_policy
+from tacforcing.server.evaluation.rollout import EvalPlan, evaluate, load_policy, task_list
 
 shipped_checkpoint = demo_checkpoint
 
 
-def demo_command(args: argparse.Namespace) -> int:
-    from tacforcing.sim import TASKS
-
+def demo_command(args: DemoOptions) -> int:
+    """Serve the checkpoint in this process, run the episodes, print success and timings; 0 on success."""
     checkpoint = args.checkpoint or shipped_checkpoint()
     policy = load_policy(str(checkpoint), args.device)
     cfg = policy.config
@@ -29,11 +28,11 @@ def demo_command(args: argparse.Namespace) -> int:
         f"K={cfg.num_blocks} B={cfg.block_size} S={cfg.steps_per_block}), transport {args.transport}"
     )
     viz = None
-    if args.rerun != "none":
+    if args.rerun != NO_RECORDING:
         from tacforcing.client.viz import SessionViz
 
         viz = SessionViz(save=args.rerun)
-    tasks = list(TASKS) if args.task == "all" else [args.task]
+    tasks = task_list(args.task)
     t0 = time.perf_counter()
     try:
         results = evaluate(

@@ -18,8 +18,10 @@ from tacforcing.client.policy_client import ClientOptions, PolicyClient
 from tacforcing.client.robots.sim import SimRobot
 from tacforcing.client.transports import TRANSPORTS, open_transport
 from tacforcing.server.evaluation.inproc import InProcessTransport
+from tacforcing.server.evaluation.options import EVAL_SEED0
 from tacforcing.server.evaluation.report import EpisodeResult
 from tacforcing.server.evaluation.transports import EVAL_TRANSPORTS, INPROC
+from tacforcing.server.fields import ALL_TASKS, DEVICE
 from tacforcing.server.model import TacForcingPolicy, load_checkpoint, model_id
 from tacforcing.server.serving.app import AppOptions, ServingApp, only
 from tacforcing.server.serving.core import new_core
@@ -28,10 +30,21 @@ from tacforcing.server.serving.sessions import SessionStore
 from tacforcing.server.serving.zmq_service import ZmqOptions
 from tacforcing.server.training.progress import Progress
 
-EVAL_SEED0 = 100_000
+
+def task_list(task: str) -> list[str]:
+    """The tasks ``--task`` names: one simulator task, or every one for ``all``."""
+    from tacforcing.sim import TASKS
+
+    tasks = list(TASKS) if task == ALL_TASKS else [task]
+    unknown = [t for t in tasks if t not in TASKS]
+    if unknown:
+        raise SystemExit(f"unknown task {unknown[0]!r}; tasks: {', '.join(TASKS)} or {ALL_TASKS}")
+    return tasks
 
 
-def load_policy(checkpoint: str, device: str = "cpu", steps_per_block: int | None = None) -> TacForcingPolicy:
+def load_policy(
+    checkpoint: str, device: str = DEVICE, steps_per_block: int | None = None
+) -> TacForcingPolicy:
     """The checkpoint's policy; ``steps_per_block`` samples with another S (the progress p is
     continuous in training, so any S is a valid sampler of the same weights)."""
     changes = {} if steps_per_block is None else {"steps_per_block": steps_per_block}

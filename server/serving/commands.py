@@ -1,4 +1,4 @@
-"""`tacforcing serve` and `tacforcing bench serve`: parsers only; heavy imports happen when they run."""
+"""`tacforcing serve`: the parser only; heavy imports happen when they run."""
 
 from __future__ import annotations
 
@@ -7,9 +7,7 @@ from pathlib import Path
 
 from tacforcing.client.options import add_options
 from tacforcing.client.protocol import MAX_MESSAGE_BYTES
-from tacforcing.server.serving.options import AppOptions, GrpcOptions, ZmqOptions
-
-MODEL_SIZES = ("tiny", "default")  # tiny_config() or ModelConfig()
+from tacforcing.server.serving.options import MODEL_SIZES, AppOptions, GrpcOptions, ZmqOptions
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -54,26 +52,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.set_defaults(func=_serve)
 
 
-def register_bench(subparsers: argparse._SubParsersAction) -> None:
-    p = subparsers.add_parser("serve", help="serving latency and capacity on loopback")
-    p.add_argument("--json", type=Path, default=None, help="write the figures here")
-    p.add_argument(
-        "--size", choices=MODEL_SIZES, default=MODEL_SIZES[-1], help="model size of the served policy"
-    )
-    p.add_argument("--rounds", type=int, default=400, help="round trips per transport")
-    p.add_argument("--budget-ms", type=float, default=50.0, help="p99 next-block budget for capacity")
-    p.add_argument("--level-seconds", type=float, default=4.0, help="run time of each sustained-load level")
-    p.add_argument("--max-level", type=int, default=64, help="largest number of sessions tried")
-    p.set_defaults(func=_bench)
-
-
 def _serve(args: argparse.Namespace) -> int:
     from tacforcing.server.serving.serve_main import serve
 
     return serve(args)
-
-
-def _bench(args: argparse.Namespace) -> int:
-    from tacforcing.server.benchmarks.serving.main import run_bench
-
-    return run_bench(args)

@@ -10,6 +10,8 @@ from pathlib import Path
 
 from tacforcing.client.protocol import MAX_MESSAGE_BYTES
 
+MODEL_SIZES = ("tiny", "default")  # tiny_config() or ModelConfig(); the last is the default
+
 
 @dataclass(frozen=True)
 class GrpcOptions:

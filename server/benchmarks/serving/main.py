@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import argparse
 import json
 import platform
 import sys
@@ -12,6 +11,7 @@ import numpy as np
 
 from tacforcing.client.transports import TRANSPORTS, open_transport
 from tacforcing.client.zmq_transport import ZmqTransport
+from tacforcing.server.benchmarks.options import BenchServeOptions
 from tacforcing.server.benchmarks.serving import latency, procs, sustained
 
 
@@ -37,7 +37,7 @@ def _inputs(config_name: str) -> tuple[dict, np.ndarray, dict]:
     )
 
 
-def _transports(args: argparse.Namespace, obs: dict, tactile: np.ndarray) -> dict:
+def _transports(args: BenchServeOptions, obs: dict, tactile: np.ndarray) -> dict:
     out: dict = {}
     echo = procs.start_echo()
     payload = latency.push_payload(tactile)
@@ -81,7 +81,7 @@ def _memory(server: procs.Child, address: str, obs: dict, tactile: np.ndarray, n
     }
 
 
-def _capacity(args: argparse.Namespace, obs: dict, tactile: np.ndarray, batching: bool) -> dict:
+def _capacity(args: BenchServeOptions, obs: dict, tactile: np.ndarray, batching: bool) -> dict:
     _log(f"sustained sessions at {sustained.BLOCK_HZ:g} Hz, batching {'on' if batching else 'off'}:")
     server = procs.start_server(args.size, batching=batching)
     try:
@@ -92,7 +92,7 @@ def _capacity(args: argparse.Namespace, obs: dict, tactile: np.ndarray, batching
         server.close()
 
 
-def run_bench(args: argparse.Namespace) -> int:
+def run_bench(args: BenchServeOptions) -> int:
     began = time.perf_counter()
     obs, tactile, shape = _inputs(args.size)
     result: dict = {

@@ -1,0 +1,46 @@
+"""Options of ``tacforcing bench model|train|serve``, written once (the command lines are derived
+from them). Light: no torch here; defaults shared with other commands are imported, not restated."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from tacforcing.client.options import default_of
+from tacforcing.server.fields import device_field, json_field
+from tacforcing.server.model.config import MODES, ModelConfig
+from tacforcing.server.serving.options import MODEL_SIZES
+from tacforcing.server.training.options import PRESET_NAMES, TrainOptions
+
+
+@dataclass(frozen=True)
+class BenchModelOptions:
+    json: str | None = json_field()
+    device: str = device_field()
+    mode: str = field(default=default_of(ModelConfig, "mode"), metadata={"choices": sorted(MODES)})
+    repeats: int = field(default=45, metadata={"help": "timed repeats per figure (the median is kept)"})
+
+
+@dataclass(frozen=True)
+class BenchTrainOptions:
+    json: str | None = json_field()
+    steps: int = field(default=30, metadata={"help": "timed optimiser steps"})
+    batch_size: int = default_of(TrainOptions, "batch_size")
+    image_size: int = field(default=32, metadata={"help": "camera size of the random demonstrations"})
+    preset: str = field(default=default_of(TrainOptions, "preset"), metadata={"choices": PRESET_NAMES})
+    checkpoint: str | None = field(
+        default=None, metadata={"help": "for the evaluation figure (default: the shipped one)"}
+    )
+    eval_episodes: int = field(default=2, metadata={"help": "evaluation episodes per task"})
+
+
+@dataclass(frozen=True)
+class BenchServeOptions:
+    json: Path | None = json_field("write the figures here")
+    size: str = field(
+        default=MODEL_SIZES[-1], metadata={"choices": MODEL_SIZES, "help": "model size of the served policy"}
+    )
+    rounds: int = field(default=400, metadata={"help": "round trips per transport"})
+    budget_ms: float = field(default=50.0, metadata={"help": "p99 next-block budget for capacity"})
+    level_seconds: float = field(default=4.0, metadata={"help": "run time of each sustained-load level"})
+    max_level: int = field(default=64, metadata={"help": "largest number of sessions tried"})

@@ -1,0 +1,48 @@
+"""``tacforcing eval`` and ``tacforcing demo`` options, written once (the command lines are derived
+from them). Light: no torch or simulator import here."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from tacforcing.client.transports import DEFAULT_TRANSPORT
+from tacforcing.server.evaluation.transports import EVAL_TRANSPORTS, INPROC
+from tacforcing.server.fields import device_field, json_field, task_field
+
+# Evaluation seeds start here, far from the demonstration seeds (0 … episodes−1).
+EVAL_SEED0 = 100_000
+NO_RECORDING = "none"
+
+
+@dataclass(frozen=True)
+class EvalOptions:
+    checkpoint: str = field(metadata={"help": "checkpoint folder (model.safetensors, config.json, …)"})
+    task: str = task_field()
+    episodes: int = field(default=50, metadata={"help": "episodes per task"})
+    transport: str = field(
+        default=INPROC,
+        metadata={"choices": EVAL_TRANSPORTS, "help": f"{INPROC} = the core in-process, no wire"},
+    )
+    seed0: int = field(
+        default=EVAL_SEED0, metadata={"help": "first evaluation seed (disjoint from the demonstrations')"}
+    )
+    steps_per_block: int | None = field(
+        default=None,
+        metadata={
+            "help": "sample with S steps per block instead of the checkpoint's (training does not fix S)"
+        },
+    )
+    json: str | None = json_field("write per-episode results and the summary here")
+    device: str = device_field()
+
+
+@dataclass(frozen=True)
+class DemoOptions:
+    checkpoint: str | None = field(
+        default=None, metadata={"help": "checkpoint folder (default: the one shipped in the package)"}
+    )
+    task: str = task_field()
+    episodes: int = field(default=2, metadata={"help": "episodes per task"})
+    transport: str = field(default=DEFAULT_TRANSPORT, metadata={"choices": EVAL_TRANSPORTS})
+    rerun: str = field(default="tacforcing_demo.rrd", metadata={"help": f"recording file, or {NO_RECORDING}"})
+    device: str = device_field()
