@@ -5,19 +5,12 @@ from __future__ import annotations
 from dataclasses import field
 from typing import Any
 
-from tacforcing.sim.commands import ALL_TASKS  # the --task value that means every simulator task
-
 DEVICE = "cpu"  # torch device of every command that runs a model
 
 
 def device_field() -> Any:
     """``--device``: where the model runs."""
     return field(default=DEVICE, metadata={"help": "torch device: cpu | cuda | cuda:N"})
-
-
-def task_field() -> Any:
-    """``--task``: one simulator task or all of them."""
-    return field(default=ALL_TASKS, metadata={"help": f"a task name (lift_can, …) or {ALL_TASKS}"})
 
 
 def json_field(help: str = "also write the figures to this JSON file") -> Any:

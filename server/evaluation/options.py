@@ -4,14 +4,21 @@ from them). Light: no torch or simulator import here."""
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 from tacforcing.client.transports import DEFAULT_TRANSPORT
 from tacforcing.server.evaluation.transports import EVAL_TRANSPORTS, INPROC
-from tacforcing.server.fields import device_field, json_field, task_field
+from tacforcing.server.fields import device_field, json_field
+from tacforcing.sim.commands import ALL_TASKS
 
 # Evaluation seeds start here, far from the demonstration seeds (0 … episodes−1).
 EVAL_SEED0 = 100_000
 NO_RECORDING = "none"
+
+
+def task_field() -> Any:
+    """``--task``: one simulator task or all of them."""
+    return field(default=ALL_TASKS, metadata={"help": f"a task name (lift_can, …) or {ALL_TASKS}"})
 
 
 @dataclass(frozen=True)

@@ -21,7 +21,7 @@ from tacforcing.server.evaluation.inproc import InProcessTransport
 from tacforcing.server.evaluation.options import EVAL_SEED0
 from tacforcing.server.evaluation.report import EpisodeResult
 from tacforcing.server.evaluation.transports import EVAL_TRANSPORTS, INPROC
-from tacforcing.server.fields import ALL_TASKS, DEVICE
+from tacforcing.server.fields import DEVICE
 from tacforcing.server.model import TacForcingPolicy, load_checkpoint, model_id
 from tacforcing.server.serving.app import AppOptions, ServingApp, only
 from tacforcing.server.serving.core import new_core
@@ -29,6 +29,7 @@ from tacforcing.server.serving.grpc_service import GrpcOptions
 from tacforcing.server.serving.sessions import SessionStore
 from tacforcing.server.serving.zmq_service import ZmqOptions
 from tacforcing.server.training.progress import Progress
+from tacforcing.sim.commands import ALL_TASKS
 
 
 def task_list(task: str) -> list[str]:

@@ -9,6 +9,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from tacforcing.client.protocol import MAX_MESSAGE_BYTES
+from tacforcing.client.transports import TOKEN_ENV
+from tacforcing.server.fields import device_field
 
 MODEL_SIZES = ("tiny", "default")  # tiny_config() or ModelConfig(); the last is the default
 
@@ -62,3 +64,54 @@ class AppOptions:
         metadata={"flag": "drain-seconds", "help": "seconds new sessions are refused before stopping"},
     )
     grace_s: float = field(default=10.0, metadata={"help": "seconds in-flight calls may finish at stop"})
+
+
+def _path(help: str) -> Path | None:
+    return field(default=None, metadata={"help": help})  # type: ignore[return-value]
+
+
+@dataclass(frozen=True)
+class ModelSource:
+    """What ``serve`` serves: a checkpoint, or an untrained model (one or the other)."""
+
+    checkpoint: Path | None = _path(
+        "checkpoint folder (model.safetensors + config.json + ...); default: the shipped demo one"
+    )
+    random_init: bool = field(
+        default=False, metadata={"help": "serve an untrained model (tests, benchmarks)"}
+    )
+
+
+@dataclass(frozen=True)
+class ServeOptions:
+    """``serve``'s own flags; they fill :class:`GrpcOptions` and :class:`ZmqOptions` (defaults from there)."""
+
+    size: str = field(
+        default=MODEL_SIZES[-1], metadata={"choices": MODEL_SIZES, "help": "model size for --random-init"}
+    )
+    mode: str | None = field(
+        default=None, metadata={"help": "ablation mode for --random-init (default: the config's)"}
+    )
+    device: str = device_field()
+    host: str = field(
+        default=GrpcOptions.host, metadata={"help": "address to bind (0.0.0.0 for every interface)"}
+    )
+    grpc_port: int = field(default=GrpcOptions.port, metadata={"help": "gRPC port (0 = any free; -1 = off)"})
+    zmq_port: int = field(default=ZmqOptions.port, metadata={"help": "ZeroMQ port (0 = any free; -1 = off)"})
+    max_message_mb: float = field(
+        default=AppOptions.max_message_bytes / (1 << 20), metadata={"help": "largest message, MiB"}
+    )
+    max_wait_ms: float = field(
+        default=AppOptions.max_wait_s * 1e3, metadata={"help": "longest wait to fill a batch"}
+    )
+    token: str | None = field(
+        default=GrpcOptions.token, metadata={"help": f"require this bearer token (or env {TOKEN_ENV})"}
+    )
+    tls_cert: Path | None = _path("gRPC TLS certificate")
+    tls_key: Path | None = _path("gRPC TLS key")
+    tls_client_ca: Path | None = _path("require client certificates signed by this CA (mTLS)")
+    zmq_curve_key: Path | None = _path("server CURVE secret-key certificate file")
+    zmq_curve_clients: Path | None = _path("folder of allowed client CURVE public-key files")
+    reflection: bool = field(default=GrpcOptions.reflection, metadata={"help": "gRPC server reflection"})
+    torch_threads: int = field(default=0, metadata={"help": "torch intra-op threads (0 = torch's default)"})
+    log_level: str = "INFO"

@@ -2,16 +2,15 @@
 
 from __future__ import annotations
 
-import argparse
+import dataclasses
 import logging
-import os
 
-from tacforcing.client.options import options_from
+from tacforcing.client.transports import Security
 from tacforcing.server.serving.app import ServingApp
-from tacforcing.server.serving.options import AppOptions, GrpcOptions, ZmqOptions
+from tacforcing.server.serving.options import AppOptions, GrpcOptions, ModelSource, ServeOptions, ZmqOptions
 
 
-def load_policy(args: argparse.Namespace):  # noqa: ANN201 - TacForcingPolicy (torch loads here)
+def load_policy(source: ModelSource, opts: ServeOptions):  # noqa: ANN201 - TacForcingPolicy (torch loads here)
     import torch
 
     from tacforcing.server.model import (
@@ -23,10 +22,10 @@ def load_policy(args: argparse.Namespace):  # noqa: ANN201 - TacForcingPolicy (t
         tiny_config,
     )
 
-    if args.torch_threads:
-        torch.set_num_threads(args.torch_threads)
-    if not args.random_init:
-        checkpoint = args.checkpoint
+    if opts.torch_threads:
+        torch.set_num_threads(opts.torch_threads)
+    if not source.random_init:
+        checkpoint = source.checkpoint
         if checkpoint is None:
             from tacforcing.server.assets import demo_checkpoint
 
@@ -34,57 +33,63 @@ def load_policy(args: argparse.Namespace):  # noqa: ANN201 - TacForcingPolicy (t
             logging.getLogger("tacforcing.serve").info(
                 "no --checkpoint: serving the shipped demo checkpoint %s", checkpoint
             )
-        model, norm, _ = load_checkpoint(checkpoint, args.device)
-        return TacForcingPolicy(model, norm, args.device, model_id=model_id(checkpoint))
-    config = tiny_config() if args.size == "tiny" else ModelConfig()
-    if args.mode:
-        config = config.replace(mode=args.mode)
-    return random_policy(config, device=args.device)
+        model, norm, _ = load_checkpoint(checkpoint, opts.device)
+        return TacForcingPolicy(model, norm, opts.device, model_id=model_id(checkpoint))
+    config = tiny_config() if opts.size == "tiny" else ModelConfig()
+    if opts.mode:
+        config = config.replace(mode=opts.mode)
+    return random_policy(config, device=opts.device)
 
 
-def app_options(args: argparse.Namespace) -> AppOptions:
-    token = args.token or os.environ.get("TACFORCING_TOKEN") or None
-    max_bytes = int(args.max_message_mb * (1 << 20))
+def app_options(opts: ServeOptions, app: AppOptions | None = None) -> AppOptions:
+    """``app`` (the session and batching flags) with the listeners ``opts`` describes."""
+    token = Security(opts.token).with_env_token().token
+    max_bytes = int(opts.max_message_mb * (1 << 20))
     grpc = (
         None
-        if args.grpc_port < 0
+        if opts.grpc_port < 0
         else GrpcOptions(
-            host=args.host,
-            port=args.grpc_port,
+            host=opts.host,
+            port=opts.grpc_port,
             max_message_bytes=max_bytes,
-            reflection=not args.no_reflection,
+            reflection=opts.reflection,
             token=token,
-            tls_cert=args.tls_cert,
-            tls_key=args.tls_key,
-            tls_client_ca=args.tls_client_ca,
+            tls_cert=opts.tls_cert,
+            tls_key=opts.tls_key,
+            tls_client_ca=opts.tls_client_ca,
         )
     )
     zmq = (
         None
-        if args.zmq_port < 0
+        if opts.zmq_port < 0
         else ZmqOptions(
-            host=args.host,
-            port=args.zmq_port,
+            host=opts.host,
+            port=opts.zmq_port,
             max_message_bytes=max_bytes,
             token=token,
-            curve_secret_key=args.zmq_curve_key,
-            curve_clients_dir=args.zmq_curve_clients,
+            curve_secret_key=opts.zmq_curve_key,
+            curve_clients_dir=opts.zmq_curve_clients,
         )
     )
-    return options_from(
-        args, AppOptions, grpc=grpc, zmq=zmq, max_wait_s=args.max_wait_ms / 1000, max_message_bytes=max_bytes
+    return dataclasses.replace(
+        app or AppOptions(),
+        grpc=grpc,
+        zmq=zmq,
+        max_wait_s=opts.max_wait_ms / 1000,
+        max_message_bytes=max_bytes,
     )
 
 
-def serve(args: argparse.Namespace) -> int:
+def serve(source: ModelSource, opts: ServeOptions, app_opts: AppOptions | None = None) -> int:
+    """Serve until SIGTERM/SIGINT; 1 when the server cannot start."""
     logging.basicConfig(
-        level=args.log_level.upper(), format="%(asctime)s %(levelname)s %(name)s: %(message)s"
+        level=opts.log_level.upper(), format="%(asctime)s %(levelname)s %(name)s: %(message)s"
     )
     log = logging.getLogger("tacforcing.serve")
     try:
-        opts = app_options(args)
-        policy = load_policy(args)
-        app = ServingApp(policy, opts)
+        options = app_options(opts, app_opts)
+        policy = load_policy(source, opts)
+        app = ServingApp(policy, options)
     except (OSError, ValueError) as exc:  # bad flags, missing files, busy ports: one clear line
         log.error("cannot start: %s", exc)
         return 1
