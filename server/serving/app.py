@@ -1,4 +1,5 @@
-"""One serving process: one model, one session store, one batcher, gRPC and ZeroMQ over them.
+"""One serving process: one model, one session store, one batcher, and a listener per transport
+(:data:`~tacforcing.server.serving.listeners.LISTENERS`, gRPC and ZeroMQ) over them.
 
 Shutdown (SIGTERM/SIGINT or :meth:`ServingApp.drain`): health turns NOT_SERVING and new sessions
 are refused (UNAVAILABLE) for ``drain_s`` so load balancers move new robots elsewhere; then both
@@ -16,10 +17,9 @@ from collections.abc import Iterable
 from tacforcing.client.transports import TRANSPORTS
 from tacforcing.server.model import TacForcingPolicy
 from tacforcing.server.serving.core import CoreLimits, PolicyCore, new_core
-from tacforcing.server.serving.grpc_service import GrpcServer
+from tacforcing.server.serving.listeners import Listener, start_listeners
 from tacforcing.server.serving.options import AppOptions
 from tacforcing.server.serving.sessions import SessionStore
-from tacforcing.server.serving.zmq_service import ZmqServer
 
 log = logging.getLogger("tacforcing.serve")
 
@@ -41,22 +41,11 @@ class ServingApp:
         self.core: PolicyCore = new_core(
             policy, self.store, opt.batching, opt.max_batch, opt.max_wait_s, CoreLimits(opt.max_message_bytes)
         )
-        self.grpc = GrpcServer(self.core, opt.grpc) if opt.grpc else None
-        self.zmq = ZmqServer(self.core, opt.zmq) if opt.zmq else None
-        # Listeners by transport name (the keys of the client's TRANSPORTS registry).
-        self.listeners: dict[str, GrpcServer | ZmqServer] = {
-            name: server
-            for name, server in zip(TRANSPORTS, self._servers(), strict=True)
-            if server is not None
-        }
+        self.listeners: dict[str, Listener] = start_listeners(self.core, opt)
         self._stopped = threading.Event()
         self._sweeper = threading.Thread(target=self._sweep, name="session-sweeper", daemon=True)
         self._sweeper.start()
         self._log_ready(policy)
-
-    def _servers(self) -> tuple[GrpcServer | None, ZmqServer | None]:
-        """The listeners in the order of :data:`TRANSPORTS` (a test checks the order)."""
-        return self.grpc, self.zmq
 
     def address(self, transport: str) -> str:
         """Where clients of ``transport`` (a key of ``TRANSPORTS``) connect."""
@@ -76,19 +65,8 @@ class ServingApp:
             cfg.action_dim,
             policy.device,
         )
-        if self.grpc:
-            log.info(
-                "gRPC listening on %s (%s%s)",
-                self.grpc.address,
-                "TLS" if self.grpc.tls else "insecure",
-                ", token auth" if self.opt.grpc.token else "",
-            )
-        if self.zmq:
-            log.info(
-                "ZeroMQ listening on %s%s",
-                self.zmq.address,
-                " (CURVE)" if self.opt.zmq.curve_secret_key else "",
-            )
+        for listener in self.listeners.values():
+            log.info("%s", listener.describe())
         log.info(
             "sessions: max %d, idle TTL %g s, age cap %g s; batching %s",
             self.opt.max_sessions,
@@ -111,13 +89,11 @@ class ServingApp:
             return
         log.info("draining: health NOT_SERVING, new sessions refused for %g s", self.opt.drain_s)
         self.core.begin_drain()
-        if self.grpc:
-            self.grpc.set_serving(False)
+        for listener in self.listeners.values():
+            listener.set_serving(False)
         threading.Event().wait(self.opt.drain_s)
-        if self.grpc:
-            self.grpc.stop(self.opt.grace_s)
-        if self.zmq:
-            self.zmq.stop(self.opt.grace_s)
+        for listener in self.listeners.values():
+            listener.stop(self.opt.grace_s)
         self.core.batcher.stop()
         self._stopped.set()
         log.info("stopped")

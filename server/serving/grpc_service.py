@@ -159,11 +159,16 @@ class GrpcServer:
         if self.port == 0:
             raise OSError(f"gRPC could not bind {address}")
         self.address = f"{opt.host}:{self.port}"
-        self.tls = creds is not None
+        self.tls, self.token_auth = creds is not None, bool(opt.token)
         self.server.start()
         self.set_serving(True)
 
+    def describe(self) -> str:
+        auth = ", token auth" if self.token_auth else ""
+        return f"gRPC listening on {self.address} ({'TLS' if self.tls else 'insecure'}{auth})"
+
     def set_serving(self, serving: bool) -> None:
+        """The health service's answer (NOT_SERVING while draining)."""
         status = (
             health_pb2.HealthCheckResponse.SERVING if serving else health_pb2.HealthCheckResponse.NOT_SERVING
         )

@@ -172,6 +172,12 @@ class ZmqServer:
             return {**head, **error_map(Code.INTERNAL, "internal server error")}
 
     # ---------------------------------------------------------------- shutdown
+    def describe(self) -> str:
+        return f"ZeroMQ listening on {self.address}" + (" (CURVE)" if self.opt.curve_secret_key else "")
+
+    def set_serving(self, serving: bool) -> None:
+        """No health service on ZeroMQ: while draining the core refuses new sessions itself."""
+
     def stop(self, grace_s: float = 5.0) -> None:
         """Stop reading requests, deliver the replies of in-flight ones (up to ``grace_s``), close."""
         self._closing.set()

@@ -97,7 +97,7 @@ def app(make_app) -> ServingApp:
 
 
 def address(app: ServingApp, transport: str) -> str:
-    return app.grpc.address if transport == "grpc" else app.zmq.address
+    return app.address(transport)
 
 
 @pytest.fixture(scope="module")

@@ -31,7 +31,7 @@ def assert_held_in_place(robot: RecordingRobot, tick: int) -> None:
 @pytest.mark.parametrize("transport", ["grpc", "zmq"])
 def test_server_killed_mid_chunk_robot_holds_then_recovers(make_app, sim_robot, transport):
     apps = [make_app()]
-    ports = (apps[0].grpc.port, apps[0].zmq.port)
+    ports = (apps[0].listeners["grpc"].port, apps[0].listeners["zmq"].port)
 
     def kill(tick: int) -> None:
         if tick == B + 2:  # during block 2 of the first chunk

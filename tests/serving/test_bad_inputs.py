@@ -140,7 +140,7 @@ def test_bad_inputs_get_their_codes(make_app, policy, transport):
 
 
 def test_garbage_bytes_grpc(app):
-    channel = grpc.insecure_channel(app.grpc.address)
+    channel = grpc.insecure_channel(app.listeners["grpc"].address)
     call = channel.unary_unary("/tacforcing.v1.PolicyService/PushTactile")  # bytes in, bytes out
     with pytest.raises(grpc.RpcError) as err:
         call(b"\xff\xfe garbage \x00\x01", timeout=5)

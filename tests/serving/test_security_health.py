@@ -43,21 +43,21 @@ def _health(address: str, channel: grpc.Channel | None = None) -> int:
 
 def test_health_is_open_without_token_and_turns_not_serving_on_drain(make_app, policy):
     app = make_app(token=TOKEN, drain_s=1.5)
-    assert _health(app.grpc.address) == health_pb2.HealthCheckResponse.SERVING
+    assert _health(app.listeners["grpc"].address) == health_pb2.HealthCheckResponse.SERVING
     client = connect(app, "grpc", token=TOKEN)
     obs, frames = episode_inputs(policy.config, 0)
     live = client.start(obs, frames[0], 1, seed=0)
     drain = threading.Thread(target=app.drain)
     drain.start()
     time.sleep(0.3)
-    assert _health(app.grpc.address) == health_pb2.HealthCheckResponse.NOT_SERVING
+    assert _health(app.listeners["grpc"].address) == health_pb2.HealthCheckResponse.NOT_SERVING
     with pytest.raises(PolicyError) as err:
         client.start(obs, frames[0], 1, seed=0)  # new sessions go elsewhere
     assert err.value.code == "UNAVAILABLE"
     assert client.push(live.session_id, 2, 1, frames[1]).block_index == 2  # live ones finish their chunk
     drain.join(timeout=15)
     with pytest.raises(PolicyError):
-        GrpcTransport(app.grpc.address).server_info(1.0)
+        GrpcTransport(app.listeners["grpc"].address).server_info(1.0)
 
 
 def _openssl(*args: str, cwd) -> None:
@@ -128,10 +128,10 @@ def test_mutual_tls(make_app, tmp_path):
     good = GrpcSecurity(
         tls_ca=tmp_path / "ca.pem", tls_cert=tmp_path / "client.pem", tls_key=tmp_path / "client.key"
     )
-    assert GrpcTransport(app.grpc.address, good).server_info(10.0).num_blocks > 0
+    assert GrpcTransport(app.listeners["grpc"].address, good).server_info(10.0).num_blocks > 0
     anonymous = GrpcSecurity(tls_ca=tmp_path / "ca.pem")
     with pytest.raises(PolicyError):
-        GrpcTransport(app.grpc.address, anonymous).server_info(3.0)
+        GrpcTransport(app.listeners["grpc"].address, anonymous).server_info(3.0)
 
 
 def test_curve_allow_list(make_app, tmp_path):
@@ -149,7 +149,7 @@ def test_curve_allow_list(make_app, tmp_path):
         sec = ZmqSecurity(
             curve_server_cert=server_dir / "server.key", curve_client_cert=folder / f"{name}.key_secret"
         )
-        return ZmqTransport(app.zmq.address, sec, context=zmq.Context())
+        return ZmqTransport(app.listeners["zmq"].address, sec, context=zmq.Context())
 
     assert client(allowed, "robot").server_info(10.0).protocol_version == "tacforcing.v1"
     with pytest.raises(PolicyError) as err:  # the handshake is refused: no reply at all
