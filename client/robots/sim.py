@@ -42,12 +42,13 @@ class SimRobot:
     def __init__(
         self,
         task: str,
-        image_size: int = 64,
+        image_size: int | None = None,
         render: bool = True,
         max_step_fraction: float = MAX_STEP_FRACTION,
     ) -> None:
-        from tacforcing.sim import make_env
+        from tacforcing.sim import SPEC, make_env
 
+        image_size = SPEC.image_size if image_size is None else image_size  # None: the simulator's
         self.task = task
         # Frames are rendered only when observe() asks (once per chunk), not on every physics tick:
         # rendering three cameras costs more than the physics itself.

@@ -13,13 +13,15 @@ from tacforcing.client.transports import TOKEN_ENV
 from tacforcing.server.fields import device_field
 
 MODEL_SIZES = ("tiny", "default")  # tiny_config() or ModelConfig(); the last is the default
+BIND_HOST = "127.0.0.1"  # every listener binds loopback unless told otherwise
+MAX_WORKERS = 64  # per listener; each in-flight call holds a thread while the batcher works
 
 
 @dataclass(frozen=True)
 class GrpcOptions:
-    host: str = "127.0.0.1"
+    host: str = BIND_HOST
     port: int = 50051  # 0 = any free port
-    max_workers: int = 64  # each in-flight call holds a thread while the batcher works
+    max_workers: int = MAX_WORKERS
     max_message_bytes: int = MAX_MESSAGE_BYTES
     keepalive_s: float = 20.0
     reflection: bool = True
@@ -31,9 +33,9 @@ class GrpcOptions:
 
 @dataclass(frozen=True)
 class ZmqOptions:
-    host: str = "127.0.0.1"
+    host: str = BIND_HOST
     port: int = 5555  # 0 = any free port
-    max_workers: int = 64
+    max_workers: int = MAX_WORKERS
     max_message_bytes: int = MAX_MESSAGE_BYTES
     heartbeat_s: float = 5.0
     token: str | None = None

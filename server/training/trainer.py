@@ -208,3 +208,12 @@ class Trainer:
         if dist.is_initialized():
             dist.barrier()
         return self.out / "checkpoint"
+
+
+def train_command(opts: TrainOptions) -> int:
+    """`tacforcing train`: train (resuming), print the checkpoint's path on rank 0; 0 on success."""
+    trainer = Trainer(opts)
+    path = trainer.run()
+    if trainer.rank == 0:
+        print(f"checkpoint: {path}")
+    return 0
