@@ -28,7 +28,11 @@ __all__ = [
 
 
 def make_env(
-    task: str, seed: int | None = None, image_size: int = 64, render: bool = True, tactile: bool = True
+    task: str,
+    seed: int | None = None,
+    image_size: int = SPEC.image_size,
+    render: bool = True,
+    tactile: bool = True,
 ) -> TacForcingEnv:
     """A gymnasium environment for `task` (snake_case, one of TASKS); `seed` seeds the first reset."""
     from tacforcing.sim.env import TacForcingEnv

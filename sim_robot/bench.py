@@ -75,7 +75,7 @@ def _demos_per_minute(task: str, image_size: int, episodes: int = 3) -> float:
         return episodes * 60.0 / (time.perf_counter() - t0)
 
 
-def run_bench(task: str = "lift_can", image_size: int = 64) -> dict[str, Any]:
+def run_bench(task: str, image_size: int = SPEC.image_size) -> dict[str, Any]:
     from tacforcing.sim import make_env
 
     actions = _expert_actions(task)

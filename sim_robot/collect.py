@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 
 from tacforcing.sim.dataset import read_manifest, save_episode, sha256, write_manifest
-from tacforcing.sim.spec import CAMERAS
+from tacforcing.sim.spec import CAMERAS, SPEC
 
 
 def record_episode(env: Any, expert: Any, seed: int) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
@@ -42,7 +42,12 @@ def _done_files(root: Path, manifest: dict[str, Any]) -> set[str]:
 
 
 def collect(
-    tasks: list[str], episodes: int, out: str, seed: int = 0, image_size: int = 64, progress: bool = True
+    tasks: list[str],
+    episodes: int,
+    out: str,
+    seed: int = 0,
+    image_size: int = SPEC.image_size,
+    progress: bool = True,
 ) -> dict[str, Any]:
     """Record `episodes` per task into `out`; skips episodes already recorded there."""
     from tacforcing.sim import make_env, make_expert

@@ -26,7 +26,7 @@ class TacForcingEnv(gym.Env):
         self,
         task: str,
         seed: int | None = None,
-        image_size: int = 64,
+        image_size: int = SPEC.image_size,
         render: bool = True,
         tactile: bool = True,
         tactile_noise: bool = True,

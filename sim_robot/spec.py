@@ -19,6 +19,7 @@ CONTROL_HZ = 30
 PHYSICS_HZ = 600
 BLOCK = 5  # B: actions per block; experts react only at block boundaries.
 HORIZON = 50  # H: actions per chunk.
+IMAGE_SIZE = 64  # default camera size (pixels, square)
 
 # Per hand, in this order: wrist x, y, z displacement from the hand's home pose (m, world axes),
 # wrist roll, pitch, yaw (rad), thumb closure, index closure (m, 0 = open).
@@ -37,7 +38,7 @@ class SimSpec:
     """Everything a model config needs to know about the simulator's observations and actions."""
 
     cameras: tuple[str, ...] = CAMERAS
-    image_size: int = 64
+    image_size: int = IMAGE_SIZE
     proprio_dim: int = len(PROPRIO_NAMES)
     action_dim: int = len(ACTION_NAMES)
     tactile_shape: tuple[int, int, int, int] = (
@@ -61,6 +62,6 @@ class SimSpec:
 SPEC = SimSpec()
 
 
-def sim_spec(image_size: int = 64) -> SimSpec:
+def sim_spec(image_size: int = IMAGE_SIZE) -> SimSpec:
     """The spec for a given image size (everything else is fixed)."""
     return SimSpec(image_size=image_size)
