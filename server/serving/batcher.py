@@ -1,20 +1,23 @@
-"""Cross-session micro-batching: one model thread runs the pending steps of many sessions as one
-``step_batch`` call (and pending chunk starts as one ``start_batch``).
+"""Cross-session micro-batching, leader/follower: the pending steps of many sessions run as one
+``step_batch`` call (and pending chunk starts as one ``start_batch``), on a caller's own thread.
 
-The thread takes whatever is queued; while fewer jobs are collected than sessions that may push
-(``busy_hint``) it waits at most ``max_wait_s`` for more. Under load the queue fills while the
-model runs, so batches form without any waiting; a lone session never waits. ``max_batch=1`` is
-plain serial serving (``--no-batching``) through the same thread, which keeps comparisons fair.
+A request that arrives while no model call is running becomes the *leader*: it runs a model call at
+once, on its own thread (no hand-off to a model thread), over itself and whatever else is pending.
+Requests that arrive while a call runs are *followers*: they queue, and when the call ends the
+oldest of them is woken to lead the next call over all of them. Nobody waits for sessions that
+have sent nothing: the only wait (at most ``max_wait_s``) is for requests the server has already
+received and is still decoding or validating (:meth:`MicroBatcher.arriving`), so a lone push runs
+at once however many idle sessions are open. ``max_batch=1`` is plain serial serving
+(``--no-batching``) through the same code, which keeps comparisons fair.
 """
 
 from __future__ import annotations
 
+import contextlib
 import logging
-import queue
 import threading
 import time
-from collections.abc import Callable
-from concurrent.futures import Future
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -28,12 +31,36 @@ Result = tuple[StreamState, np.ndarray, Timing]
 
 
 @dataclass
+class BatchStats:
+    """The batcher's own counters (read them without a lock: they are for tests and reports)."""
+
+    calls: int = 0  # model calls made
+    jobs: int = 0  # requests served by them
+    largest: int = 0  # largest batch
+    lingers: int = 0  # model calls that first waited for requests already received
+    handoffs: int = 0  # times a follower was woken to lead the next call
+
+
+def _locked() -> threading.Lock:
+    lock = threading.Lock()
+    lock.acquire()
+    return lock
+
+
+@dataclass(eq=False)
 class _Job:
     kind: str  # "start" | "step"
     args: tuple
     deadline: float | None
     enqueued: float = field(default_factory=time.perf_counter)
-    future: Future = field(default_factory=Future)
+    wake: threading.Lock = field(default_factory=_locked)  # released: result ready, or lead
+    lead: bool = False
+    result: Result | None = None
+    error: BaseException | None = None
+
+    @property
+    def done(self) -> bool:
+        return self.result is not None or self.error is not None
 
 
 class MicroBatcher:
@@ -42,14 +69,14 @@ class MicroBatcher:
         policy: TacForcingPolicy,
         max_batch: int = 32,
         max_wait_s: float = 0.002,
-        busy_hint: Callable[[], int] = lambda: 0,
     ) -> None:
         self.policy, self.max_batch, self.max_wait_s = policy, max(1, max_batch), max_wait_s
-        self.busy_hint = busy_hint
-        self._queue: queue.SimpleQueue[_Job | None] = queue.SimpleQueue()
-        self._thread = threading.Thread(target=self._run, name="tacforcing-model", daemon=True)
-        self._stopped = threading.Event()
-        self._thread.start()
+        self.stats = BatchStats()
+        self._cond = threading.Condition(threading.Lock())
+        self._pending: list[_Job] = []
+        self._leading = False
+        self._arriving = 0
+        self._stopped = False
 
     # ---------------------------------------------------------------- caller side
     def start(
@@ -60,57 +87,102 @@ class MicroBatcher:
     def step(self, state: StreamState, tactile: np.ndarray | None, deadline: float | None = None) -> Result:
         return self._submit(_Job("step", (state, tactile), deadline))
 
+    @contextlib.contextmanager
+    def arriving(self) -> Iterator[None]:
+        """Mark a request received but not yet submitted (decoding, validating): a leader may wait
+        up to ``max_wait_s`` for it to join its call. Leave the block before taking a session lock."""
+        with self._cond:
+            self._arriving += 1
+        try:
+            yield
+        except BaseException:
+            with self._cond:
+                self._arriving -= 1
+                self._cond.notify_all()  # it will not come: a lingering leader stops waiting
+            raise
+        with self._cond:
+            self._arriving -= 1
+
     def _submit(self, job: _Job) -> Result:
-        if self._stopped.is_set():
-            raise PolicyError(Code.UNAVAILABLE, "server is shutting down")
-        self._queue.put(job)
-        return job.future.result()
+        with self._cond:
+            if self._stopped:
+                raise PolicyError(Code.UNAVAILABLE, "server is shutting down")
+            self._pending.append(job)
+            lead = not self._leading
+            if lead:
+                self._leading = True
+            else:
+                self._cond.notify_all()  # a lingering leader counts it
+        if not lead:
+            job.wake.acquire()
+        if job.lead:  # woken to lead: the call runs this job too
+            job.lead = False
+        if not job.done:
+            self._lead(job)
+        if job.error is not None:
+            raise job.error
+        assert job.result is not None
+        return job.result
 
-    def stop(self) -> None:
-        """Finish the queued jobs, then end the thread."""
-        self._stopped.set()
-        self._queue.put(None)
-        self._thread.join(timeout=30)
+    def pending(self) -> int:
+        """Requests queued for the next model call (not counting one running now)."""
+        with self._cond:
+            return len(self._pending)
 
-    # ---------------------------------------------------------------- model thread
-    def _run(self) -> None:
-        while True:
-            batch = self._collect()
-            if batch is None:
-                return
+    def stop(self, timeout_s: float = 30.0) -> None:
+        """Refuse new requests (UNAVAILABLE); the ones already queued are still served."""
+        with self._cond:
+            self._stopped = True
+            self._cond.wait_for(lambda: not self._leading, timeout_s)
+
+    # ---------------------------------------------------------------- the leader
+    def _lead(self, own: _Job) -> None:
+        """Run one model call over the pending jobs (``own`` is the oldest), then pass the lead on."""
+        batch: list[_Job] = []
+        try:
+            batch = self._take()
             for kind in ("start", "step"):
                 jobs = [j for j in batch if j.kind == kind and self._alive(j)]
                 if jobs:
                     self._execute(kind, jobs)
+        finally:
+            for job in batch:
+                if not job.done:  # only if the model call itself was interrupted
+                    job.error = PolicyError(Code.INTERNAL, "the model call was interrupted")
+            self._pass_lead()
+            for job in batch:
+                if job is not own:
+                    job.wake.release()
 
-    def _collect(self) -> list[_Job] | None:
-        first = self._queue.get()
-        if first is None:
-            return None
-        batch, until = [first], time.perf_counter() + self.max_wait_s
-        while len(batch) < self.max_batch:
-            try:
-                job = self._queue.get_nowait()
-            except queue.Empty:
-                remaining = until - time.perf_counter()
-                if remaining <= 0 or len(batch) >= self.busy_hint():
-                    break
-                try:
-                    job = self._queue.get(timeout=remaining)
-                except queue.Empty:
-                    break
-            if job is None:  # stop: serve what we have, then exit on the next get
-                self._queue.put(None)
-                break
-            batch.append(job)
+    def _take(self) -> list[_Job]:
+        with self._cond:
+            if self.max_wait_s > 0 and len(self._pending) < self.max_batch and self._arriving:
+                self.stats.lingers += 1
+                until = time.monotonic() + self.max_wait_s
+                while len(self._pending) < self.max_batch and self._arriving:
+                    remaining = until - time.monotonic()
+                    if remaining <= 0:
+                        break
+                    self._cond.wait(remaining)
+            batch = self._pending[: self.max_batch]
+            del self._pending[: self.max_batch]
         return batch
+
+    def _pass_lead(self) -> None:
+        with self._cond:
+            if not self._pending:
+                self._leading = False
+                self._cond.notify_all()  # stop() may be waiting
+                return
+            nxt = self._pending[0]
+            self.stats.handoffs += 1
+        nxt.lead = True
+        nxt.wake.release()
 
     @staticmethod
     def _alive(job: _Job) -> bool:
         if job.deadline is not None and time.monotonic() > job.deadline:
-            job.future.set_exception(
-                PolicyError(Code.DEADLINE_EXCEEDED, "deadline passed before the model ran")
-            )
+            job.error = PolicyError(Code.DEADLINE_EXCEEDED, "deadline passed before the model ran")
             return False
         return True
 
@@ -124,16 +196,19 @@ class MicroBatcher:
                     self._execute(kind, [job])
                 return
             log.exception("model %s failed", kind)
-            jobs[0].future.set_exception(PolicyError(Code.INTERNAL, "the model failed on this request"))
+            jobs[0].error = PolicyError(Code.INTERNAL, "the model failed on this request")
             return
         done = time.perf_counter()
+        stats = self.stats
+        stats.calls, stats.jobs, stats.largest = (
+            stats.calls + 1,
+            stats.jobs + len(jobs),
+            max(stats.largest, len(jobs)),
+        )
+        compute_us = int((done - began) * 1e6)
         for job, state, block in zip(jobs, states, blocks, strict=True):
-            timing = Timing(
-                queue_us=int((began - job.enqueued) * 1e6),
-                compute_us=int((done - began) * 1e6),
-                batch_size=len(jobs),
-            )
-            job.future.set_result((state, block, timing))
+            queue_us = int((began - job.enqueued) * 1e6)
+            job.result = (state, block, Timing(queue_us, compute_us, 0, len(jobs)))
 
     def _call(self, kind: str, jobs: list[_Job]) -> tuple[list[StreamState], np.ndarray]:
         tactiles = [j.args[1] for j in jobs]

@@ -83,9 +83,11 @@ class PolicyCore:
     # ---------------------------------------------------------------- requests
     def start_chunk(self, req: StartChunk, ctx: CallContext) -> Block:
         received = time.perf_counter()
-        obs, tactile = validation.validate_start(self.config, req)
-        if req.session_id:
-            return self._start_on(self.store.get(req.session_id), req, obs, tactile, ctx, received)
+        with self.batcher.arriving():
+            obs, tactile = validation.validate_start(self.config, req)
+            known = self.store.get(req.session_id) if req.session_id else None
+        if known is not None:
+            return self._start_on(known, req, obs, tactile, ctx, received)
         if self.draining:
             raise PolicyError(Code.UNAVAILABLE, "server is draining: open the session elsewhere")
         session = self.store.open()
@@ -128,8 +130,9 @@ class PolicyCore:
 
     def push_tactile(self, req: PushTactile, ctx: CallContext) -> Block:
         received = time.perf_counter()
-        tactile = validation.validate_push(self.config, req)
-        session = self.store.get(req.session_id)
+        with self.batcher.arriving():
+            tactile = validation.validate_push(self.config, req)
+            session = self.store.get(req.session_id)
         with session.lock:
             replay = self._replay_or_check(session, req.sequence, "push")
             if replay is not None:
@@ -188,11 +191,6 @@ class PolicyCore:
         session.state, session.last_reply = state, reply
         session.last_sequence, session.last_kind = sequence, kind
 
-    def in_progress(self) -> int:
-        """Live sessions in the store (finished chunks and idle ones included): the batcher's upper
-        bound on how many pushes may arrive together."""
-        return len(self.store)
-
     def server_info(self) -> ServerInfo:
         cfg = self.config
         shapes = ServedShapes(
@@ -226,14 +224,6 @@ def new_core(
     max_wait_s: float = AppOptions.max_wait_s,
     limits: CoreLimits | None = None,
 ) -> PolicyCore:
-    """A core with its batcher; the batcher's wait hint is the number of live sessions."""
-    holder: list[PolicyCore] = []
-    batcher = MicroBatcher(
-        policy,
-        max_batch if batching else 1,
-        max_wait_s if batching else 0.0,
-        busy_hint=lambda: holder[0].in_progress() if holder else 0,
-    )
-    core = PolicyCore(policy, store, batcher, limits)
-    holder.append(core)
-    return core
+    """A core with its leader/follower batcher (serial when ``batching`` is off)."""
+    batcher = MicroBatcher(policy, max_batch if batching else 1, max_wait_s if batching else 0.0)
+    return PolicyCore(policy, store, batcher, limits)

@@ -53,7 +53,9 @@ class AppOptions:
         default=True, metadata={"help": "batch pushes of different sessions (--no-batching: one at a time)"}
     )
     max_batch: int = field(default=32, metadata={"help": "largest cross-session batch"})
-    max_wait_s: float = 0.002  # longest wait to fill a batch (flag: --max-wait-ms)
+    # Longest wait of a model call for requests already received (decoding, validating); never for
+    # idle sessions (flag: --max-wait-ms).
+    max_wait_s: float = 0.002
     max_message_bytes: int = MAX_MESSAGE_BYTES  # (flag: --max-message-mb)
     drain_s: float = field(
         default=2.0,

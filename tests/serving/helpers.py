@@ -3,6 +3,9 @@ transports with short call signatures, streaming a chunk."""
 
 from __future__ import annotations
 
+import threading
+import time
+
 import numpy as np
 import torch
 
@@ -67,3 +70,31 @@ def stream_chunk(client: Wire, obs, frames, seed: int, session_id: str = "", fir
         b = blocks[-1]
         blocks.append(client.push(b.session_id, b.sequence + 1, b.chunk_id, frames[k]))
     return blocks
+
+
+class GatedPolicy:
+    """A policy whose model calls wait for ``gate`` (set by default) and record the calling thread:
+    batching tests hold one call running while others queue, without timing anything."""
+
+    def __init__(self, policy) -> None:
+        self._policy = policy
+        self.gate, self.entered = threading.Event(), threading.Event()
+        self.gate.set()
+        self.threads: list[int] = []
+
+    def __getattr__(self, name: str):
+        return getattr(self._policy, name)
+
+    def step_batch(self, states, tactiles):
+        self.threads.append(threading.get_ident())
+        self.entered.set()
+        assert self.gate.wait(60), "gate never opened"
+        return self._policy.step_batch(states, tactiles)
+
+
+def wait_until(predicate, limit_s: float = 60.0) -> None:
+    """Poll ``predicate`` until true (a bound against hanging, not a timing assertion)."""
+    end = time.monotonic() + limit_s
+    while not predicate():
+        assert time.monotonic() < end, "condition never became true"
+        time.sleep(0.001)

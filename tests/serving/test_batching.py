@@ -9,7 +9,7 @@ import numpy as np
 from tacforcing.client.protocol.messages import PushTactile, StartChunk
 from tacforcing.server.serving.core import new_core
 from tacforcing.server.serving.sessions import SessionStore
-from tests.serving.helpers import episode_inputs
+from tests.serving.helpers import GatedPolicy, episode_inputs, wait_until
 
 SESSIONS = 6
 
@@ -55,25 +55,79 @@ def test_batched_equals_serial(policy):
         np.testing.assert_allclose(streamed, _serial(policy, *inputs[i], i), atol=1e-5, rtol=1e-5)
 
 
+def _push_thread(core, results, key, session_id, sequence, frame):
+    def run():
+        results[key] = core.handle(PushTactile(session_id, sequence, 1, frame))
+
+    thread = threading.Thread(target=run)
+    thread.start()
+    return thread
+
+
 def test_sessions_at_different_blocks_share_a_batch(policy):
-    core = new_core(policy, SessionStore(max_sessions=2), max_batch=2, max_wait_s=0.5)
+    # Session c holds a model call running (gated); a and b, at different blocks, arrive meanwhile
+    # and must run together in the next call.
+    gated = GatedPolicy(policy)
+    core = new_core(gated, SessionStore(max_sessions=3), max_batch=3, max_wait_s=0.0)
     a_obs, a_frames = episode_inputs(policy.config, 1)
     b_obs, b_frames = episode_inputs(policy.config, 2)
+    c_obs, c_frames = episode_inputs(policy.config, 3)
     a = core.handle(StartChunk("", 1, a_obs["images"], a_obs["proprio"], "", a_frames[0], 1))
     core.handle(PushTactile(a.session_id, 2, 1, a_frames[1]))  # a is now one block ahead
     b = core.handle(StartChunk("", 1, b_obs["images"], b_obs["proprio"], "", b_frames[0], 2))
-    results = {}
-    ta = threading.Thread(
-        target=lambda: results.update(a=core.handle(PushTactile(a.session_id, 3, 1, a_frames[2])))
-    )
-    tb = threading.Thread(
-        target=lambda: results.update(b=core.handle(PushTactile(b.session_id, 2, 1, b_frames[1])))
-    )
-    ta.start(), tb.start()
-    ta.join(30), tb.join(30)
+    c = core.handle(StartChunk("", 1, c_obs["images"], c_obs["proprio"], "", c_frames[0], 3))
+    gated.gate.clear()
+    gated.entered.clear()
+    results: dict = {}
+    threads = [_push_thread(core, results, "c", c.session_id, 2, c_frames[1])]
+    assert gated.entered.wait(60)
+    threads += [
+        _push_thread(core, results, "a", a.session_id, 3, a_frames[2]),
+        _push_thread(core, results, "b", b.session_id, 2, b_frames[1]),
+    ]
+    wait_until(lambda: core.batcher.pending() == 2)
+    gated.gate.set()
+    for t in threads:
+        t.join(60)
     core.batcher.stop()
     assert results["a"].block_index == 3 and results["b"].block_index == 2
-    assert results["a"].timing.batch_size == 2
+    assert results["a"].timing.batch_size == results["b"].timing.batch_size == 2
+    assert results["c"].timing.batch_size == 1
     a_obs["instruction"] = b_obs["instruction"] = ""
     np.testing.assert_allclose(results["a"].actions, _serial(policy, a_obs, a_frames, 1)[2], atol=1e-5)
     np.testing.assert_allclose(results["b"].actions, _serial(policy, b_obs, b_frames, 2)[1], atol=1e-5)
+
+
+def _open(core, config, n: int) -> list:
+    out = []
+    for i in range(n):
+        obs, frames = episode_inputs(config, 10 + i)
+        out.append(core.handle(StartChunk("", 1, obs["images"], obs["proprio"], "", frames[0], i)))
+    return out
+
+
+def test_lone_push_with_idle_sessions_runs_at_once_on_its_own_thread(policy):
+    # A long window: the old batcher waited it out whenever another session was open.
+    gated = GatedPolicy(policy)
+    core = new_core(gated, SessionStore(max_sessions=8), max_batch=8, max_wait_s=30.0)
+    sessions = _open(core, policy.config, 5)  # one pushes, four stay idle
+    _, frames = episode_inputs(policy.config, 10)
+    before = core.batcher.stats.calls
+    reply = core.handle(PushTactile(sessions[0].session_id, 2, 1, frames[1]))
+    stats = core.batcher.stats
+    core.batcher.stop()
+    assert reply.block_index == 2 and reply.timing.batch_size == 1
+    assert stats.lingers == 0 and stats.handoffs == 0 and stats.calls == before + 1
+    assert gated.threads == [threading.get_ident()]  # the model ran on the request's own thread
+
+
+def test_leader_waits_only_for_requests_already_received(policy):
+    core = new_core(policy, SessionStore(max_sessions=4), max_batch=4, max_wait_s=0.05)
+    sessions = _open(core, policy.config, 2)
+    _, frames = episode_inputs(policy.config, 10)
+    with core.batcher.arriving():  # another request is being decoded right now
+        reply = core.handle(PushTactile(sessions[0].session_id, 2, 1, frames[1]))
+    assert core.batcher.stats.lingers == 1 and reply.timing.batch_size == 1
+    core.handle(PushTactile(sessions[1].session_id, 2, 1, frames[1]))
+    core.batcher.stop()
+    assert core.batcher.stats.lingers == 1
