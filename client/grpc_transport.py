@@ -1,4 +1,9 @@
-"""gRPC transport: ``tacforcing.v1.PolicyService`` over one channel, optional bearer token and TLS."""
+"""gRPC transport: ``tacforcing.v1.PolicyService`` over one channel, optional bearer token and TLS.
+
+StartChunk and PushTactile go over one bidirectional ``Stream`` call by default (opened on first
+use, reopened after it breaks); a server without that method (UNIMPLEMENTED) is then spoken to with
+the unary methods for the rest of the transport's life. GetServerInfo and EndSession are unary.
+"""
 
 from __future__ import annotations
 
@@ -11,12 +16,13 @@ import grpc
 import numpy as np
 
 from tacforcing.client.api import Block, PolicyError, ServerInfo, StartRequest
-from tacforcing.client.protocol import MAX_MESSAGE_BYTES
+from tacforcing.client.grpc_stream import StreamCall
+from tacforcing.client.protocol import MAX_MESSAGE_BYTES, stream_codec
 from tacforcing.client.protocol import policy_pb2 as pb
 from tacforcing.client.protocol import policy_pb2_grpc as pb_grpc
 from tacforcing.client.protocol import proto_codec as codec
 from tacforcing.client.protocol.errors import Code
-from tacforcing.client.protocol.messages import EndSession, PushTactile
+from tacforcing.client.protocol.messages import EndSession, PushTactile, StartChunk
 
 T = TypeVar("T")
 
@@ -49,50 +55,100 @@ def _channel(address: str, sec: GrpcSecurity, max_message_bytes: int) -> grpc.Ch
     return grpc.secure_channel(address, creds, options=options)
 
 
+def _status(exc: grpc.RpcError) -> grpc.StatusCode | None:
+    return exc.code() if hasattr(exc, "code") else None
+
+
+def _rpc_error(exc: grpc.RpcError) -> PolicyError:
+    code = _status(exc)
+    if code is None:
+        return PolicyError(Code.INTERNAL, str(exc))
+    known, detail = Code.parse(code.name), exc.details() or ""  # type: ignore[attr-defined]
+    return PolicyError(known, detail if known.value == code.name else f"{code.name}: {detail}")
+
+
+def _decoded(decode: Callable[[Any], T], reply: object) -> T:
+    try:
+        return decode(reply)
+    except PolicyError as exc:  # the server sent something this client cannot use
+        raise PolicyError(Code.INTERNAL, f"reply: {exc.message}") from None
+
+
 class GrpcTransport:
-    """A :class:`~tacforcing.client.api.PolicyTransport` over gRPC (``address`` = ``host:port``)."""
+    """A :class:`~tacforcing.client.api.PolicyTransport` over gRPC (``address`` = ``host:port``);
+    ``stream=False`` uses the unary methods only."""
 
     def __init__(
-        self, address: str, security: GrpcSecurity | None = None, max_message_bytes: int = MAX_MESSAGE_BYTES
+        self,
+        address: str,
+        security: GrpcSecurity | None = None,
+        max_message_bytes: int = MAX_MESSAGE_BYTES,
+        stream: bool = True,
     ) -> None:
         self.address = address
         sec = security or GrpcSecurity()
         self._channel = _channel(address, sec, max_message_bytes)
         self._stub = pb_grpc.PolicyServiceStub(self._channel)
         self._metadata = (("authorization", f"Bearer {sec.token}"),) if sec.token else None
+        self.use_stream = stream  # turned off for good when the server lacks the method
+        self._stream: StreamCall | None = None
 
     def _call(self, method: str, request: object, timeout_s: float, decode: Callable[[Any], T]) -> T:
         try:
             reply = getattr(self._stub, method)(request, timeout=timeout_s, metadata=self._metadata)
         except grpc.RpcError as exc:
-            code = exc.code() if hasattr(exc, "code") else None
-            if code is None:
-                raise PolicyError(Code.INTERNAL, str(exc)) from None
-            known = Code.parse(code.name)
-            detail = exc.details() or ""
-            raise PolicyError(
-                known, detail if known.value == code.name else f"{code.name}: {detail}"
-            ) from None
+            raise _rpc_error(exc) from None
+        return _decoded(decode, reply)
+
+    def _block(self, request: StartChunk | PushTactile, timeout_s: float) -> Block:
+        if not self.use_stream:
+            if isinstance(request, StartChunk):
+                return self._call(
+                    "StartChunk", codec.start_to_proto(request), timeout_s, codec.block_from_proto
+                )
+            return self._call("PushTactile", codec.push_to_proto(request), timeout_s, codec.block_from_proto)
+        stream = self._stream or StreamCall(self._stub, self._metadata)
+        self._stream = stream
         try:
-            return decode(reply)
-        except PolicyError as exc:  # the server sent something this client cannot use
-            raise PolicyError(Code.INTERNAL, f"reply: {exc.message}") from None
+            reply = stream.ask(stream_codec.request_to_proto(request, timeout_s), timeout_s)
+        except grpc.RpcError as exc:
+            self._drop_stream()
+            if _status(exc) == grpc.StatusCode.UNIMPLEMENTED:  # an older server: unary from now on
+                self.use_stream = False
+                return self._block(request, timeout_s)
+            if stream.timed_out:
+                raise PolicyError(
+                    Code.DEADLINE_EXCEEDED, "no reply on the stream before the deadline"
+                ) from None
+            raise _rpc_error(exc) from None
+        except StopIteration:
+            self._drop_stream()
+            raise PolicyError(Code.UNAVAILABLE, "the server closed the stream") from None
+        error = stream_codec.error_from_proto(reply)
+        if error is not None:
+            raise error
+        return _decoded(stream_codec.block_from_proto, reply)
+
+    def _drop_stream(self) -> None:
+        if self._stream is not None:
+            self._stream.close()
+            self._stream = None
 
     def server_info(self, timeout_s: float) -> ServerInfo:
         return self._call("GetServerInfo", pb.GetServerInfoRequest(), timeout_s, codec.info_from_proto)
 
     def start_chunk(self, request: StartRequest, timeout_s: float) -> Block:
-        return self._call("StartChunk", codec.start_to_proto(request), timeout_s, codec.block_from_proto)
+        return self._block(request, timeout_s)
 
     def push_tactile(
         self, session_id: str, sequence: int, chunk_id: int, tactile: np.ndarray | None, timeout_s: float
     ) -> Block:
-        msg = codec.push_to_proto(PushTactile(session_id, sequence, chunk_id, tactile))
-        return self._call("PushTactile", msg, timeout_s, codec.block_from_proto)
+        return self._block(PushTactile(session_id, sequence, chunk_id, tactile), timeout_s)
 
     def end_session(self, session_id: str, timeout_s: float) -> int:
         msg = codec.end_to_proto(EndSession(session_id))
         return self._call("EndSession", msg, timeout_s, codec.end_reply_from_proto).freed_bytes
 
     def close(self) -> None:
+        self._drop_stream()
         self._channel.close()

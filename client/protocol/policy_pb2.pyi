@@ -194,6 +194,32 @@ class BlockReply(_message.Message):
     flow_times: _containers.RepeatedScalarFieldContainer[float]
     def __init__(self, session_id: _Optional[str] = ..., sequence: _Optional[int] = ..., chunk_id: _Optional[int] = ..., block_index: _Optional[int] = ..., first_step: _Optional[int] = ..., actions: _Optional[_Union[Tensor, _Mapping]] = ..., last_block: _Optional[bool] = ..., seed: _Optional[int] = ..., replayed: _Optional[bool] = ..., timing: _Optional[_Union[Timing, _Mapping]] = ..., flow_times: _Optional[_Iterable[float]] = ...) -> None: ...
 
+class StreamRequest(_message.Message):
+    __slots__ = ("start_chunk", "push_tactile", "timeout_ms")
+    START_CHUNK_FIELD_NUMBER: _ClassVar[int]
+    PUSH_TACTILE_FIELD_NUMBER: _ClassVar[int]
+    TIMEOUT_MS_FIELD_NUMBER: _ClassVar[int]
+    start_chunk: StartChunkRequest
+    push_tactile: PushTactileRequest
+    timeout_ms: int
+    def __init__(self, start_chunk: _Optional[_Union[StartChunkRequest, _Mapping]] = ..., push_tactile: _Optional[_Union[PushTactileRequest, _Mapping]] = ..., timeout_ms: _Optional[int] = ...) -> None: ...
+
+class StreamError(_message.Message):
+    __slots__ = ("code", "message")
+    CODE_FIELD_NUMBER: _ClassVar[int]
+    MESSAGE_FIELD_NUMBER: _ClassVar[int]
+    code: str
+    message: str
+    def __init__(self, code: _Optional[str] = ..., message: _Optional[str] = ...) -> None: ...
+
+class StreamReply(_message.Message):
+    __slots__ = ("block", "error")
+    BLOCK_FIELD_NUMBER: _ClassVar[int]
+    ERROR_FIELD_NUMBER: _ClassVar[int]
+    block: BlockReply
+    error: StreamError
+    def __init__(self, block: _Optional[_Union[BlockReply, _Mapping]] = ..., error: _Optional[_Union[StreamError, _Mapping]] = ...) -> None: ...
+
 class EndSessionRequest(_message.Message):
     __slots__ = ("session_id",)
     SESSION_ID_FIELD_NUMBER: _ClassVar[int]

@@ -54,6 +54,11 @@ class PolicyServiceStub:
                 request_serializer=tacforcing_dot_v1_dot_policy__pb2.EndSessionRequest.SerializeToString,
                 response_deserializer=tacforcing_dot_v1_dot_policy__pb2.EndSessionReply.FromString,
                 _registered_method=True)
+        self.Stream = channel.stream_stream(
+                '/tacforcing.v1.PolicyService/Stream',
+                request_serializer=tacforcing_dot_v1_dot_policy__pb2.StreamRequest.SerializeToString,
+                response_deserializer=tacforcing_dot_v1_dot_policy__pb2.StreamReply.FromString,
+                _registered_method=True)
 
 
 class PolicyServiceServicer:
@@ -87,6 +92,19 @@ class PolicyServiceServicer:
         context.set_details('Method not implemented!')
         raise NotImplementedError('Method not implemented!')
 
+    def Stream(self, request_iterator, context):
+        """One stream per session: each StreamRequest gets exactly one StreamReply, in order. A request
+        that fails gets StreamReply.error (the status code name and message the unary method would
+        have returned) and the stream stays open. A client keeps one request in flight per stream;
+        when the stream breaks (UNAVAILABLE, a missed deadline) it opens a new one and retries with the
+        same sequence number, which replays the cached block exactly as a unary retry does. Each open
+        stream holds one server worker thread for its lifetime. Authentication (bearer token) is
+        checked once, when the stream opens: a refused stream ends with UNAUTHENTICATED.
+        """
+        context.set_code(grpc.StatusCode.UNIMPLEMENTED)
+        context.set_details('Method not implemented!')
+        raise NotImplementedError('Method not implemented!')
+
 
 def add_PolicyServiceServicer_to_server(servicer, server):
     rpc_method_handlers = {
@@ -109,6 +127,11 @@ def add_PolicyServiceServicer_to_server(servicer, server):
                     servicer.EndSession,
                     request_deserializer=tacforcing_dot_v1_dot_policy__pb2.EndSessionRequest.FromString,
                     response_serializer=tacforcing_dot_v1_dot_policy__pb2.EndSessionReply.SerializeToString,
+            ),
+            'Stream': grpc.stream_stream_rpc_method_handler(
+                    servicer.Stream,
+                    request_deserializer=tacforcing_dot_v1_dot_policy__pb2.StreamRequest.FromString,
+                    response_serializer=tacforcing_dot_v1_dot_policy__pb2.StreamReply.SerializeToString,
             ),
     }
     generic_handler = grpc.method_handlers_generic_handler(
@@ -219,6 +242,33 @@ class PolicyService:
             '/tacforcing.v1.PolicyService/EndSession',
             tacforcing_dot_v1_dot_policy__pb2.EndSessionRequest.SerializeToString,
             tacforcing_dot_v1_dot_policy__pb2.EndSessionReply.FromString,
+            options,
+            channel_credentials,
+            insecure,
+            call_credentials,
+            compression,
+            wait_for_ready,
+            timeout,
+            metadata,
+            _registered_method=True)
+
+    @staticmethod
+    def Stream(request_iterator,
+            target,
+            options=(),
+            channel_credentials=None,
+            call_credentials=None,
+            insecure=False,
+            compression=None,
+            wait_for_ready=None,
+            timeout=None,
+            metadata=None):
+        return grpc.experimental.stream_stream(
+            request_iterator,
+            target,
+            '/tacforcing.v1.PolicyService/Stream',
+            tacforcing_dot_v1_dot_policy__pb2.StreamRequest.SerializeToString,
+            tacforcing_dot_v1_dot_policy__pb2.StreamReply.FromString,
             options,
             channel_credentials,
             insecure,

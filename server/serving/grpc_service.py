@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import logging
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from concurrent import futures
 from pathlib import Path
 
@@ -24,6 +24,7 @@ from tacforcing.client.protocol.errors import Code, PolicyError
 from tacforcing.client.protocol.messages import GetServerInfo, Request
 from tacforcing.server.serving.auth import TokenAuthInterceptor
 from tacforcing.server.serving.core import PolicyCore
+from tacforcing.server.serving.grpc_stream import serve_stream
 from tacforcing.server.serving.messages import CallContext
 from tacforcing.server.serving.options import GrpcOptions
 
@@ -60,6 +61,10 @@ class PolicyServicer(pb_grpc.PolicyServiceServicer):
     def EndSession(self, request: pb.EndSessionRequest, context: grpc.ServicerContext) -> pb.EndSessionReply:
         return self._call(context, lambda: conv.end_from_proto(request), conv.end_reply_to_proto)
 
+    def Stream(self, requests: Iterator[object], context: grpc.ServicerContext) -> Iterator[pb.StreamReply]:
+        parsed = (None if isinstance(m, _Undecodable) else m for m in requests)
+        return serve_stream(self.core, parsed, context)  # type: ignore[arg-type]
+
 
 class _Undecodable:
     """Stands in for a request whose bytes are not the message: answered INVALID_ARGUMENT."""
@@ -85,8 +90,9 @@ def _guarded(method: Callable) -> Callable:
     return call
 
 
-def _policy_handlers(servicer: PolicyServicer) -> grpc.GenericRpcHandler:
-    """The generated registration, with a lenient request parser (see :func:`_lenient`)."""
+def _policy_handlers(servicer: PolicyServicer, stream: bool = True) -> grpc.GenericRpcHandler:
+    """The generated registration, with a lenient request parser (see :func:`_lenient`); without
+    ``stream`` the server lacks the Stream method (answers UNIMPLEMENTED, like an older server)."""
     methods = {
         "GetServerInfo": (pb.GetServerInfoRequest, servicer.GetServerInfo),
         "StartChunk": (pb.StartChunkRequest, servicer.StartChunk),
@@ -101,6 +107,12 @@ def _policy_handlers(servicer: PolicyServicer) -> grpc.GenericRpcHandler:
         )
         for name, (req, fn) in methods.items()
     }
+    if stream:
+        handlers["Stream"] = grpc.stream_stream_rpc_method_handler(
+            servicer.Stream,
+            request_deserializer=_lenient(pb.StreamRequest),
+            response_serializer=lambda m: m.SerializeToString(),
+        )
     return grpc.method_handlers_generic_handler(GRPC_SERVICE, handlers)
 
 
@@ -139,7 +151,7 @@ class GrpcServer:
             options=_channel_options(opt),
             maximum_concurrent_rpcs=opt.max_workers * 4,
         )
-        self.server.add_generic_rpc_handlers((_policy_handlers(PolicyServicer(core)),))
+        self.server.add_generic_rpc_handlers((_policy_handlers(PolicyServicer(core), opt.stream),))
         self.health = health.HealthServicer()
         health_pb2_grpc.add_HealthServicer_to_server(self.health, self.server)
         if opt.reflection:

@@ -15,9 +15,11 @@ from tacforcing.client.protocol import MAX_MESSAGE_BYTES
 class GrpcOptions:
     host: str = "127.0.0.1"
     port: int = 50051  # 0 = any free port
-    max_workers: int = 64  # each in-flight call holds a thread while the batcher works
+    # Each in-flight unary call, and each open Stream (one per robot using it), holds a thread.
+    max_workers: int = 96
     max_message_bytes: int = MAX_MESSAGE_BYTES
     keepalive_s: float = 20.0
+    stream: bool = True  # offer the bidirectional Stream method (False: unary only, like older servers)
     reflection: bool = True
     token: str | None = None
     tls_cert: Path | None = None

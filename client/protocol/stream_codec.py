@@ -1,0 +1,55 @@
+"""The messages of the gRPC ``Stream`` method <-> :mod:`.messages`, both directions.
+
+A ``StreamRequest`` wraps a StartChunk or a PushTactile (plus the request's own ``timeout_ms``); a
+``StreamReply`` wraps a block or an in-band error (the status the unary method would have ended
+with). Decoding raises ``PolicyError(INVALID_ARGUMENT)`` naming the field, like :mod:`.proto_codec`.
+"""
+
+from __future__ import annotations
+
+from tacforcing.client.protocol import policy_pb2 as pb
+from tacforcing.client.protocol import proto_codec as codec
+from tacforcing.client.protocol.errors import Code, PolicyError, invalid
+from tacforcing.client.protocol.messages import Block, PushTactile, StartChunk
+
+StreamedRequest = StartChunk | PushTactile
+
+
+def request_to_proto(request: StreamedRequest, timeout_s: float | None = None) -> pb.StreamRequest:
+    timeout_ms = 0 if timeout_s is None else max(1, min(int(timeout_s * 1000), (1 << 32) - 1))
+    if isinstance(request, StartChunk):
+        return pb.StreamRequest(start_chunk=codec.start_to_proto(request), timeout_ms=timeout_ms)
+    return pb.StreamRequest(push_tactile=codec.push_to_proto(request), timeout_ms=timeout_ms)
+
+
+def request_from_proto(msg: pb.StreamRequest) -> tuple[StreamedRequest, float | None]:
+    """The request and its timeout in seconds (None when the client set none)."""
+    which = msg.WhichOneof("request")
+    timeout_s = msg.timeout_ms / 1000 if msg.timeout_ms else None
+    if which == "start_chunk":
+        return codec.start_from_proto(msg.start_chunk), timeout_s
+    if which == "push_tactile":
+        return codec.push_from_proto(msg.push_tactile), timeout_s
+    raise invalid("stream request: neither start_chunk nor push_tactile is set")
+
+
+def block_reply(block: Block) -> pb.StreamReply:
+    return pb.StreamReply(block=codec.block_to_proto(block))
+
+
+def error_reply(code: Code, message: str) -> pb.StreamReply:
+    return pb.StreamReply(error=pb.StreamError(code=code.value, message=message))
+
+
+def error_from_proto(msg: pb.StreamReply) -> PolicyError | None:
+    """The in-band error of a reply, as the ``PolicyError`` the unary method would have raised."""
+    if msg.WhichOneof("reply") != "error":
+        return None
+    return PolicyError(Code.parse(msg.error.code), msg.error.message)
+
+
+def block_from_proto(msg: pb.StreamReply) -> Block:
+    """The block of a reply that is not an error."""
+    if msg.WhichOneof("reply") != "block":
+        raise invalid("stream reply: no block")
+    return codec.block_from_proto(msg.block)

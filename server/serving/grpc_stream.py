@@ -1,0 +1,53 @@
+"""The gRPC ``Stream`` method: one bidirectional stream per session over the same core.
+
+Every request on the stream gets exactly one reply, in order: the block, or the error the unary
+method would have ended with (in-band, so the stream survives a bad request). The handler runs on
+one server worker thread for the stream's life and calls the core directly, so a push costs no
+more thread hand-offs than the core's own batcher makes.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import Iterable, Iterator
+
+import grpc
+
+from tacforcing.client.protocol import policy_pb2 as pb
+from tacforcing.client.protocol import stream_codec
+from tacforcing.client.protocol.errors import Code, PolicyError
+from tacforcing.server.serving.core import PolicyCore
+from tacforcing.server.serving.messages import CallContext
+
+log = logging.getLogger(__name__)
+
+
+def _deadline(timeout_s: float | None, context: grpc.ServicerContext) -> float | None:
+    now = time.monotonic()
+    stream_left = context.time_remaining()
+    ends = [now + t for t in (timeout_s, stream_left) if t is not None]
+    return min(ends) if ends else None
+
+
+def answer(core: PolicyCore, msg: pb.StreamRequest | None, context: grpc.ServicerContext) -> pb.StreamReply:
+    """The reply to one stream request (``None``: bytes that were not a StreamRequest)."""
+    if msg is None:
+        return stream_codec.error_reply(
+            Code.INVALID_ARGUMENT, "request bytes are not a valid protobuf message"
+        )
+    try:
+        request, timeout_s = stream_codec.request_from_proto(msg)
+        return stream_codec.block_reply(core.handle(request, CallContext(_deadline(timeout_s, context))))
+    except PolicyError as exc:
+        return stream_codec.error_reply(exc.code, exc.message)
+    except Exception:  # a bug: log it here, tell the client nothing but the code
+        log.exception("internal error on a stream")
+        return stream_codec.error_reply(Code.INTERNAL, "internal server error")
+
+
+def serve_stream(
+    core: PolicyCore, requests: Iterable[pb.StreamRequest | None], context: grpc.ServicerContext
+) -> Iterator[pb.StreamReply]:
+    for msg in requests:
+        yield answer(core, msg, context)
