@@ -127,7 +127,12 @@ def request_to_map(request: Request) -> tuple[str, dict]:
             "tactile": _tensor_to_map(request.tactile),
         }
     elif isinstance(request, PushTactile):
-        out = {**_shallow(request), "tactile": _tensor_to_map(request.tactile)}
+        out = {
+            "session_id": request.session_id,
+            "sequence": request.sequence,
+            "chunk_id": request.chunk_id,
+            "tactile": _tensor_to_map(request.tactile),
+        }
     else:
         out = _shallow(request)
     return OPS[type(request)], out
@@ -174,12 +179,26 @@ def _info_to_map(info: ServerInfo) -> dict:
 
 
 def _block_to_map(block: Block) -> dict:
-    out = _shallow(block)
-    out["timing"] = asdict(block.timing)
-    del out["rtt_s"]  # measured by the client, never sent
-    out["actions"] = np.asarray(block.actions, np.float32)
-    out["flow_times"] = list(block.flow_times)
-    return out
+    # Built by hand, in the dataclass's field order (the hot path: no ``asdict``, no field walk).
+    t = block.timing
+    return {
+        "session_id": block.session_id,
+        "sequence": block.sequence,
+        "chunk_id": block.chunk_id,
+        "block_index": block.block_index,
+        "first_step": block.first_step,
+        "actions": np.asarray(block.actions, np.float32),
+        "last_block": block.last_block,
+        "seed": block.seed,
+        "replayed": block.replayed,
+        "timing": {
+            "queue_us": t.queue_us,
+            "compute_us": t.compute_us,
+            "total_us": t.total_us,
+            "batch_size": t.batch_size,
+        },
+        "flow_times": list(block.flow_times),
+    }
 
 
 def reply_to_map(reply: Reply) -> dict:

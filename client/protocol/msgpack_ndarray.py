@@ -27,7 +27,8 @@ def _encode_array(array: np.ndarray) -> msgpack.ExtType:
     dtype = array.dtype.newbyteorder("<") if array.dtype.byteorder == ">" else array.dtype
     if dtype not in _ALLOWED:
         raise CodecError(f"arrays of dtype {array.dtype} cannot be sent (numeric and bool only; no objects)")
-    data = np.ascontiguousarray(array, dtype=dtype).tobytes()
+    # A view of the elements, not a copy (msgpack packs any buffer as bin).
+    data = memoryview(np.ascontiguousarray(array, dtype=dtype).reshape(-1).view(np.uint8))
     return msgpack.ExtType(NDARRAY_EXT, msgpack.packb([dtype.str, list(array.shape), data]))
 
 

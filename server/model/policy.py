@@ -30,6 +30,7 @@ class TacForcingPolicy:
         self.norm = norm
         self.device = torch.device(device)
         self.model_id = model_id
+        self._flow_times: dict[tuple[int, int], tuple[float, ...]] = {}
 
     @property
     def config(self) -> ModelConfig:
@@ -81,8 +82,12 @@ class TacForcingPolicy:
 
     def unfinished_flow_times(self, state: StreamState, block_index: int) -> tuple[float, ...]:
         """λ of blocks ``block_index + 1 … K`` of one session's ``state`` (what a block reply reports)."""
-        lam = schedule.block_flow_times(self.config, state.steps[:1].cpu())[0]
-        return tuple(float(x) for x in lam[block_index:])
+        steps = state.steps[:1].cpu()
+        key = (int(steps[0]), block_index)
+        if key not in self._flow_times:  # a handful of values per config: computed once each
+            lam = schedule.block_flow_times(self.config, steps)[0]
+            self._flow_times[key] = tuple(float(x) for x in lam[block_index:])
+        return self._flow_times[key]
 
     def start(
         self, observation: Observation, tactile: np.ndarray | None, seed: int

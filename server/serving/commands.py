@@ -55,15 +55,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def register_bench(subparsers: argparse._SubParsersAction) -> None:
-    p = subparsers.add_parser("serve", help="serving latency and capacity on loopback")
-    p.add_argument("--json", type=Path, default=None, help="write the figures here")
-    p.add_argument(
-        "--size", choices=MODEL_SIZES, default=MODEL_SIZES[-1], help="model size of the served policy"
-    )
-    p.add_argument("--rounds", type=int, default=400, help="round trips per transport")
-    p.add_argument("--budget-ms", type=float, default=50.0, help="p99 next-block budget for capacity")
-    p.add_argument("--level-seconds", type=float, default=4.0, help="run time of each sustained-load level")
-    p.add_argument("--max-level", type=int, default=64, help="largest number of sessions tried")
+    from tacforcing.server.benchmarks.serving.options import ServeBenchOptions
+
+    p = subparsers.add_parser("serve", help="serving floors, latency and capacity on loopback")
+    add_options(p, ServeBenchOptions)
     p.set_defaults(func=_bench)
 
 

@@ -160,11 +160,10 @@ class ZmqServer:
             ):
                 raise PolicyError(Code.UNAUTHENTICATED, "missing or wrong 'token'")
             request = msgpack_codec.request_from_map(op, msg)
-            return {
-                **head,
-                "ok": True,
-                **msgpack_codec.reply_to_map(self.core.handle(request, CallContext(deadline))),
-            }
+            reply = msgpack_codec.reply_to_map(self.core.handle(request, CallContext(deadline)))
+            head["ok"] = True
+            head.update(reply)
+            return head
         except PolicyError as exc:
             return {**head, **error_map(exc.code, exc.message)}
         except Exception:

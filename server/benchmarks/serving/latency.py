@@ -1,17 +1,15 @@
-"""push_tactile round trips over gRPC and ZeroMQ next to a raw TCP echo of the same bytes."""
+"""push_tactile round trips over the robot client's transports, with and without idle sessions open."""
 
 from __future__ import annotations
 
-import socket
-import struct
 import time
 
 import numpy as np
 
 from tacforcing.client.api import PolicyTransport, StartRequest
-from tacforcing.client.protocol import proto_codec
+from tacforcing.client.protocol import msgpack_codec, proto_codec
+from tacforcing.client.protocol import policy_pb2 as pb
 from tacforcing.client.protocol.messages import PushTactile
-from tacforcing.server.benchmarks.serving.procs import recv_exact
 
 
 def percentiles(samples_us: list[float]) -> dict[str, float]:
@@ -19,22 +17,19 @@ def percentiles(samples_us: list[float]) -> dict[str, float]:
     return {"p50": float(np.percentile(a, 50)), "p99": float(np.percentile(a, 99))}
 
 
-def push_payload(obs_tactile: np.ndarray) -> bytes:
-    """The bytes of one PushTactile request: what the floor echoes."""
-    return proto_codec.push_to_proto(PushTactile("0" * 32, 12345, 1, obs_tactile)).SerializeToString()
+def push_message(tactile: np.ndarray) -> PushTactile:
+    """The benchmark's PushTactile: what every floor echoes and every path sends."""
+    return PushTactile("0" * 32, 12345, 1, tactile)
 
 
-def tcp_round_trips(port: int, payload: bytes, rounds: int) -> list[float]:
-    sock = socket.create_connection(("127.0.0.1", port))
-    sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
-    msg, out = struct.pack("!I", len(payload)) + payload, []
-    for _ in range(rounds + 20):
-        t0 = time.perf_counter()
-        sock.sendall(msg)
-        recv_exact(sock, len(msg))
-        out.append((time.perf_counter() - t0) * 1e6)
-    sock.close()
-    return out[20:]
+def push_proto(tactile: np.ndarray) -> pb.PushTactileRequest:
+    return proto_codec.push_to_proto(push_message(tactile))
+
+
+def push_map(tactile: np.ndarray) -> dict:
+    """The ZeroMQ request map of the push, as the robot client sends it."""
+    op, fields = msgpack_codec.request_to_map(push_message(tactile))
+    return {"op": op, "id": 1, **fields}
 
 
 TIMEOUT_S = 10.0
@@ -73,3 +68,13 @@ def push_round_trips(
         overhead.append(rtt - block.timing.compute_us)
     client.end_session(block.session_id, TIMEOUT_S)
     return full[10:], overhead[10:]
+
+
+def open_idle(client: PolicyTransport, obs: dict, tactile: np.ndarray, n: int) -> list[str]:
+    """``n`` sessions that start a chunk and then send nothing."""
+    return [start(client, obs, tactile, 1, seed=i).session_id for i in range(n)]
+
+
+def end_all(client: PolicyTransport, session_ids: list[str]) -> None:
+    for session_id in session_ids:
+        client.end_session(session_id, TIMEOUT_S)

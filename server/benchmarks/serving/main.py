@@ -1,4 +1,11 @@
-"""`tacforcing bench serve`: transport round trips, sustained-session capacity, memory per session."""
+"""`tacforcing bench serve`: the transports' floors and our serving paths, side by side in one run.
+
+For one payload (the benchmark's PushTactile): bare echo servers of each transport (raw TCP, pyzmq
+ROUTER + msgpack, grpcio unary and bidirectional stream); our ZeroMQ and gRPC paths with a no-op
+model (the serving cost itself), alone and with 1, 8 and 32 idle sessions open; the same paths with
+the real model (round trip − the server's model time); sustained sessions at 6 Hz under a p99
+budget with batching on and off (each level repeated, medians); the stall of 16 robots at once.
+"""
 
 from __future__ import annotations
 
@@ -10,9 +17,14 @@ import time
 
 import numpy as np
 
-from tacforcing.client.transports import TRANSPORTS, open_transport
+from tacforcing.client.grpc_transport import GrpcTransport
+from tacforcing.client.options import options_from
+from tacforcing.client.transports import open_transport
 from tacforcing.client.zmq_transport import ZmqTransport
-from tacforcing.server.benchmarks.serving import latency, procs, sustained
+from tacforcing.server.benchmarks.serving import echo, latency, procs, sustained
+from tacforcing.server.benchmarks.serving.options import ServeBenchOptions
+
+CONTROL_TICK_MS = 1000 / 30  # one control tick of the simulated robots (30 Hz)
 
 
 def _log(msg: str) -> None:
@@ -24,101 +36,193 @@ def _inputs(config_name: str) -> tuple[dict, np.ndarray, dict]:
 
     cfg = tiny_config() if config_name == "tiny" else ModelConfig()
     obs, tactile = fake_observation(cfg, np.random.default_rng(0))
-    return (
-        obs,
-        tactile,
-        {
-            "K": cfg.num_blocks,
-            "B": cfg.block_size,
-            "S": cfg.steps_per_block,
-            "action_dim": cfg.action_dim,
-            "tactile_shape": list(tactile.shape),
-        },
-    )
+    shape = {
+        "K": cfg.num_blocks,
+        "B": cfg.block_size,
+        "S": cfg.steps_per_block,
+        "action_dim": cfg.action_dim,
+        "tactile_shape": list(tactile.shape),
+    }
+    return obs, tactile, shape
 
 
-def _transports(args: argparse.Namespace, obs: dict, tactile: np.ndarray) -> dict:
-    out: dict = {}
-    echo = procs.start_echo()
-    payload = latency.push_payload(tactile)
-    floor = latency.percentiles(latency.tcp_round_trips(echo.hello, payload, args.rounds))
-    echo.process.terminate()
-    out.update(tcp_p50_us=floor["p50"], tcp_p99_us=floor["p99"], payload_bytes=len(payload))
-    server = procs.start_server(args.size, batching=True)
+def _p50(samples: list[float]) -> float:
+    return latency.percentiles(samples)["p50"]
+
+
+def _floors(opt: ServeBenchOptions, tactile: np.ndarray) -> dict:
+    proto = latency.push_proto(tactile)
+    payload = proto.SerializeToString()
+    child = procs.start_echo()
+    ports: dict = child.hello  # type: ignore[assignment]
     try:
-        addresses = server.hello
-        for name in TRANSPORTS:
-            client = open_transport(name, addresses[name])
-            full, overhead = latency.push_round_trips(client, obs, tactile, args.rounds)
-            f, o = latency.percentiles(full), latency.percentiles(overhead)
-            out.update(
-                {
-                    f"{name}_p50_us": o["p50"],
-                    f"{name}_p99_us": o["p99"],
-                    f"{name}_full_p50_us": f["p50"],
-                    f"{name}_full_p99_us": f["p99"],
-                }
+        return {
+            "payload_bytes": len(payload),
+            "tcp_p50_us": _p50(echo.tcp_round_trips(ports["tcp"], payload, opt.rounds)),
+            "zmq_echo_p50_us": _p50(
+                echo.zmq_round_trips(ports["zmq"], latency.push_map(tactile), opt.rounds)
+            ),
+            "grpc_unary_echo_p50_us": _p50(echo.grpc_unary_round_trips(ports["grpc"], proto, opt.rounds)),
+            "grpc_stream_echo_p50_us": _p50(echo.grpc_stream_round_trips(ports["grpc"], proto, opt.rounds)),
+        }
+    finally:
+        child.close()
+
+
+def _clients(addresses: dict) -> dict:
+    """Our paths by name: ZeroMQ, gRPC over the client's default method (the stream), gRPC unary."""
+    return {
+        "zmq": lambda: open_transport("zmq", addresses["zmq"]),
+        "grpc": lambda: open_transport("grpc", addresses["grpc"]),
+        "grpc_unary": lambda: GrpcTransport(addresses["grpc"], stream=False),
+    }
+
+
+def _noop_paths(opt: ServeBenchOptions, obs: dict, tactile: np.ndarray) -> dict:
+    """Round trips with a no-op model, alone and beside idle sessions (opened, then silent)."""
+    out: dict = {}
+    server = procs.start_server(opt.size, batching=True, noop=True)
+    try:
+        for name, make in _clients(server.hello).items():  # type: ignore[arg-type]
+            client, idler = make(), make()
+            out[f"{name}_p50_us"] = _p50(latency.push_round_trips(client, obs, tactile, opt.rounds)[0])
+            idle: list[str] = []
+            for level in opt.idle:
+                idle += latency.open_idle(idler, obs, tactile, level - len(idle))
+                full = latency.push_round_trips(client, obs, tactile, opt.rounds)[0]
+                out[f"{name}_idle{level}_p50_us"] = _p50(full)
+            latency.end_all(idler, idle)
+            client.close(), idler.close()
+            _log(
+                f"  {name}: no-op model p50 {out[f'{name}_p50_us']:.0f} us, idle {opt.idle}: "
+                + ", ".join(f"{out[f'{name}_idle{n}_p50_us']:.0f}" for n in opt.idle)
             )
-            client.close()
-        out["memory"] = _memory(server, addresses["zmq"], obs, tactile)
     finally:
         server.close()
     return out
 
 
-def _memory(server: procs.Child, address: str, obs: dict, tactile: np.ndarray, n: int = 200) -> dict:
+def _model_paths(server: procs.Child, opt: ServeBenchOptions, obs: dict, tactile: np.ndarray) -> dict:
+    out: dict = {}
+    for name, make in _clients(server.hello).items():  # type: ignore[arg-type]
+        client = make()
+        full, overhead = latency.push_round_trips(client, obs, tactile, opt.rounds)
+        client.close()
+        f, o = latency.percentiles(full), latency.percentiles(overhead)
+        out.update(
+            {
+                f"{name}_model_overhead_p50_us": o["p50"],
+                f"{name}_model_overhead_p99_us": o["p99"],
+                f"{name}_model_full_p50_us": f["p50"],
+                f"{name}_model_full_p99_us": f["p99"],
+            }
+        )
+    return out
+
+
+def _memory(server: procs.Child, address: str, obs: dict, tactile: np.ndarray, n: int) -> dict:
     """Server RSS growth over ``n`` open sessions, and the retained state that EndSession frees."""
     client = ZmqTransport(address)
     before = server.ask("rss")
-    ids = [latency.start(client, obs, tactile, 1, seed=i).session_id for i in range(n)]
+    ids = latency.open_idle(client, obs, tactile, n)
     after = server.ask("rss")
     freed = [client.end_session(s, latency.TIMEOUT_S) for s in ids]
     client.close()
     return {
         "sessions": n,
         "state_bytes_per_session": float(np.mean(freed)),
-        "rss_bytes_per_session": (after - before) / n,
+        "rss_bytes_per_session": (after - before) / n,  # type: ignore[operator]
     }
 
 
-def _capacity(args: argparse.Namespace, obs: dict, tactile: np.ndarray, batching: bool) -> dict:
-    _log(f"sustained sessions at {sustained.BLOCK_HZ:g} Hz, batching {'on' if batching else 'off'}:")
-    server = procs.start_server(args.size, batching=batching)
-    try:
-        return sustained.capacity(
-            server.hello["zmq"], obs, tactile, args.budget_ms, args.level_seconds, args.max_level, _log
-        )
-    finally:
-        server.close()
+def _capacity(server: procs.Child, opt: ServeBenchOptions, obs: dict, tactile: np.ndarray) -> dict:
+    address = server.hello["zmq"]  # type: ignore[index]
+    return sustained.capacity(
+        address, obs, tactile, opt.budget_ms, opt.level_seconds, opt.max_level, _log, opt.repeats
+    )
+
+
+def _stall(server: procs.Child, opt: ServeBenchOptions, obs: dict, tactile: np.ndarray) -> dict:
+    """The wait between blocks of ``stall_robots`` robots at once (synthetic robots at 6 blocks/s,
+    no physics): its p99 against one control tick."""
+    level = sustained.repeated_level(
+        server.hello["zmq"],
+        opt.stall_robots,
+        opt.level_seconds,
+        obs,
+        tactile,
+        opt.repeats,  # type: ignore[index]
+    )
+    return {
+        "stall_robots": opt.stall_robots,
+        "stall_p99_ms": level["p99_ms"],
+        "stall_p50_ms": level["p50_ms"],
+        "stall_budget_ms": CONTROL_TICK_MS,
+        "stall_within_tick": level["p99_ms"] < CONTROL_TICK_MS and level["errors"] == 0,
+    }
+
+
+def _ratios(r: dict) -> dict:
+    def ratio(a: str, b: str) -> float | None:
+        return r[a] / r[b] if r.get(b) else None
+
+    out = {
+        "zmq_to_echo": ratio("zmq_p50_us", "zmq_echo_p50_us"),
+        "grpc_to_echo": ratio("grpc_p50_us", "grpc_stream_echo_p50_us"),
+        "grpc_unary_to_echo": ratio("grpc_unary_p50_us", "grpc_unary_echo_p50_us"),
+        "zmq_model_to_echo": ratio("zmq_model_overhead_p50_us", "zmq_echo_p50_us"),
+        "grpc_model_to_echo": ratio("grpc_model_overhead_p50_us", "grpc_stream_echo_p50_us"),
+    }
+    for name in ("zmq", "grpc"):
+        out[f"{name}_idle32_to_alone"] = ratio(f"{name}_idle32_p50_us", f"{name}_p50_us")
+    return out
 
 
 def run_bench(args: argparse.Namespace) -> int:
+    opt = options_from(args, ServeBenchOptions).effective()
     began = time.perf_counter()
-    obs, tactile, shape = _inputs(args.size)
+    obs, tactile, shape = _inputs(opt.size)
     result: dict = {
-        "size": args.size,
+        "size": opt.size,
+        "quick": opt.quick,
         "model": shape,
         "machine": platform.processor() or platform.machine(),
         "server_torch_threads": 1,
-        "transport_clients": "loopback, one session",
-        "notes": "<transport>_p50_us = round trip minus the server's model compute (serving + "
-        "transport overhead); <transport>_full_* include the model step. Sustained load "
-        "uses ZeroMQ clients in one process.",
+        "notes": "loopback, one client process. *_echo_*: bare transports echoing the same PushTactile "
+        "(TCP raw bytes; ZeroMQ ROUTER/DEALER + our msgpack codec; grpcio unary / bidi stream + protobuf). "
+        "<path>_p50_us: our path with a no-op model (zmq; grpc = the client's default method, the Stream; "
+        "grpc_unary); <path>_idle<N>_p50_us: the same with N idle sessions open; <path>_model_*: the real "
+        "model, overhead = round trip - server model time. Capacity levels: median of `repeats` runs.",
     }
-    _log("round trips ...")
-    result.update(_transports(args, obs, tactile))
-    _log(
-        f"  tcp p50 {result['tcp_p50_us']:.0f} us, zmq p50 {result['zmq_p50_us']:.0f} us, "
-        f"grpc p50 {result['grpc_p50_us']:.0f} us (model time subtracted)"
-    )
-    result["budget_ms"] = args.budget_ms
-    result["batching_on"] = _capacity(args, obs, tactile, batching=True)
-    result["batching_off"] = _capacity(args, obs, tactile, batching=False)
+    _log("floors (echo servers) ...")
+    result.update(_floors(opt, tactile))
+    _log("our paths, no-op model ...")
+    result.update(_noop_paths(opt, obs, tactile))
+    _log("our paths, real model ...")
+    server = procs.start_server(opt.size, batching=True)
+    try:
+        result.update(_model_paths(server, opt, obs, tactile))
+        result["memory"] = _memory(server, server.hello["zmq"], obs, tactile, 20 if opt.quick else 200)  # type: ignore[index]
+        if opt.stall_robots:
+            _log(f"stall of {opt.stall_robots} robots ...")
+            result.update(_stall(server, opt, obs, tactile))
+        _log(f"sustained sessions at {sustained.BLOCK_HZ:g} Hz, batching on:")
+        result["batching_on"] = _capacity(server, opt, obs, tactile)
+    finally:
+        server.close()
+    _log(f"sustained sessions at {sustained.BLOCK_HZ:g} Hz, batching off:")
+    server = procs.start_server(opt.size, batching=False)
+    try:
+        result["batching_off"] = _capacity(server, opt, obs, tactile)
+    finally:
+        server.close()
+    result["budget_ms"], result["repeats"] = opt.budget_ms, opt.repeats
     on, off = (result[k]["max_sessions_under_budget"] for k in ("batching_on", "batching_off"))
     result["capacity_ratio"] = on / off if off else None
+    result.update(_ratios(result))
     result["seconds"] = time.perf_counter() - began
     text = json.dumps(result, indent=2)
     print(text)
-    if args.json:
-        args.json.write_text(text + "\n")
+    if opt.json:
+        opt.json.write_text(text + "\n")
     return 0

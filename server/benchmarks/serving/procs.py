@@ -1,13 +1,13 @@
-"""Child processes of the benchmark: the policy server and a raw TCP echo floor (own GIL each)."""
+"""Child processes of the benchmark: the policy server and the echo floors (own GIL each)."""
 
 from __future__ import annotations
 
 import contextlib
 import multiprocessing as mp
-import socket
-import struct
 from dataclasses import dataclass
 from multiprocessing.connection import Connection
+
+from tacforcing.server.benchmarks.serving.echo import echo_main
 
 
 def _rss_bytes() -> int:
@@ -19,12 +19,13 @@ def _rss_bytes() -> int:
 
 
 def _server_main(
-    conn: Connection, config_name: str, batching: bool, torch_threads: int, max_sessions: int
+    conn: Connection, config_name: str, batching: bool, torch_threads: int, max_sessions: int, noop: bool
 ) -> None:
     import logging
 
     import torch
 
+    from tacforcing.server.benchmarks.serving.noop_policy import NoopPolicy
     from tacforcing.server.model import ModelConfig, random_policy, tiny_config
     from tacforcing.server.serving.app import AppOptions, ServingApp
     from tacforcing.server.serving.grpc_service import GrpcOptions
@@ -32,7 +33,8 @@ def _server_main(
 
     logging.basicConfig(level=logging.WARNING)
     torch.set_num_threads(torch_threads)
-    policy = random_policy(tiny_config() if config_name == "tiny" else ModelConfig())
+    config = tiny_config() if config_name == "tiny" else ModelConfig()
+    policy = NoopPolicy(config) if noop else random_policy(config)
     opts = AppOptions(
         grpc=GrpcOptions(port=0, max_workers=128),
         zmq=ZmqOptions(port=0, max_workers=128),
@@ -41,7 +43,7 @@ def _server_main(
         drain_s=0.0,
         grace_s=2.0,
     )
-    app = ServingApp(policy, opts)
+    app = ServingApp(policy, opts)  # type: ignore[arg-type]
     conn.send({name: app.address(name) for name in app.listeners})
     while True:
         cmd = conn.recv()
@@ -51,28 +53,6 @@ def _server_main(
             app.drain()
             conn.send("stopped")
             return
-
-
-def _echo_main(conn: Connection) -> None:
-    srv = socket.socket()
-    srv.bind(("127.0.0.1", 0))
-    srv.listen(1)
-    conn.send(srv.getsockname()[1])
-    peer, _ = srv.accept()
-    peer.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
-    while (head := recv_exact(peer, 4)) is not None:
-        body = recv_exact(peer, struct.unpack("!I", head)[0])
-        peer.sendall(head + body)
-
-
-def recv_exact(sock: socket.socket, n: int) -> bytes | None:
-    buf = bytearray()
-    while len(buf) < n:
-        chunk = sock.recv(n - len(buf))
-        if not chunk:
-            return None
-        buf += chunk
-    return bytes(buf)
 
 
 @dataclass
@@ -102,9 +82,13 @@ def spawn(target, *args) -> Child:  # noqa: ANN001 - a module-level function
     return Child(proc, parent, parent.recv())
 
 
-def start_server(config_name: str, batching: bool, torch_threads: int = 1, max_sessions: int = 512) -> Child:
-    return spawn(_server_main, config_name, batching, torch_threads, max_sessions)
+def start_server(
+    config_name: str, batching: bool, torch_threads: int = 1, max_sessions: int = 512, noop: bool = False
+) -> Child:
+    """A serving app over the real (random-weight) model, or a :class:`NoopPolicy` of its shapes."""
+    return spawn(_server_main, config_name, batching, torch_threads, max_sessions, noop)
 
 
 def start_echo() -> Child:
-    return spawn(_echo_main)
+    """Every echo floor in one child; ``hello`` = {"tcp": port, "zmq": port, "grpc": port}."""
+    return spawn(echo_main)

@@ -51,7 +51,8 @@ def run_level(address: str, sessions: int, seconds: float, obs: dict, tactile: n
     """``sessions`` robots for ``seconds``, ticks spread evenly over the period."""
     ctx, latencies, errors = zmq.Context(), [], []
     gate = threading.Barrier(sessions + 1)
-    until = time.perf_counter() + 1.0 + seconds  # 1 s for every robot to start its first chunk
+    warmup = min(1.0, max(0.3, seconds))  # for every robot to start its first chunk
+    until = time.perf_counter() + warmup + seconds
     threads = [
         threading.Thread(
             target=_robot,
@@ -60,7 +61,7 @@ def run_level(address: str, sessions: int, seconds: float, obs: dict, tactile: n
                 ctx,
                 obs,
                 tactile,
-                1.0 + i / (sessions * BLOCK_HZ),
+                warmup + i / (sessions * BLOCK_HZ),
                 until,
                 latencies,
                 errors,
@@ -87,19 +88,43 @@ def run_level(address: str, sessions: int, seconds: float, obs: dict, tactile: n
     }
 
 
+def repeated_level(
+    address: str, sessions: int, seconds: float, obs: dict, tactile: np.ndarray, repeats: int
+) -> dict:
+    """``run_level`` ``repeats`` times; the level's figures are the medians of the repeats."""
+    runs = [run_level(address, sessions, seconds, obs, tactile) for _ in range(max(1, repeats))]
+    median = {k: float(np.median([r[k] for r in runs])) for k in ("p50_ms", "p99_ms", "blocks", "errors")}
+    return {
+        "sessions": sessions,
+        "repeats": len(runs),
+        **median,
+        "p99_ms_runs": [r["p99_ms"] for r in runs],
+        "expected_blocks": runs[0]["expected_blocks"],
+    }
+
+
 def capacity(
-    address: str, obs: dict, tactile: np.ndarray, budget_ms: float, seconds: float, max_level: int, log
-) -> dict:  # noqa: ANN001 - print-like
-    """Grow the session count until p99 exceeds the budget; the largest passing count is the capacity."""
+    address: str,
+    obs: dict,
+    tactile: np.ndarray,
+    budget_ms: float,
+    seconds: float,
+    max_level: int,
+    log,  # noqa: ANN001 - print-like
+    repeats: int = 3,
+) -> dict:
+    """Grow the session count until the median p99 (over ``repeats`` runs of each level) exceeds
+    the budget; the largest passing count is the capacity."""
     levels, best, n = [], 0, 1
     while n <= max_level:
-        result = run_level(address, n, seconds, obs, tactile)
+        result = repeated_level(address, n, seconds, obs, tactile, repeats)
         ok = result["p99_ms"] <= budget_ms and result["errors"] == 0
         result["ok"] = ok
         levels.append(result)
         log(
-            f"  {n:3d} sessions: p50 {result['p50_ms']:7.1f} ms  p99 {result['p99_ms']:7.1f} ms  "
-            f"blocks {result['blocks']}/{result['expected_blocks']}  {'ok' if ok else 'over budget'}"
+            f"  {n:3d} sessions: p50 {result['p50_ms']:7.1f} ms  p99 {result['p99_ms']:7.1f} ms "
+            f"(median of {result['repeats']})  blocks {result['blocks']:.0f}/{result['expected_blocks']}  "
+            f"{'ok' if ok else 'over budget'}"
         )
         if not ok:
             break

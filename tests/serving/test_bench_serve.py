@@ -1,0 +1,40 @@
+"""`tacforcing bench serve --quick` runs end to end and writes every figure the README reports."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+from tacforcing.server.benchmarks.serving.main import run_bench
+from tacforcing.server.serving.commands import register_bench
+
+KEYS = (
+    "tcp_p50_us",
+    "zmq_echo_p50_us",
+    "grpc_unary_echo_p50_us",
+    "grpc_stream_echo_p50_us",
+    "zmq_p50_us",
+    "grpc_p50_us",
+    "zmq_idle32_p50_us",
+    "grpc_idle32_p50_us",
+    "capacity_ratio",
+    "zmq_to_echo",
+    "grpc_to_echo",
+    "grpc_unary_to_echo",
+    "stall_p99_ms",
+)
+
+
+def test_quick_bench_writes_every_key(tmp_path):
+    parser = argparse.ArgumentParser()
+    register_bench(parser.add_subparsers())
+    out = tmp_path / "serve.json"
+    args = parser.parse_args(
+        ["serve", "--quick", "--json", str(out), "--max-level", "1", "--stall-robots", "2"]
+    )
+    assert run_bench(args) == 0
+    result = json.loads(out.read_text())
+    missing = [k for k in KEYS if k not in result]
+    assert not missing
+    assert all(result[k] > 0 for k in KEYS if k != "capacity_ratio")
+    assert result["batching_on"]["levels"][0]["repeats"] >= 3
