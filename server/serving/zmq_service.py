@@ -1,8 +1,9 @@
 """The ZeroMQ adapter: a ROUTER socket speaking msgpack (protos/ZMQ_SPEC.md) over the same core.
 
 One I/O thread owns the ROUTER socket (ZeroMQ sockets are not thread-safe). Pings and server info
-are answered inline; model requests go to a worker pool (they block in the batcher) and their
-replies come back to the I/O thread over an inproc PUSH/PULL pair.
+are answered inline; model requests go to a worker pool, where a worker runs the model call itself
+when it leads the batcher (or waits in it as a follower), and their replies come back to the I/O
+thread over an inproc PUSH/PULL pair: two thread hand-offs per request.
 """
 
 from __future__ import annotations
