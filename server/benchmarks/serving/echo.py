@@ -136,13 +136,18 @@ def zmq_round_trips(port: int, request: dict, rounds: int) -> list[float]:
         sock.close(linger=0)
 
 
-def grpc_unary_round_trips(port: int, request: pb.PushTactileRequest, rounds: int) -> list[float]:
-    channel = grpc.insecure_channel(f"127.0.0.1:{port}")
-    call = channel.unary_unary(
-        UNARY,
+def _echo_method(channel: grpc.Channel, kind: str, path: str) -> Callable:
+    """``channel.unary_unary`` or ``channel.stream_stream`` for ``path``, PushTactileRequest both ways."""
+    return getattr(channel, kind)(
+        path,
         request_serializer=lambda m: m.SerializeToString(),
         response_deserializer=pb.PushTactileRequest.FromString,
     )
+
+
+def grpc_unary_round_trips(port: int, request: pb.PushTactileRequest, rounds: int) -> list[float]:
+    channel = grpc.insecure_channel(f"127.0.0.1:{port}")
+    call = _echo_method(channel, "unary_unary", UNARY)
     try:
         return _timed(rounds, lambda: call(request, timeout=10))
     finally:
@@ -151,11 +156,7 @@ def grpc_unary_round_trips(port: int, request: pb.PushTactileRequest, rounds: in
 
 def grpc_stream_round_trips(port: int, request: pb.PushTactileRequest, rounds: int) -> list[float]:
     channel = grpc.insecure_channel(f"127.0.0.1:{port}")
-    call = channel.stream_stream(
-        STREAM,
-        request_serializer=lambda m: m.SerializeToString(),
-        response_deserializer=pb.PushTactileRequest.FromString,
-    )
+    call = _echo_method(channel, "stream_stream", STREAM)
     requests: queue.SimpleQueue = queue.SimpleQueue()
     replies = call(iter(requests.get, None))
 
