@@ -14,7 +14,9 @@ from tacforcing.server.fields import device_field
 
 MODEL_SIZES = ("tiny", "default")  # tiny_config() or ModelConfig(); the last is the default
 BIND_HOST = "127.0.0.1"  # every listener binds loopback unless told otherwise
-MAX_WORKERS = 64  # per listener; each in-flight call holds a thread while the batcher works
+MAX_WORKERS = (
+    96  # per listener: each in-flight unary call, and each open Stream (one per robot), holds a thread
+)
 
 
 @dataclass(frozen=True)
@@ -24,6 +26,7 @@ class GrpcOptions:
     max_workers: int = MAX_WORKERS
     max_message_bytes: int = MAX_MESSAGE_BYTES
     keepalive_s: float = 20.0
+    stream: bool = True  # offer the bidirectional Stream method (False: unary only, like older servers)
     reflection: bool = True
     token: str | None = None
     tls_cert: Path | None = None
@@ -59,7 +62,9 @@ class AppOptions:
         default=True, metadata={"help": "batch pushes of different sessions (--no-batching: one at a time)"}
     )
     max_batch: int = field(default=32, metadata={"help": "largest cross-session batch"})
-    max_wait_s: float = 0.002  # longest wait to fill a batch (flag: --max-wait-ms)
+    # Longest wait of a model call for requests already received (decoding, validating); never for
+    # idle sessions (flag: --max-wait-ms).
+    max_wait_s: float = 0.002
     max_message_bytes: int = MAX_MESSAGE_BYTES  # (flag: --max-message-mb)
     drain_s: float = field(
         default=2.0,
