@@ -52,6 +52,10 @@ class BenchServeOptions:
     stall_robots: int = field(default=16, metadata={"help": "robots of the stall-budget run (0 = skip it)"})
     quick: bool = field(default=False, metadata={"help": "tiny model, few rounds, short levels (tests)"})
 
+    @property
+    def idle(self) -> tuple[int, ...]:
+        return tuple(int(x) for x in self.idle_levels.split(",") if x.strip())
+
     def effective(self) -> BenchServeOptions:
         """The options a run uses: ``quick`` shrinks everything but the set of figures."""
         if not self.quick:
