@@ -101,6 +101,7 @@ def run_bench(task: str, image_size: int = SPEC.image_size) -> dict[str, Any]:
         "episode_control_steps": len(actions),
         "demos_per_minute": round(_demos_per_minute(task, image_size), 1),
         "mujoco_gl": os.environ.get("MUJOCO_GL", ""),
+        "load_average_1min": round(os.getloadavg()[0], 2),  # other jobs on the cores slow every figure
         "cpu_count": os.cpu_count(),
         "numpy": np.__version__,
     }
