@@ -48,11 +48,22 @@ def draw(runs: list[Path], out: Path) -> None:
     for i, (name, (steps, mean, first)) in enumerate(curves.items()):
         colour = COLOURS[i % len(COLOURS)]
         cv2.polylines(img, [np.array([xy(s, v) for s, v in zip(steps, mean, strict=True)])], False, colour, 2)
-        cv2.polylines(img, [np.array([xy(s, v) for s, v in zip(steps, first, strict=True)])], False, colour, 1)
+        cv2.polylines(
+            img, [np.array([xy(s, v) for s, v in zip(steps, first, strict=True)])], False, colour, 1
+        )
         cv2.putText(img, name, (left + 10 + 200 * i, h - 20), cv2.FONT_HERSHEY_SIMPLEX, 0.5, colour, 1)
-    cv2.putText(img, f"step (0 - {last})", (w // 2 - 40, h - 45), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (0, 0, 0), 1)
-    cv2.putText(img, "held-out validation loss: mean over blocks (thick), block 1 (thin)", (left, 25),
-                cv2.FONT_HERSHEY_SIMPLEX, 0.5, (0, 0, 0), 1)
+    cv2.putText(
+        img, f"step (0 - {last})", (w // 2 - 40, h - 45), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (0, 0, 0), 1
+    )
+    cv2.putText(
+        img,
+        "held-out validation loss: mean over blocks (thick), block 1 (thin)",
+        (left, 25),
+        cv2.FONT_HERSHEY_SIMPLEX,
+        0.5,
+        (0, 0, 0),
+        1,
+    )
     out.parent.mkdir(parents=True, exist_ok=True)
     cv2.imwrite(str(out), img)
 

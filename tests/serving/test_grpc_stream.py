@@ -27,7 +27,7 @@ def _chunk(transport: GrpcTransport, obs, frames, seed: int):
 
 def test_stream_gives_the_blocks_of_unary(app, policy):
     obs, frames = episode_inputs(policy.config, seed=21)
-    streamed, unary = GrpcTransport(app.grpc.address), GrpcTransport(app.grpc.address, stream=False)
+    streamed, unary = GrpcTransport(app.address("grpc")), GrpcTransport(app.address("grpc"), stream=False)
     try:
         a, b = _chunk(streamed, obs, frames, 77), _chunk(unary, obs, frames, 77)
         assert streamed.use_stream and streamed._stream is not None  # it really used the stream
@@ -47,7 +47,7 @@ def test_stream_gives_the_blocks_of_unary(app, policy):
 
 def test_stream_errors_and_replays_like_unary(app, policy):
     obs, frames = episode_inputs(policy.config, seed=22)
-    t = GrpcTransport(app.grpc.address)
+    t = GrpcTransport(app.address("grpc"))
     try:
         first = _chunk(t, obs, frames[:2], 5)
         again = t.push_tactile(first[1].session_id, first[1].sequence, 1, frames[1], TIMEOUT_S)
@@ -69,7 +69,7 @@ def test_stream_errors_and_replays_like_unary(app, policy):
 
 
 def test_stream_refuses_garbage_in_band(app):
-    channel = grpc.insecure_channel(app.grpc.address)
+    channel = grpc.insecure_channel(app.address("grpc"))
     raw = channel.stream_stream(
         "/tacforcing.v1.PolicyService/Stream",
         request_serializer=lambda b: b,
@@ -82,12 +82,12 @@ def test_stream_refuses_garbage_in_band(app):
 
 def test_client_falls_back_to_unary_without_the_stream_method(make_app, policy):
     old = make_app(grpc=GrpcOptions(port=0, max_workers=8, stream=False))
-    stub = pb_grpc.PolicyServiceStub(grpc.insecure_channel(old.grpc.address))
+    stub = pb_grpc.PolicyServiceStub(grpc.insecure_channel(old.address("grpc")))
     with pytest.raises(grpc.RpcError) as missing:
         next(stub.Stream(iter([pb.StreamRequest()]), timeout=TIMEOUT_S))
     assert missing.value.code() == grpc.StatusCode.UNIMPLEMENTED
     obs, frames = episode_inputs(policy.config, seed=23)
-    t = GrpcTransport(old.grpc.address)
+    t = GrpcTransport(old.address("grpc"))
     try:
         blocks = _chunk(t, obs, frames, 9)
         assert not t.use_stream
@@ -99,10 +99,10 @@ def test_client_falls_back_to_unary_without_the_stream_method(make_app, policy):
 def test_stream_reopens_after_the_server_is_gone(make_app, policy):
     obs, frames = episode_inputs(policy.config, seed=24)
     first = make_app()
-    t = GrpcTransport(first.grpc.address)
+    t = GrpcTransport(first.address("grpc"))
     try:
         _chunk(t, obs, frames[:2], 3)
-        first.grpc.stop(0)
+        first.listeners["grpc"].stop(0)
         with pytest.raises(PolicyError) as gone:
             _chunk(t, obs, frames[:2], 3)
         assert gone.value.code == "UNAVAILABLE", gone.value
