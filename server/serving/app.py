@@ -13,13 +13,18 @@ import logging
 import signal
 import threading
 from collections.abc import Iterable
+from typing import TYPE_CHECKING
 
 from tacforcing.client.transports import TRANSPORTS
 from tacforcing.server.model import TacForcingPolicy
 from tacforcing.server.serving.core import CoreLimits, PolicyCore, new_core
 from tacforcing.server.serving.listeners import Listener, start_listeners
+from tacforcing.server.serving.observe import Observers, SessionLog
 from tacforcing.server.serving.options import AppOptions
 from tacforcing.server.serving.sessions import SessionStore
+
+if TYPE_CHECKING:
+    from tacforcing.server.serving.metrics import MetricsEndpoint
 
 log = logging.getLogger("tacforcing.serve")
 
@@ -41,6 +46,14 @@ class ServingApp:
         self.core: PolicyCore = new_core(
             policy, self.store, opt.batching, opt.max_batch, opt.max_wait_s, CoreLimits(opt.max_message_bytes)
         )
+        self.metrics: MetricsEndpoint | None = None
+        self.core.observer = SessionLog()
+        if opt.metrics is not None:  # prometheus_client is imported only when metrics are on
+            from tacforcing.server.serving.metrics import ServingMetrics
+
+            counting = ServingMetrics(self.core)
+            self.core.observer = Observers(counting, self.core.observer)
+            self.metrics = counting.serve(opt.metrics)
         self.listeners: dict[str, Listener] = start_listeners(self.core, opt)
         self._stopped = threading.Event()
         self._sweeper = threading.Thread(target=self._sweep, name="session-sweeper", daemon=True)
@@ -67,6 +80,8 @@ class ServingApp:
         )
         for listener in self.listeners.values():
             log.info("%s", listener.describe())
+        if self.metrics is not None:
+            log.info("%s", self.metrics.describe())
         log.info(
             "sessions: max %d, idle TTL %g s, age cap %g s; batching %s",
             self.opt.max_sessions,
@@ -95,6 +110,8 @@ class ServingApp:
         for listener in self.listeners.values():
             listener.stop(self.opt.grace_s)
         self.core.batcher.stop()
+        if self.metrics is not None:
+            self.metrics.stop()
         self._stopped.set()
         log.info("stopped")
 

@@ -37,6 +37,7 @@ from tacforcing.server.serving import validation
 from tacforcing.server.serving.batcher import MicroBatcher
 from tacforcing.server.serving.images import jpeg_supported
 from tacforcing.server.serving.messages import CallContext
+from tacforcing.server.serving.observe import NO_OBSERVER, Observer
 from tacforcing.server.serving.options import AppOptions
 from tacforcing.server.serving.sessions import Session, SessionStore
 
@@ -53,15 +54,29 @@ class PolicyCore:
         store: SessionStore,
         batcher: MicroBatcher,
         limits: CoreLimits | None = None,
+        observer: Observer = NO_OBSERVER,
     ) -> None:
         self.policy, self.store, self.batcher = policy, store, batcher
         self.limits = limits or CoreLimits()
+        self.observer = observer  # told of every reply and refusal (metrics, session logs)
         self.config = policy.config
         self._draining = threading.Event()
 
     # ---------------------------------------------------------------- entry point
     def handle(self, request: Request, ctx: CallContext | None = None) -> Reply:
         ctx = ctx or CallContext()
+        try:
+            reply = self._dispatch(request, ctx)
+        except PolicyError as exc:
+            self.observer.failed(ctx.transport, request, exc.code)
+            raise
+        except Exception:
+            self.observer.failed(ctx.transport, request, Code.INTERNAL)
+            raise
+        self.observer.replied(ctx.transport, request, reply)
+        return reply
+
+    def _dispatch(self, request: Request, ctx: CallContext) -> Reply:
         if isinstance(request, GetServerInfo):
             return self.server_info()
         if isinstance(request, StartChunk):

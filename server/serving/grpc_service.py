@@ -33,7 +33,7 @@ log = logging.getLogger(__name__)
 
 def _context(context: grpc.ServicerContext) -> CallContext:
     remaining = context.time_remaining()
-    return CallContext(deadline=None if remaining is None else time.monotonic() + remaining)
+    return CallContext(None if remaining is None else time.monotonic() + remaining, "grpc")
 
 
 class PolicyServicer(pb_grpc.PolicyServiceServicer):

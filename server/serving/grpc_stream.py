@@ -38,7 +38,9 @@ def answer(core: PolicyCore, msg: pb.StreamRequest | None, context: grpc.Service
         )
     try:
         request, timeout_s = stream_codec.request_from_proto(msg)
-        return stream_codec.block_reply(core.handle(request, CallContext(_deadline(timeout_s, context))))
+        return stream_codec.block_reply(
+            core.handle(request, CallContext(_deadline(timeout_s, context), "grpc"))
+        )
     except PolicyError as exc:
         return stream_codec.error_reply(exc.code, exc.message)
     except Exception:  # a bug: log it here, tell the client nothing but the code

@@ -8,6 +8,8 @@ from dataclasses import dataclass
 
 @dataclass(frozen=True)
 class CallContext:
-    """Per-call facts from the transport: the caller's deadline (``time.monotonic()`` seconds)."""
+    """Per-call facts from the transport: the caller's deadline (``time.monotonic()`` seconds) and
+    the transport's name (a key of the client's ``TRANSPORTS``; it labels the metrics)."""
 
     deadline: float | None = None
+    transport: str = ""

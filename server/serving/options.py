@@ -47,10 +47,22 @@ class ZmqOptions:
 
 
 @dataclass(frozen=True)
+class MetricsOptions:
+    """The Prometheus ``/metrics`` endpoint (plain HTTP, no token: bind it where only scrapers reach)."""
+
+    host: str = BIND_HOST
+    port: int = 9464  # 0 = any free port
+
+
+LOG_FORMATS = ("text", "json")
+
+
+@dataclass(frozen=True)
 class AppOptions:
     # One field per listener, named like the client's TRANSPORTS keys (None = that listener off).
     grpc: GrpcOptions | None = GrpcOptions()
     zmq: ZmqOptions | None = ZmqOptions()
+    metrics: MetricsOptions | None = None  # None = no /metrics endpoint
     max_sessions: int = field(default=64, metadata={"help": "open sessions at most (more are refused)"})
     session_ttl_s: float = field(
         default=60.0, metadata={"flag": "session-ttl", "help": "idle seconds before a session is evicted"}
@@ -121,4 +133,12 @@ class ServeOptions:
     zmq_curve_clients: Path | None = _path("folder of allowed client CURVE public-key files")
     reflection: bool = field(default=GrpcOptions.reflection, metadata={"help": "gRPC server reflection"})
     torch_threads: int = field(default=0, metadata={"help": "torch intra-op threads (0 = torch's default)"})
+    metrics_port: int = field(
+        default=-1,
+        metadata={"help": "serve Prometheus /metrics on this port, on --host (0 = any free; -1 = off)"},
+    )
     log_level: str = "INFO"
+    log_format: str = field(
+        default=LOG_FORMATS[0],
+        metadata={"choices": LOG_FORMATS, "help": "json: one JSON object a line, with session/chunk/block"},
+    )

@@ -7,7 +7,15 @@ import logging
 
 from tacforcing.client.transports import Security
 from tacforcing.server.serving.app import ServingApp
-from tacforcing.server.serving.options import AppOptions, GrpcOptions, ModelSource, ServeOptions, ZmqOptions
+from tacforcing.server.serving.logs import configure_logging
+from tacforcing.server.serving.options import (
+    AppOptions,
+    GrpcOptions,
+    MetricsOptions,
+    ModelSource,
+    ServeOptions,
+    ZmqOptions,
+)
 
 
 def load_policy(source: ModelSource, opts: ServeOptions):  # noqa: ANN201 - TacForcingPolicy (torch loads here)
@@ -75,6 +83,7 @@ def app_options(opts: ServeOptions, app: AppOptions | None = None) -> AppOptions
         app or AppOptions(),
         grpc=grpc,
         zmq=zmq,
+        metrics=None if opts.metrics_port < 0 else MetricsOptions(opts.host, opts.metrics_port),
         max_wait_s=opts.max_wait_ms / 1000,
         max_message_bytes=max_bytes,
     )
@@ -82,9 +91,7 @@ def app_options(opts: ServeOptions, app: AppOptions | None = None) -> AppOptions
 
 def serve(source: ModelSource, opts: ServeOptions, app_opts: AppOptions | None = None) -> int:
     """Serve until SIGTERM/SIGINT; 1 when the server cannot start."""
-    logging.basicConfig(
-        level=opts.log_level.upper(), format="%(asctime)s %(levelname)s %(name)s: %(message)s"
-    )
+    configure_logging(opts.log_level, opts.log_format)
     log = logging.getLogger("tacforcing.serve")
     try:
         options = app_options(opts, app_opts)

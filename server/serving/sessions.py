@@ -7,6 +7,7 @@ would silently lose another robot's state. Expired sessions are swept on every o
 
 from __future__ import annotations
 
+import logging
 import secrets
 import threading
 import time
@@ -19,6 +20,7 @@ from tacforcing.client.protocol.messages import Block
 from tacforcing.server.model import StreamState
 from tacforcing.server.serving.options import AppOptions
 
+log = logging.getLogger("tacforcing.serve.sessions")
 Clock = Callable[[], float]
 _TOMBSTONES = 1024  # recently evicted ids remembered, so a client hears "expired", not "unknown"
 
@@ -58,6 +60,7 @@ class SessionStore:
         self._sessions: dict[str, Session] = {}
         self._gone: OrderedDict[str, str] = OrderedDict()  # id -> why it went
         self._lock = threading.Lock()
+        self.evictions = 0  # sessions expired (idle TTL or age cap), over the store's life
 
     def __len__(self) -> int:
         return len(self._sessions)
@@ -74,6 +77,7 @@ class SessionStore:
                 )
             session = Session(id=secrets.token_hex(16), created=now, last_used=now)
             self._sessions[session.id] = session
+        log.info("session opened", extra={"session": session.id})
         return session
 
     def get(self, session_id: str) -> Session:
@@ -83,7 +87,7 @@ class SessionStore:
             session = self._sessions.get(session_id)
             why = self._expiry(session, now) if session is not None else None
             if why is not None:
-                self._remove(session, why)
+                self._remove(session, why, evicted=True)
             if session is None or why is not None:
                 gone = why or self._gone.get(session_id)
                 # At most 64 characters of a client's string go back to it in a message.
@@ -110,7 +114,7 @@ class SessionStore:
         with self._lock:
             expired = [(s, why) for s in self._sessions.values() if (why := self._expiry(s, now))]
             for session, why in expired:
-                self._remove(session, why)
+                self._remove(session, why, evicted=True)
         return len(expired)
 
     def total_bytes(self) -> int:
@@ -124,12 +128,14 @@ class SessionStore:
             return f"expired at the {self.max_age_s:g} s age cap"
         return None
 
-    def _remove(self, session: Session, why: str) -> None:
+    def _remove(self, session: Session, why: str, evicted: bool = False) -> None:
         # Caller holds self._lock. The record is dropped; a request already holding the session's
         # lock finishes on its own copy and sees `closed` before it stores anything.
         self._sessions.pop(session.id, None)
         session.closed = True
         session.state, session.last_reply = None, None
+        self.evictions += evicted
+        log.info("session %s", why, extra={"session": session.id, "chunk": session.chunk_id})
         self._gone[session.id] = why
         while len(self._gone) > _TOMBSTONES:
             self._gone.popitem(last=False)

@@ -161,7 +161,7 @@ class ZmqServer:
             ):
                 raise PolicyError(Code.UNAUTHENTICATED, "missing or wrong 'token'")
             request = msgpack_codec.request_from_map(op, msg)
-            reply = msgpack_codec.reply_to_map(self.core.handle(request, CallContext(deadline)))
+            reply = msgpack_codec.reply_to_map(self.core.handle(request, CallContext(deadline, "zmq")))
             head["ok"] = True
             head.update(reply)
             return head
