@@ -14,11 +14,13 @@ services:
     command: ${SERVER_ARGS:---max-sessions 64}  # no --checkpoint: the shipped demo checkpoint
     environment:
       TACFORCING_TOKEN: ${TACFORCING_TOKEN:-}
+      TACFORCING_GRPC_PORT: "50051"  # read by the image's HEALTHCHECK (tacforcing-health)
     volumes:
       - ${CHECKPOINTS:-./checkpoints}:/models:ro
     ports:
       - "127.0.0.1:50051:50051"
       - "127.0.0.1:5555:5555"
+      - "127.0.0.1:9464:9464"  # Prometheus /metrics (the image runs serve --metrics-port 9464)
     deploy:
       resources:
         reservations:
