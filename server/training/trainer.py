@@ -26,6 +26,7 @@ from tacforcing.server.training.data import (
     load_episodes,
     split_episodes,
 )
+from tacforcing.server.training.devices import Placement, placement
 from tacforcing.server.training.optim import EMA, lr_at
 from tacforcing.server.training.options import TrainOptions
 from tacforcing.server.training.progress import Progress
@@ -79,16 +80,21 @@ def within_robot_limits(norm: NormStats) -> NormStats:
     )
 
 
-def _distributed() -> tuple[int, int]:
-    if int(os.environ.get("WORLD_SIZE", "1")) > 1 and not dist.is_initialized():
-        dist.init_process_group("nccl" if torch.cuda.is_available() else "gloo")
-    return (dist.get_rank(), dist.get_world_size()) if dist.is_initialized() else (0, 1)
+def _distributed(device: str) -> tuple[int, int, Placement]:
+    """(rank, world, placement); under torchrun each rank takes its own GPU before the process group."""
+    where = placement(device)
+    if where.cuda_index is not None:
+        torch.cuda.set_device(where.cuda_index)
+    if where.world > 1 and not dist.is_initialized():
+        dist.init_process_group(where.backend)
+    rank, world = (dist.get_rank(), dist.get_world_size()) if dist.is_initialized() else (0, 1)
+    return rank, world, where
 
 
 @torch.no_grad()
 def validate(model: TacForcingModel, batches: list[dict[str, torch.Tensor]], seed: int) -> dict[str, object]:
     model.eval()
-    g = torch.Generator().manual_seed(seed)
+    g = torch.Generator(next(model.parameters()).device).manual_seed(seed)  # on the batches' device
     losses, blocks = [], []
     for batch in batches:
         loss, info = model.compute_loss(batch, generator=g)
@@ -101,16 +107,22 @@ def validate(model: TacForcingModel, batches: list[dict[str, torch.Tensor]], see
 class Trainer:
     def __init__(self, opts: TrainOptions) -> None:
         self.opts, self.out = opts, Path(opts.out)
-        self.rank, self.world = _distributed()
+        self.rank, self.world, where = _distributed(opts.device)
+        self.device = where.device
         episodes = load_episodes(opts.data)
         train_eps, val_eps = split_episodes(episodes, 0.1, opts.seed)
         self.norm: NormStats = within_robot_limits(fit_norm_stats(train_eps))
         self.config = build_config(episodes, opts)
         torch.manual_seed(opts.seed)  # identical initial weights on every rank
-        self.model = TacForcingModel(self.config).to(opts.device).train()
+        self.model = TacForcingModel(self.config).to(self.device).train()
         self.ema = EMA(self.model, opts.ema_decay)
         self.optim = torch.optim.AdamW(self.model.parameters(), lr=opts.lr, weight_decay=opts.weight_decay)
-        self.ddp = torch.nn.parallel.DistributedDataParallel(self.model) if self.world > 1 else self.model
+        ids = None if where.cuda_index is None else [where.cuda_index]
+        self.ddp = (
+            torch.nn.parallel.DistributedDataParallel(self.model, device_ids=ids)
+            if self.world > 1
+            else self.model
+        )
         self.sampler = ChunkSampler(
             train_eps,
             self.config,
@@ -122,8 +134,11 @@ class Trainer:
         val_sampler = ChunkSampler(
             val_eps or train_eps, self.config, self.norm, seed=0, start_stride=self.config.block_size
         )
-        self.val_batches = val_sampler.fixed_batches(opts.batch_size, 4, seed=opts.seed)
-        self.generator = torch.Generator().manual_seed(opts.seed * 1000 + self.rank)
+        self.val_batches = [
+            {k: v.to(self.device) for k, v in b.items()}
+            for b in val_sampler.fixed_batches(opts.batch_size, 4, seed=opts.seed)
+        ]
+        self.generator = torch.Generator(self.device).manual_seed(opts.seed * 1000 + self.rank)
         self.step = 0
         self._resume()
 
@@ -134,11 +149,11 @@ class Trainer:
     def _resume(self) -> None:
         if not self._state_path().exists():
             return
-        state = torch.load(self._state_path(), map_location=self.opts.device, weights_only=True)
+        state = torch.load(self._state_path(), map_location=self.device, weights_only=True)
         self.model.load_state_dict(state["model"])
         self.ema.load_state_dict(state["ema"])
         self.optim.load_state_dict(state["optim"])
-        self.generator.set_state(state["generator"])
+        self.generator.set_state(state["generator"].cpu())  # map_location may have moved it
         self.step = int(state["step"])
         if self.rank == 0:
             print(f"resumed from {self._state_path()} at step {self.step}")
@@ -174,7 +189,7 @@ class Trainer:
         o = self.opts
         for group in self.optim.param_groups:
             group["lr"] = lr_at(self.step, o.lr, o.final_lr, o.warmup, o.steps)
-        batch = {k: v.to(o.device) for k, v in self.sampler.sample(o.batch_size).items()}
+        batch = {k: v.to(self.device) for k, v in self.sampler.sample(o.batch_size).items()}
         loss, _ = self.ddp(batch, self.generator)
         self.optim.zero_grad(set_to_none=True)
         loss.backward()
