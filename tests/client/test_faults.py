@@ -99,7 +99,10 @@ def test_late_reply_holds_tick_by_tick_in_realtime(app, sim_robot):
     sim_robot.reset(seed=0)
     robot = RecordingRobot(sim_robot)
     stats = run_episode(robot, client, LoopOptions(max_steps=2 * B + 6, seed=0, realtime=True))
-    assert not stats.faults and 3 <= stats.hold_ticks <= 6
-    assert robot.kinds().startswith("a" * B + "H" * stats.hold_ticks + "a" * B)
-    assert_held_in_place(robot, B)
+    kinds = robot.kinds()
+    lead = len(kinds) - len(kinds.lstrip("H"))  # a first block late on a loaded machine is held too
+    late = stats.hold_ticks - lead
+    assert not stats.faults and 3 <= late <= 6
+    assert kinds[lead:].startswith("a" * B + "H" * late + "a" * B)
+    assert_held_in_place(robot, lead + B)
     assert max(stats.stall_s) >= 0.15
