@@ -62,7 +62,16 @@ def expert_chunks(task: str, seeds: range, num_blocks: int, block: int, image_si
     return chunks
 
 
-def _split(task, seed, frames, touches, actions, reacted_at, num_blocks, block) -> list[Chunk]:  # noqa: ANN001
+def _split(
+    task: str,
+    seed: int,
+    frames: dict[int, dict[str, Any]],
+    touches: np.ndarray,
+    actions: np.ndarray,
+    reacted_at: set[int],
+    num_blocks: int,
+    block: int,
+) -> list[Chunk]:
     horizon, last = num_blocks * block, len(actions) - 1
     out = []
     for start, observation in frames.items():

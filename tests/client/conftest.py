@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import torch
 
-from tacforcing.server.model import ModelConfig, random_policy
+from tacforcing.server.model import ModelConfig, random_policy, tiny_config
 from tacforcing.server.model.normalization import NormStats
 from tacforcing.server.model.policy import TacForcingPolicy
 from tacforcing.server.serving.app import AppOptions, ServingApp
@@ -23,7 +23,7 @@ K, B = 4, 5
 
 def sim_config() -> ModelConfig:
     """The simulator's shapes with tiny networks (K=4 blocks of B=5 so an episode spans several chunks)."""
-    return ModelConfig(
+    return tiny_config(
         num_blocks=K,
         block_size=B,
         steps_per_block=1,
@@ -36,14 +36,6 @@ def sim_config() -> ModelConfig:
         tactile_size=SPEC.tactile_shape[2:],
         max_instruction_bytes=128,
         control_hz=float(SPEC.control_hz),
-        d_model=32,
-        num_heads=2,
-        expert_layers=1,
-        context_layers=1,
-        mlp_ratio=2,
-        image_grid=1,
-        cnn_channels=(8, 8),
-        tactile_channels_hidden=(8,),
     )
 
 
