@@ -6,16 +6,39 @@
 #   bash deploy/ablation.sh [collect|train|eval|report|all]      (default all)
 # Resumable from what is committed: a run whose deploy/results/runs/eval-<arm>-s<seed>.json exists is
 # skipped whole; an interrupted training resumes from its train_state.pt; finished checkpoints are kept.
-# Knobs: STEPS (budget, from the pilot's learning curves), SEEDS ("0 1 2"), EVAL_EPISODES per task (100),
+# Knobs: ABLATION_CODE (the frozen commit), ABLATION_CODE_DIR (its worktree, .ablation-code),
+#        STEPS (6000, the budget from the pilot's learning curves), SEEDS ("0 1 2"), EVAL_EPISODES per task (100),
 #        VAL_EPISODES per task (20), ARMS, WINDOWS ("5"), JOBS parallel runs (2, one thread each),
 #        PROTOCOL (the flags every arm shares), DEVICE (cpu).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 stage=${1:-all}
+
+# Every run of the sweep uses one frozen code version, whatever main has become since: training and
+# evaluation run from a worktree of ABLATION_CODE (the commit seed 0 of every arm was trained and
+# evaluated with), sharing data/ and runs/, and committed results are synced both ways. The report
+# stage reads results only, so it runs on the current checkout.
+ABLATION_CODE=${ABLATION_CODE:-9cb149b964f61842645a4b8aa9145ac2d4cafe1c}
+if [[ -z ${ABLATION_FROZEN:-} && $stage != report && $(git rev-parse HEAD) != "$ABLATION_CODE" ]]; then
+  code=${ABLATION_CODE_DIR:-.ablation-code}
+  [[ -d $code ]] || git worktree add --detach "$code" "$ABLATION_CODE"
+  if [[ ! -x $code/.venv/bin/tacforcing ]]; then
+    python3 -m venv "$code/.venv"
+    "$code/.venv/bin/python" -c "import torch" 2>/dev/null || "$code/.venv/bin/pip" install -q torch==2.13.0
+    "$code/.venv/bin/pip" install -q -e "$code[server,sim]"
+  fi
+  for shared in data runs; do mkdir -p "$shared"; [[ -e $code/$shared ]] || ln -s "$PWD/$shared" "$code/$shared"; done
+  mkdir -p "$code/deploy/results/runs" && cp -r deploy/results/runs/. "$code/deploy/results/runs/"
+  STEPS=${STEPS:-6000} ABLATION_FROZEN=1 bash "$code/deploy/ablation.sh" "$stage"  # that commit's default was 4000
+  cp -r "$code/deploy/results/runs/." deploy/results/runs/
+  [[ ! -d $code/deploy/results/checkpoints ]] || cp -r "$code/deploy/results/checkpoints/." deploy/results/checkpoints/
+  [[ $stage != all ]] || bash "$0" report
+  exit 0
+fi
 bin=.venv/bin/tacforcing
 py=.venv/bin/python
 root=runs/ablation; results=deploy/results; data=data/demos32v2
-STEPS=${STEPS:-4000}; SEEDS=${SEEDS:-"0 1 2"}; EVAL_EPISODES=${EVAL_EPISODES:-100}; VAL_EPISODES=${VAL_EPISODES:-20}
+STEPS=${STEPS:-6000}; SEEDS=${SEEDS:-"0 1 2"}; EVAL_EPISODES=${EVAL_EPISODES:-100}; VAL_EPISODES=${VAL_EPISODES:-20}
 ARMS=${ARMS:-"base fixed_tactile no_eata tacforcing tacforcing_strict"}; WINDOWS=${WINDOWS-"5"}
 JOBS=${JOBS:-2}; DEVICE=${DEVICE:-cpu}
 PROTOCOL=${PROTOCOL:-"--progress-power 2 --start-stride 5 --preset small"}
