@@ -33,7 +33,10 @@ def differences_table(runs: dict[str, list[dict]], pairs: list[tuple[str, str]])
     """Paired differences of the average success (points), 95 % bootstrap interval, per seed."""
     from tacforcing.server.evaluation.ablation_stats import paired_difference
 
-    lines = ["| difference | points | 95 % paired bootstrap | per seed |", "|---|---|---|---|"]
+    lines = [
+        "| difference | points | 95 % paired bootstrap | shared seeds | per seed |",
+        "|---|---|---|---|---|",
+    ]
     for a, b in pairs:
         if a not in runs or b not in runs:
             continue
@@ -41,7 +44,8 @@ def differences_table(runs: dict[str, list[dict]], pairs: list[tuple[str, str]])
         per_seed = "/".join(f"{100 * v:+.0f}" for v in d["per_seed"].values())
         lo, hi = d["ci95"]
         lines.append(
-            f"| {a} − {b} | {100 * d['difference']:+.1f} | [{100 * lo:+.1f}, {100 * hi:+.1f}] | {per_seed} |"
+            f"| {a} − {b} | {100 * d['difference']:+.1f} | [{100 * lo:+.1f}, {100 * hi:+.1f}] "
+            f"| {len(d['per_seed'])} | {per_seed} |"
         )
     return "\n".join(lines)
 

@@ -69,9 +69,15 @@ def outcome_table(evals: list[dict]) -> dict[int, dict[str, np.ndarray]]:
 
 
 def paired_difference(a: list[dict], b: list[dict], draws: int = 2000, seed: int = 0) -> dict[str, Any]:
-    """Mean over tasks of success(a) − success(b), its 95 % paired-bootstrap interval and the
-    difference per training seed (seeds both arms have)."""
+    """Mean over tasks of success(a) − success(b) over the training seeds both arms have, its 95 %
+    paired-bootstrap interval (the same resampled seeds and test episodes for both arms) and the
+    difference per shared seed. A seed only one arm has so far is left out: mid-sweep, comparing
+    different seed sets would mix training-seed noise into the difference."""
     ta, tb = outcome_table(a), outcome_table(b)
+    shared = sorted(set(ta) & set(tb))
+    if not shared:
+        raise ValueError("the two arms share no training seed")
+    ta, tb = {s: ta[s] for s in shared}, {s: tb[s] for s in shared}
     tasks = sorted(set.intersection(*(set(t) for t in list(ta.values()) + list(tb.values()))))
     n_eps = {t: min(len(x[t]) for x in list(ta.values()) + list(tb.values())) for t in tasks}
 
@@ -87,17 +93,14 @@ def paired_difference(a: list[dict], b: list[dict], draws: int = 2000, seed: int
         )
 
     full = {t: np.arange(n_eps[t]) for t in tasks}
-    seeds_a, seeds_b = sorted(ta), sorted(tb)
     rng = np.random.default_rng(seed)
     boots = []
     for _ in range(draws):
-        pick_a = list(rng.choice(seeds_a, len(seeds_a)))
-        pick_b = pick_a if seeds_a == seeds_b else list(rng.choice(seeds_b, len(seeds_b)))
-        boots.append(diff(pick_a, pick_b, {t: rng.integers(0, n_eps[t], n_eps[t]) for t in tasks}))
+        pick = list(rng.choice(shared, len(shared)))
+        boots.append(diff(pick, pick, {t: rng.integers(0, n_eps[t], n_eps[t]) for t in tasks}))
     lo, hi = np.percentile(boots, [2.5, 97.5])
-    shared = sorted(set(seeds_a) & set(seeds_b))
     return {
-        "difference": diff(seeds_a, seeds_b, full),
+        "difference": diff(shared, shared, full),
         "ci95": [float(lo), float(hi)],
         "per_seed": {s: diff([s], [s], full) for s in shared},
         "tasks": tasks,

@@ -77,3 +77,17 @@ def test_paired_bootstrap_separates_a_real_gap_and_not_noise(tmp_path):
     assert all(v > 0 for v in gap["per_seed"].values())
     null = paired_difference(runs["same"], runs["bad"], draws=300)
     assert null["ci95"][0] < 0 < null["ci95"][1]
+
+
+def test_difference_uses_only_the_training_seeds_both_arms_have(tmp_path) -> None:
+    write(tmp_path, "good", 0, 0.8)
+    write(tmp_path, "good", 1, 0.8)
+    write(tmp_path, "bad", 0, 0.3)
+    write(tmp_path, "bad", 1, 0.3)
+    write(tmp_path, "bad", 2, 0.0)  # a seed "good" does not have yet: must not drag "bad" down
+    runs = load_runs(tmp_path)
+    gap = paired_difference(runs["good"], runs["bad"], draws=200)
+    shared_only = [r for r in runs["bad"] if r.get("train_seed", 0) != 2]
+    assert len(shared_only) == 2
+    assert sorted(gap["per_seed"]) == [0, 1]
+    assert gap == paired_difference(runs["good"], shared_only, draws=200)
