@@ -39,6 +39,10 @@ class EvalOptions:
             "help": "sample with S steps per block instead of the checkpoint's (training does not fix S)"
         },
     )
+    noise_scale: float | None = field(
+        default=None,
+        metadata={"help": "sample with this initial-noise scale instead of the checkpoint's (1 = trained)"},
+    )
     json: str | None = json_field("write per-episode results and the summary here")
     device: str = device_field()
 

@@ -44,11 +44,19 @@ def task_list(task: str) -> list[str]:
 
 
 def load_policy(
-    checkpoint: str, device: str = DEVICE, steps_per_block: int | None = None
+    checkpoint: str,
+    device: str = DEVICE,
+    steps_per_block: int | None = None,
+    noise_scale: float | None = None,
 ) -> TacForcingPolicy:
     """The checkpoint's policy; ``steps_per_block`` samples with another S (the progress p is
-    continuous in training, so any S is a valid sampler of the same weights)."""
-    changes = {} if steps_per_block is None else {"steps_per_block": steps_per_block}
+    continuous in training, so any S is a valid sampler of the same weights), ``noise_scale`` with
+    another sampling temperature."""
+    changes: dict[str, float] = {}
+    if steps_per_block is not None:
+        changes["steps_per_block"] = steps_per_block
+    if noise_scale is not None:
+        changes["noise_scale"] = noise_scale
     model, norm, _ = load_checkpoint(checkpoint, device, **changes)
     return TacForcingPolicy(model, norm, device, model_id=model_id(checkpoint))
 

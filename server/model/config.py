@@ -36,6 +36,10 @@ class ModelConfig:
     # block k is trained only while p < k/K, so block 1 — the one executed first — sees 1/K of the
     # samples; a power > 1 moves samples towards early progress (2: block 1 gets √(1/K) of them).
     progress_power: float = 1.0
+    # Sampling temperature: the chunk's initial noise is noise_scale · ε, ε ~ N(0, I). 1 samples the
+    # trained distribution; below 1 trades the sampler's spread for precision. An inference setting
+    # (training ignores it), chosen on validation scenes like the window.
+    noise_scale: float = 1.0
     # observation
     action_dim: int = 16
     proprio_dim: int = 16
@@ -69,6 +73,8 @@ class ModelConfig:
             raise ValueError(f"window must be in 1..K={self.num_blocks}, got {self.window}")
         if self.progress_power <= 0:
             raise ValueError("progress_power must be > 0")
+        if not 0 <= self.noise_scale <= 4:
+            raise ValueError(f"noise_scale must be in [0, 4], got {self.noise_scale}")
         if self.d_model % self.num_heads:
             raise ValueError("d_model must be divisible by num_heads")
         if len(self.tactile_scales) != self.tactile_channels:

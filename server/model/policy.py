@@ -58,7 +58,7 @@ class TacForcingPolicy:
             torch.randn((cfg.horizon, cfg.action_dim), generator=torch.Generator().manual_seed(int(s)))
             for s in seeds
         ]
-        return torch.stack(draws).to(self.device)
+        return (torch.stack(draws) * cfg.noise_scale).to(self.device)
 
     def _actions(self, block: torch.Tensor) -> np.ndarray:
         return self.norm.unnormalize_actions(block.float().cpu().numpy())
