@@ -33,11 +33,15 @@ def make_env(
     image_size: int = SPEC.image_size,
     render: bool = True,
     tactile: bool = True,
+    render_mode: str | None = None,
 ) -> TacForcingEnv:
-    """A gymnasium environment for `task` (snake_case, one of TASKS); `seed` seeds the first reset."""
+    """A gymnasium environment for `task` (snake_case, one of TASKS); `seed` seeds the first reset;
+    ``render_mode="rgb_array"`` makes ``env.render()`` return the top camera."""
     from tacforcing.sim.env import TacForcingEnv
 
-    return TacForcingEnv(task, seed=seed, image_size=image_size, render=render, tactile=tactile)
+    return TacForcingEnv(
+        task, seed=seed, image_size=image_size, render=render, tactile=tactile, render_mode=render_mode
+    )
 
 
 def make_expert(task: str, env: Any, reactive: bool = True, plan: dict[str, float] | None = None) -> Any:

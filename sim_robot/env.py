@@ -30,7 +30,13 @@ class TacForcingEnv(gym.Env):
         render: bool = True,
         tactile: bool = True,
         tactile_noise: bool = True,
+        render_mode: str | None = None,
     ) -> None:
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(
+                f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}"
+            )
+        self.render_mode = render_mode
         self.task = make_task(task)
         self.physics = Physics(self.task.scene, tactile=tactile)
         self.spec_sim = sim_spec(image_size)
@@ -108,8 +114,13 @@ class TacForcingEnv(gym.Env):
         """Ground-truth state for scripted experts (never part of the observation)."""
         return self.task.privileged(self.physics)
 
-    def render(self) -> np.ndarray:
+    def render(self) -> np.ndarray | None:
+        """The top camera as uint8 (s, s, 3) with ``render_mode="rgb_array"``; None without a render
+        mode (gymnasium's convention: the mode is chosen when the environment is made)."""
+        if self.render_mode is None:
+            gym.logger.warn("render() without a render_mode: make the env with render_mode='rgb_array'")
+            return None
         return self.physics.render({"top": "top"}, self.image_size)["top"]
 
     def close(self) -> None:
-        self.physics.close()
+        self.physics.close()  # idempotent: gymnasium allows close() twice

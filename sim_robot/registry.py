@@ -71,12 +71,25 @@ def make_task(name: str) -> Any:
     return classes[name]()
 
 
+GYM_MODULE = "tacforcing.sim"  # gymnasium >= 1.0: gym.make(f"{GYM_MODULE}:{gym id}") imports it first
+
+
 def register_gym_ids() -> None:
-    """Register every task with gymnasium (idempotent); `gymnasium.make(id)` then builds our env."""
+    """Register every task with gymnasium (idempotent); `gymnasium.make(id)` then builds our env.
+
+    Also the ``gymnasium.envs`` entry point (pyproject.toml): gymnasium 0.26–0.29 call it on import,
+    so no import of ours is needed there. Gymnasium 1.0 dropped that plugin loader; there the id
+    with its module, ``gym.make("tacforcing.sim:tacforcing/LiftCan-v0")``, imports us first."""
     try:
         import gymnasium
     except ModuleNotFoundError:  # the sim extra is not installed: nothing to register
         return
+    classes = task_classes()
     for task, gid in GYM_IDS.items():
         if gid not in gymnasium.registry:
-            gymnasium.register(gid, entry_point="tacforcing.sim.env:TacForcingEnv", kwargs={"task": task})
+            gymnasium.register(
+                gid,
+                entry_point="tacforcing.sim.env:TacForcingEnv",
+                kwargs={"task": task},
+                max_episode_steps=classes[task].max_steps,
+            )
