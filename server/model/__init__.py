@@ -16,6 +16,7 @@ _EXPORTS = {
     "MODES": "config",
     "ModelConfig": "config",
     "tiny_config": "config",
+    "instruction_limit": "config",
     "NormStats": "normalization",
     "TacForcingPolicy": "policy",
     "fake_observation": "policy",

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -127,6 +128,12 @@ class ModelConfig:
             "tactile_scales",
         }
         return cls(**{k: tuple(v) if k in tuples else v for k, v in data.items()})
+
+
+def instruction_limit(instructions: Iterable[str], minimum: int = ModelConfig.max_instruction_bytes) -> int:
+    """``max_instruction_bytes`` that holds every one of ``instructions`` whole (UTF-8 bytes), never
+    below ``minimum`` (the default 64), so data whose instructions fit builds today's model."""
+    return max([minimum, *(len(text.encode("utf-8")) for text in instructions)])
 
 
 def tiny_config(**overrides: Any) -> ModelConfig:

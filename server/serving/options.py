@@ -97,7 +97,8 @@ class ModelSource:
         "checkpoint folder (model.safetensors + config.json + ...); default: the shipped demo one"
     )
     random_init: bool = field(
-        default=False, metadata={"help": "serve an untrained model (tests, benchmarks)"}
+        default=False,
+        metadata={"help": "serve an untrained model shaped like the simulated robot (tests, benchmarks)"},
     )
 
 

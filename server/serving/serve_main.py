@@ -21,14 +21,8 @@ from tacforcing.server.serving.options import (
 def load_policy(source: ModelSource, opts: ServeOptions):  # noqa: ANN201 - TacForcingPolicy (torch loads here)
     import torch
 
-    from tacforcing.server.model import (
-        ModelConfig,
-        TacForcingPolicy,
-        load_checkpoint,
-        model_id,
-        random_policy,
-        tiny_config,
-    )
+    from tacforcing.server.model import TacForcingPolicy, load_checkpoint, model_id
+    from tacforcing.server.serving.random_init import sim_robot_policy
 
     if opts.torch_threads:
         torch.set_num_threads(opts.torch_threads)
@@ -43,10 +37,7 @@ def load_policy(source: ModelSource, opts: ServeOptions):  # noqa: ANN201 - TacF
             )
         model, norm, _ = load_checkpoint(checkpoint, opts.device)
         return TacForcingPolicy(model, norm, opts.device, model_id=model_id(checkpoint))
-    config = tiny_config() if opts.size == "tiny" else ModelConfig()
-    if opts.mode:
-        config = config.replace(mode=opts.mode)
-    return random_policy(config, device=opts.device)
+    return sim_robot_policy(opts.size, opts.mode, opts.device)
 
 
 def app_options(opts: ServeOptions, app: AppOptions | None = None) -> AppOptions:
