@@ -9,7 +9,12 @@ import numpy as np
 
 
 def write_random_demos(
-    root: str | Path, episodes: int = 3, length: int = 30, image_size: int = 16, seed: int = 0
+    root: str | Path,
+    episodes: int = 3,
+    length: int = 30,
+    image_size: int = 16,
+    seed: int = 0,
+    instruction: str = "lift the can",
 ) -> str:
     from tacforcing.sim.dataset import FORMAT, save_episode, write_manifest
     from tacforcing.sim.spec import SPEC
@@ -25,7 +30,7 @@ def write_random_demos(
             "proprio": rng.standard_normal((length, SPEC.proprio_dim)).astype(np.float32),
             "actions": rng.standard_normal((length, SPEC.action_dim)).astype(np.float32),
             "tactile": (rng.random((length, m, c, h, w)) * 1e-3).astype(np.float32),
-            "instruction": np.array("lift the can"),
+            "instruction": np.array(instruction),
             "success": np.array(True),
         }
         rel = f"lift_can/ep_{i}.npz"

@@ -18,7 +18,13 @@ import numpy as np
 import torch
 import torch.distributed as dist
 
-from tacforcing.server.model import ModelConfig, NormStats, TacForcingModel, save_checkpoint
+from tacforcing.server.model import (
+    ModelConfig,
+    NormStats,
+    TacForcingModel,
+    instruction_limit,
+    save_checkpoint,
+)
 from tacforcing.server.training.data import (
     ChunkSampler,
     Episode,
@@ -38,12 +44,17 @@ PRESETS = {
 }
 
 
-def build_config(episodes: list[Episode], opts: TrainOptions) -> ModelConfig:
+def build_config(
+    episodes: list[Episode], opts: TrainOptions, instruction_bytes: int | None = None
+) -> ModelConfig:
     """The chunk and schedule from ``opts``; observation sizes from the data (camera names and the
-    control rate from the recording's spec)."""
+    control rate from the recording's spec); an instruction limit that holds every instruction of the
+    data whole (``instruction_bytes``: the limit a resumed run was started with)."""
     from tacforcing.sim.spec import CAMERAS, SPEC  # names and rate of the recorded data
 
     ep = episodes[0]
+    if instruction_bytes is None:
+        instruction_bytes = instruction_limit(e.instruction for e in episodes)
     return ModelConfig(
         mode=opts.mode,
         window=opts.window,
@@ -60,8 +71,25 @@ def build_config(episodes: list[Episode], opts: TrainOptions) -> ModelConfig:
         tactile_channels=ep.tactile.shape[2],
         tactile_size=tuple(ep.tactile.shape[3:5]),
         control_hz=float(SPEC.control_hz),
+        max_instruction_bytes=instruction_bytes,
         **PRESETS[opts.preset],
     )
+
+
+def started_instruction_bytes(out: Path) -> int | None:
+    """The instruction limit of a run already started in ``out`` (its config.json), so a resumed run
+    keeps the shapes of its saved weights; None for a fresh run."""
+    saved = out / "config.json"
+    if not saved.exists():
+        return None
+    return int(json.loads(saved.read_text()).get("max_instruction_bytes", ModelConfig.max_instruction_bytes))
+
+
+def check_instructions(episodes: list[Episode], config: ModelConfig) -> list[str]:
+    """Instructions of the data longer than the model's limit (only a run started before the limit was
+    sized from the data has any: they are truncated, as they were when it started)."""
+    limit = config.max_instruction_bytes
+    return sorted({e.instruction for e in episodes if len(e.instruction.encode("utf-8")) > limit})
 
 
 def within_robot_limits(norm: NormStats) -> NormStats:
@@ -112,7 +140,14 @@ class Trainer:
         episodes = load_episodes(opts.data)
         train_eps, val_eps = split_episodes(episodes, 0.1, opts.seed)
         self.norm: NormStats = within_robot_limits(fit_norm_stats(train_eps))
-        self.config = build_config(episodes, opts)
+        self.config = build_config(episodes, opts, started_instruction_bytes(self.out))
+        too_long = check_instructions(episodes, self.config)
+        if too_long and self.rank == 0:
+            print(
+                f"warning: this run's model takes {self.config.max_instruction_bytes} instruction bytes "
+                f"(set when it started); {len(too_long)} instruction(s) of the data are longer and are "
+                f"truncated, e.g. {too_long[0]!r}. A fresh --out sizes the limit from the data."
+            )
         torch.manual_seed(opts.seed)  # identical initial weights on every rank
         self.model = TacForcingModel(self.config).to(self.device).train()
         self.ema = EMA(self.model, opts.ema_decay)
