@@ -14,6 +14,7 @@ from collections.abc import Sequence
 from importlib.metadata import entry_points
 
 from tacforcing.client import __version__
+from tacforcing.client.errors import USAGE_EXIT, UsageError, extra_for
 
 
 def _load_group(group: str) -> list:
@@ -44,15 +45,22 @@ def register_plugins(subparsers: argparse._SubParsersAction, group: str) -> None
 
 
 def _register_unavailable(subparsers: argparse._SubParsersAction, name: str, exc: Exception) -> None:
-    reason = f"{type(exc).__name__}: {exc}"
+    reason = missing_extra(exc) if isinstance(exc, ModuleNotFoundError) else f"{type(exc).__name__}: {exc}"
     parser = subparsers.add_parser(name, help=f"(unavailable: {reason})", add_help=False)
     parser.add_argument("rest", nargs=argparse.REMAINDER)
 
     def explain(_args: argparse.Namespace) -> int:
         print(f"tacforcing {name} is unavailable here: {reason}", file=sys.stderr)
-        return 3
+        return USAGE_EXIT
 
     parser.set_defaults(func=explain)
+
+
+def missing_extra(exc: ModuleNotFoundError) -> str:
+    """``missing 'torch': pip install 'tacforcing[server]'`` — the extra that brings the module."""
+    extra = extra_for(exc.name)
+    fix = f"pip install 'tacforcing[{extra}]'" if extra else "pip install 'tacforcing[all]'"
+    return f"missing module {exc.name!r}: {fix}"
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -63,13 +71,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     try:
         return int(args.func(args) or 0)
+    except UsageError as exc:  # a wrong name, path, port or device: the message says what to do
+        print(f"tacforcing {args.command}: {exc}", file=sys.stderr)
+        return USAGE_EXIT
     except ModuleNotFoundError as exc:  # an extra is missing on this machine
-        print(
-            f"tacforcing {args.command}: missing dependency '{exc.name}'. "
-            "Install the matching extra, e.g. pip install 'tacforcing[server,sim,viz]'.",
-            file=sys.stderr,
-        )
-        return 3
+        if exc.name is None or extra_for(exc.name) is None and exc.name.startswith("tacforcing"):
+            raise  # our own code is broken: that is a bug, keep its traceback
+        print(f"tacforcing {args.command}: {missing_extra(exc)}", file=sys.stderr)
+        return USAGE_EXIT
     except KeyboardInterrupt:
         return 130
 

@@ -20,6 +20,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def _run(args: argparse.Namespace) -> int:
     from tacforcing.client.run_main import run
+    from tacforcing.sim.registry import check_task  # the simulator runs this command anyway
 
+    check_task(args.task)  # before connecting: a misspelt task is the user's to fix (exit 2)
     security = options_from(args, Security).with_env_token()
     return run(options_from(args, RunOptions), options_from(args, VizOptions), security)

@@ -59,11 +59,20 @@ def _status(exc: grpc.RpcError) -> grpc.StatusCode | None:
     return exc.code() if hasattr(exc, "code") else None
 
 
+WRONG_PROTOCOL = "Failed parsing HTTP/2"
+NOT_GRPC = (
+    "this port does not speak gRPC (the server's ZeroMQ port?): use --transport zmq with it, "
+    "or the server's gRPC port (--grpc-port, default 50051)"
+)
+
+
 def _rpc_error(exc: grpc.RpcError) -> PolicyError:
     code = _status(exc)
     if code is None:
         return PolicyError(Code.INTERNAL, str(exc))
     known, detail = Code.parse(code.name), exc.details() or ""  # type: ignore[attr-defined]
+    if WRONG_PROTOCOL in detail:  # the peer answered, but not in HTTP/2: not a gRPC port
+        return PolicyError(Code.INCOMPATIBLE, NOT_GRPC)
     return PolicyError(known, detail if known.value == code.name else f"{code.name}: {detail}")
 
 

@@ -114,7 +114,16 @@ class ZmqTransport:
             raise PolicyError(Code.INTERNAL, f"reply: {exc.message}") from None
 
     def server_info(self, timeout_s: float) -> ServerInfo:
-        return self._call(GetServerInfo(), timeout_s, codec.info_from_map)
+        try:
+            return self._call(GetServerInfo(), timeout_s, codec.info_from_map)
+        except PolicyError as exc:  # the handshake: silence is most often a wrong port or transport
+            if exc.code is not Code.DEADLINE_EXCEEDED:
+                raise
+            raise PolicyError(
+                exc.code,
+                f"{exc.message}: is the server up, and is this its ZeroMQ port (--zmq-port, default "
+                "5555)? A gRPC port never answers ZeroMQ: use --transport grpc there",
+            ) from None
 
     def start_chunk(self, request: StartRequest, timeout_s: float) -> Block:
         return self._call(request, timeout_s, codec.block_from_map)

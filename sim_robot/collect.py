@@ -7,6 +7,7 @@ from typing import Any
 
 import numpy as np
 
+from tacforcing.client.progress import Progress
 from tacforcing.sim.dataset import read_manifest, save_episode, sha256, write_manifest
 from tacforcing.sim.spec import CAMERAS, SPEC
 
@@ -58,7 +59,7 @@ def collect(
     done = _done_files(root, manifest)
     manifest["episodes"] = [e for e in manifest["episodes"] if e["file"] in done]
     jobs = [(t, seed + i) for t in tasks for i in range(episodes) if f"{t}/ep_{seed + i:06d}.npz" not in done]
-    bar = _progress(len(jobs), progress)
+    bar = Progress(len(jobs), enabled=progress, unit="episodes", every=1)  # a line per episode, with ETA
     envs: dict[str, Any] = {}
     for task, ep_seed in jobs:
         if task not in envs:
@@ -80,30 +81,9 @@ def collect(
             }
         )
         write_manifest(root, manifest)  # after every episode: an interrupted run resumes from here
-        bar.update(1)
+        outcome = "success" if info["success"] else f"failed ({info['failure']})"
+        bar.update(1, f"{task} seed {ep_seed}: {outcome}")
     bar.close()
     for env, _ in envs.values():
         env.close()
     return manifest
-
-
-def _progress(total: int, enabled: bool) -> Any:
-    try:
-        from tqdm import tqdm
-
-        return tqdm(total=total, disable=not enabled, unit="ep")
-    except ModuleNotFoundError:  # a plain counter is enough
-
-        class _Bar:
-            n = 0
-
-            def update(self, k: int) -> None:
-                self.n += k
-                if enabled:
-                    print(f"\r{self.n}/{total} episodes", end="", flush=True)
-
-            def close(self) -> None:
-                if enabled:
-                    print()
-
-        return _Bar()

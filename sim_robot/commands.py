@@ -41,12 +41,9 @@ def register_collect(subparsers: argparse._SubParsersAction) -> None:
 def collect_command(opts: CollectOptions) -> int:
     """Record the demonstrations (resuming), print how many succeeded; 0 on success."""
     from tacforcing.sim.collect import collect
-    from tacforcing.sim.registry import TASKS
+    from tacforcing.sim.registry import TASKS, check_task
 
-    tasks = list(TASKS) if opts.task == ALL_TASKS else [opts.task]
-    unknown = [t for t in tasks if t not in TASKS]
-    if unknown:
-        raise SystemExit(f"unknown task {unknown[0]!r}; choose from {', '.join(TASKS)} or {ALL_TASKS}")
+    tasks = list(TASKS) if check_task(opts.task, allow=ALL_TASKS) == ALL_TASKS else [opts.task]
     manifest = collect(tasks, opts.episodes, opts.out, seed=opts.seed, image_size=opts.image_size)
     ok = sum(e["success"] for e in manifest["episodes"])
     print(f"{len(manifest['episodes'])} episodes in {opts.out} ({ok} successful)")

@@ -65,10 +65,17 @@ GYM_IDS: dict[str, str] = {t: gym_id(t) for t in TASKS}
 
 def make_task(name: str) -> Any:
     """A fresh task object for `name` (one of TASKS)."""
-    classes = task_classes()
-    if name not in classes:
-        raise ValueError(f"unknown task {name!r}; choose one of {sorted(classes)}")
-    return classes[name]()
+    return task_classes()[check_task(name)]()
+
+
+def check_task(name: str, allow: str | None = None) -> str:
+    """``name`` when it is a task (or ``allow``, e.g. "all"); else a :class:`UsageError` that names the
+    closest task (``lift-can`` → ``lift_can``)."""
+    from tacforcing.client.errors import unknown_name
+
+    if name in task_classes() or (allow is not None and name == allow):
+        return name
+    raise unknown_name("task", name, task_classes(), extra=allow or "")
 
 
 GYM_MODULE = "tacforcing.sim"  # gymnasium >= 1.0: gym.make(f"{GYM_MODULE}:{gym id}") imports it first

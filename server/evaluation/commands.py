@@ -20,21 +20,21 @@ def eval_command(args: EvalOptions) -> int:
     summary = summarise(results)
     label = f"{policy.config.mode}" + (f" w={policy.config.window}" if policy.config.window else "")
     print(markdown_table(summary, label))
+    record = {
+        "checkpoint": str(args.checkpoint),
+        "model_id": policy.model_id,
+        "mode": policy.config.mode,
+        "window": policy.config.window,
+        "steps_per_block": policy.config.steps_per_block,
+        "plan": asdict(plan),
+        "summary": summary,
+        "episodes": [asdict(r) for r in results],
+    }
     if args.json:
-        Path(args.json).write_text(
-            json.dumps(
-                {
-                    "checkpoint": str(args.checkpoint),
-                    "model_id": policy.model_id,
-                    "mode": policy.config.mode,
-                    "window": policy.config.window,
-                    "steps_per_block": policy.config.steps_per_block,
-                    "plan": asdict(plan),
-                    "summary": summary,
-                    "episodes": [asdict(r) for r in results],
-                },
-                indent=2,
-            )
-        )
+        Path(args.json).write_text(json.dumps(record, indent=2))
         print(f"wrote {args.json}")
+    if args.card:
+        from tacforcing.server.model.model_card import add_eval_record
+
+        print(f"wrote {add_eval_record(args.checkpoint, record)}")
     return 0

@@ -40,6 +40,10 @@ class EvalOptions:
         },
     )
     json: str | None = json_field("write per-episode results and the summary here")
+    card: bool = field(
+        default=False,
+        metadata={"help": "add the summary to the checkpoint's eval.json and model card (README.md)"},
+    )
     device: str = device_field()
 
 

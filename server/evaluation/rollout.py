@@ -15,6 +15,7 @@ from dataclasses import dataclass
 from tacforcing.client.api import PolicyTransport
 from tacforcing.client.loop import LoopObserver, LoopOptions, run_episode
 from tacforcing.client.policy_client import ClientOptions, PolicyClient
+from tacforcing.client.progress import Progress
 from tacforcing.client.robots.sim import SimRobot
 from tacforcing.client.transports import TRANSPORTS, open_transport
 from tacforcing.server.evaluation.inproc import InProcessTransport
@@ -22,25 +23,21 @@ from tacforcing.server.evaluation.options import EVAL_SEED0
 from tacforcing.server.evaluation.report import EpisodeResult
 from tacforcing.server.evaluation.transports import EVAL_TRANSPORTS, INPROC
 from tacforcing.server.fields import DEVICE
-from tacforcing.server.model import TacForcingPolicy, load_checkpoint, model_id
+from tacforcing.server.model import TacForcingPolicy
 from tacforcing.server.serving.app import AppOptions, ServingApp, only
 from tacforcing.server.serving.core import new_core
 from tacforcing.server.serving.grpc_service import GrpcOptions
 from tacforcing.server.serving.sessions import SessionStore
 from tacforcing.server.serving.zmq_service import ZmqOptions
-from tacforcing.server.training.progress import Progress
 from tacforcing.sim.commands import ALL_TASKS
 
 
 def task_list(task: str) -> list[str]:
     """The tasks ``--task`` names: one simulator task, or every one for ``all``."""
     from tacforcing.sim import TASKS
+    from tacforcing.sim.registry import check_task
 
-    tasks = list(TASKS) if task == ALL_TASKS else [task]
-    unknown = [t for t in tasks if t not in TASKS]
-    if unknown:
-        raise SystemExit(f"unknown task {unknown[0]!r}; tasks: {', '.join(TASKS)} or {ALL_TASKS}")
-    return tasks
+    return list(TASKS) if check_task(task, allow=ALL_TASKS) == ALL_TASKS else [task]
 
 
 def load_policy(
@@ -49,8 +46,7 @@ def load_policy(
     """The checkpoint's policy; ``steps_per_block`` samples with another S (the progress p is
     continuous in training, so any S is a valid sampler of the same weights)."""
     changes = {} if steps_per_block is None else {"steps_per_block": steps_per_block}
-    model, norm, _ = load_checkpoint(checkpoint, device, **changes)
-    return TacForcingPolicy(model, norm, device, model_id=model_id(checkpoint))
+    return TacForcingPolicy.from_pretrained(checkpoint, device, **changes)
 
 
 @contextlib.contextmanager

@@ -1,7 +1,8 @@
 """Checkpoints: ``model.safetensors`` + ``config.json`` + ``normalization.json`` in one folder.
 
 Loadable without any training code: the config rebuilds the model, safetensors holds the weights
-(no pickle), the statistics (de)normalise proprio and actions.
+(no pickle), the statistics (de)normalise proprio and actions. ``README.md`` is the model card
+(:mod:`tacforcing.server.model.model_card`), written with every checkpoint.
 """
 
 from __future__ import annotations
@@ -12,11 +13,38 @@ from pathlib import Path
 
 from safetensors.torch import load_file, save_file
 
+from tacforcing.client.errors import UsageError, missing_path
 from tacforcing.server.model.config import ModelConfig
 from tacforcing.server.model.normalization import NormStats
 from tacforcing.server.model.tacforcing import TacForcingModel
 
 WEIGHTS, CONFIG, NORM, META = "model.safetensors", "config.json", "normalization.json", "meta.json"
+REQUIRED = (WEIGHTS, CONFIG, NORM)
+RUN_CHECKPOINT = "checkpoint"  # where `tacforcing train --out RUN` writes its checkpoint: RUN/checkpoint
+
+
+class CheckpointNotFound(UsageError, FileNotFoundError):
+    """A path that holds no checkpoint; the message names the folder to pass instead."""
+
+
+def find_checkpoint(directory: str | Path) -> Path:
+    """``directory`` when it is a checkpoint folder; else :class:`CheckpointNotFound` with the fix (a
+    near name when it does not exist, ``RUN/checkpoint`` when it is a training run folder)."""
+    folder = Path(directory)
+    if not folder.is_dir():
+        raise CheckpointNotFound(str(missing_path("checkpoint folder", folder)))
+    missing = [name for name in REQUIRED if not (folder / name).exists()]
+    if not missing:
+        return folder
+    inner = folder / RUN_CHECKPOINT
+    if all((inner / name).exists() for name in REQUIRED):
+        raise CheckpointNotFound(f"{folder} is a training run folder, not a checkpoint: pass {inner}")
+    if (folder / "log.jsonl").exists() or (folder / "train_state.pt").exists():
+        raise CheckpointNotFound(
+            f"{folder} is a training run folder without a checkpoint yet (train writes {inner} at "
+            "every validation step)"
+        )
+    raise CheckpointNotFound(f"{folder} is not a TacForcing checkpoint: missing {missing}")
 
 
 def save_checkpoint(
@@ -29,6 +57,9 @@ def save_checkpoint(
     (out / CONFIG).write_text(model.config.to_json())
     (out / NORM).write_text(json.dumps(norm.to_dict()))
     (out / META).write_text(json.dumps(meta or {}, indent=2, sort_keys=True))
+    from tacforcing.server.model.model_card import write_model_card  # plain text, no torch
+
+    write_model_card(out)
     return out
 
 
@@ -44,10 +75,7 @@ def load_checkpoint(
 ) -> tuple[TacForcingModel, NormStats, dict]:
     """Model, normalisation and metadata; ``config_changes`` (e.g. ``steps_per_block``, a sampling
     choice the weights do not fix) build the model from a changed copy of the saved config."""
-    folder = Path(directory)
-    missing = [name for name in (WEIGHTS, CONFIG, NORM) if not (folder / name).exists()]
-    if missing:
-        raise FileNotFoundError(f"{folder} is not a TacForcing checkpoint: missing {missing}")
+    folder = find_checkpoint(directory)
     config = ModelConfig.from_dict(json.loads((folder / CONFIG).read_text())).replace(**config_changes)
     model = TacForcingModel(config)
     model.load_state_dict(load_file(str(folder / WEIGHTS), device="cpu"))

@@ -7,6 +7,7 @@ It normalises proprio, converts camera frames, draws the initial noise from a pe
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -14,6 +15,7 @@ import torch
 
 from tacforcing.server.model import schedule
 from tacforcing.server.model.config import ModelConfig
+from tacforcing.server.model.device import check_device
 from tacforcing.server.model.encoders import encode_instructions
 from tacforcing.server.model.normalization import NormStats
 from tacforcing.server.model.state import StreamState
@@ -26,11 +28,25 @@ class TacForcingPolicy:
     def __init__(
         self, model: TacForcingModel, norm: NormStats, device: str = "cpu", model_id: str = "random"
     ) -> None:
-        self.model = model.to(device).eval()
+        self.device = check_device(device)
+        self.model = model.to(self.device).eval()
         self.norm = norm
-        self.device = torch.device(device)
         self.model_id = model_id
         self._flow_times: dict[tuple[int, int], tuple[float, ...]] = {}
+
+    @classmethod
+    def from_pretrained(
+        cls, path: str | Path, device: str = "cpu", **config_changes: Any
+    ) -> TacForcingPolicy:
+        """The policy of the checkpoint folder ``path`` (what ``tacforcing train`` writes to
+        ``RUN/checkpoint``; a run folder gets a hint). ``config_changes``: sampling choices the weights
+        do not fix, e.g. ``steps_per_block=4``."""
+        from tacforcing.server.model.checkpoint import find_checkpoint, load_checkpoint, model_id
+
+        folder = find_checkpoint(path)
+        check_device(device)  # before the weights load
+        model, norm, _ = load_checkpoint(folder, device, **config_changes)
+        return cls(model, norm, device, model_id=model_id(folder))
 
     @property
     def config(self) -> ModelConfig:

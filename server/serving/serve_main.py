@@ -3,8 +3,11 @@
 from __future__ import annotations
 
 import dataclasses
+import errno
 import logging
+import socket
 
+from tacforcing.client.errors import UsageError
 from tacforcing.client.transports import Security
 from tacforcing.server.serving.app import ServingApp
 from tacforcing.server.serving.logs import configure_logging
@@ -21,7 +24,7 @@ from tacforcing.server.serving.options import (
 def load_policy(source: ModelSource, opts: ServeOptions):  # noqa: ANN201 - TacForcingPolicy (torch loads here)
     import torch
 
-    from tacforcing.server.model import TacForcingPolicy, load_checkpoint, model_id
+    from tacforcing.server.model import TacForcingPolicy
     from tacforcing.server.serving.random_init import sim_robot_policy
 
     if opts.torch_threads:
@@ -35,8 +38,7 @@ def load_policy(source: ModelSource, opts: ServeOptions):  # noqa: ANN201 - TacF
             logging.getLogger("tacforcing.serve").info(
                 "no --checkpoint: serving the shipped demo checkpoint %s", checkpoint
             )
-        model, norm, _ = load_checkpoint(checkpoint, opts.device)
-        return TacForcingPolicy(model, norm, opts.device, model_id=model_id(checkpoint))
+        return TacForcingPolicy.from_pretrained(checkpoint, opts.device)
     return sim_robot_policy(opts.size, opts.mode, opts.device)
 
 
@@ -80,6 +82,52 @@ def app_options(opts: ServeOptions, app: AppOptions | None = None) -> AppOptions
     )
 
 
+def start_app(policy: object, options: AppOptions) -> ServingApp:
+    """The app on its ports; a port another process holds is the user's to change (UsageError)."""
+    import zmq
+
+    for what, flag, listener in (
+        ("gRPC", "--grpc-port", options.grpc),
+        ("ZeroMQ", "--zmq-port", options.zmq),
+        ("metrics", "--metrics-port", options.metrics),
+    ):
+        if listener is not None and listener.port > 0 and not port_free(listener.host, listener.port):
+            raise busy(what, listener.host, listener.port, flag)
+    try:  # the listeners' own errors as well, for a port taken between the check and the bind
+        return ServingApp(policy, options)  # type: ignore[arg-type]
+    except RuntimeError as exc:  # grpcio: "Failed to bind to address HOST:PORT; ..."
+        if "Failed to bind" not in str(exc) or options.grpc is None:
+            raise
+        raise busy("gRPC", options.grpc.host, options.grpc.port, "--grpc-port") from None
+    except zmq.ZMQError as exc:
+        if exc.errno != errno.EADDRINUSE or options.zmq is None:
+            raise
+        raise busy("ZeroMQ", options.zmq.host, options.zmq.port, "--zmq-port") from None
+    except OSError as exc:  # the metrics endpoint's HTTP server
+        if exc.errno != errno.EADDRINUSE or options.metrics is None:
+            raise
+        raise busy("metrics", options.metrics.host, options.metrics.port, "--metrics-port") from None
+
+
+def port_free(host: str, port: int) -> bool:
+    """Whether ``host:port`` can be bound now. Checked before gRPC binds: grpcio would log a C-core
+    error first, and with SO_REUSEPORT it even shares a port another gRPC server holds."""
+    family = socket.AF_INET6 if ":" in host else socket.AF_INET
+    with socket.socket(family, socket.SOCK_STREAM) as probe:
+        probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)  # TIME_WAIT is no owner
+        try:
+            probe.bind((host, port))
+        except OSError as exc:
+            if exc.errno == errno.EADDRINUSE:
+                return False
+            raise
+    return True
+
+
+def busy(what: str, host: str, port: int, flag: str) -> UsageError:
+    return UsageError(f"{what} port {host}:{port} busy, choose another: {flag} N (0 = any free port)")
+
+
 def serve(source: ModelSource, opts: ServeOptions, app_opts: AppOptions | None = None) -> int:
     """Serve until SIGTERM/SIGINT; 1 when the server cannot start."""
     configure_logging(opts.log_level, opts.log_format)
@@ -87,8 +135,10 @@ def serve(source: ModelSource, opts: ServeOptions, app_opts: AppOptions | None =
     try:
         options = app_options(opts, app_opts)
         policy = load_policy(source, opts)
-        app = ServingApp(policy, options)
-    except (OSError, ValueError) as exc:  # bad flags, missing files, busy ports: one clear line
+        app = start_app(policy, options)
+    except UsageError:
+        raise  # the command prints it as one line and exits 2
+    except (OSError, ValueError) as exc:  # other files or flags: one clear line
         log.error("cannot start: %s", exc)
         return 1
     app.wait()

@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 import os
 import time
+from collections import Counter
 from dataclasses import asdict
 from pathlib import Path
 
@@ -18,6 +19,8 @@ import numpy as np
 import torch
 import torch.distributed as dist
 
+from tacforcing.client.errors import missing_path
+from tacforcing.client.progress import Progress
 from tacforcing.server.model import (
     ModelConfig,
     NormStats,
@@ -25,6 +28,7 @@ from tacforcing.server.model import (
     instruction_limit,
     save_checkpoint,
 )
+from tacforcing.server.model.device import check_device
 from tacforcing.server.training.data import (
     ChunkSampler,
     Episode,
@@ -35,7 +39,6 @@ from tacforcing.server.training.data import (
 from tacforcing.server.training.devices import Placement, placement
 from tacforcing.server.training.optim import EMA, lr_at
 from tacforcing.server.training.options import TrainOptions
-from tacforcing.server.training.progress import Progress
 
 # Network sizes by name; the observation sizes always come from the data.
 PRESETS = {
@@ -111,6 +114,7 @@ def within_robot_limits(norm: NormStats) -> NormStats:
 def _distributed(device: str) -> tuple[int, int, Placement]:
     """(rank, world, placement); under torchrun each rank takes its own GPU before the process group."""
     where = placement(device)
+    check_device(where.device)  # one line with the fix, before torch asserts
     if where.cuda_index is not None:
         torch.cuda.set_device(where.cuda_index)
     if where.world > 1 and not dist.is_initialized():
@@ -138,6 +142,11 @@ class Trainer:
         self.rank, self.world, where = _distributed(opts.device)
         self.device = where.device
         episodes = load_episodes(opts.data)
+        self.data_summary = {
+            "episodes": len(episodes),
+            "tasks": dict(Counter(e.task for e in episodes)),
+            "instructions": sorted({e.instruction for e in episodes}),
+        }
         train_eps, val_eps = split_episodes(episodes, 0.1, opts.seed)
         self.norm: NormStats = within_robot_limits(fit_norm_stats(train_eps))
         self.config = build_config(episodes, opts, started_instruction_bytes(self.out))
@@ -211,7 +220,12 @@ class Trainer:
         os.replace(tmp, self._state_path())
         shipped = TacForcingModel(self.config)
         shipped.load_state_dict(self.ema.state_dict())
-        meta = {"train_options": asdict(self.opts), "step": self.step, "world_size": self.world}
+        meta = {
+            "train_options": asdict(self.opts),
+            "step": self.step,
+            "world_size": self.world,
+            "data": self.data_summary,
+        }
         save_checkpoint(self.out / "checkpoint", shipped, self.norm, meta=meta)
 
     def _log(self, record: dict) -> None:
@@ -262,6 +276,8 @@ class Trainer:
 
 def train_command(opts: TrainOptions) -> int:
     """`tacforcing train`: train (resuming), print the checkpoint's path on rank 0; 0 on success."""
+    if not Path(opts.data).exists():
+        raise missing_path("demonstration folder", opts.data)
     trainer = Trainer(opts)
     path = trainer.run()
     if trainer.rank == 0:
