@@ -98,7 +98,9 @@ def _episodes(
             seed = opts.seed + i
             robot.reset(seed=seed)
             loop = LoopOptions(max_steps=opts.max_steps, realtime=opts.realtime, seed=seed)
-            stats = run_episode(robot, client, loop, observer=viz)
+            stats = run_episode(robot, client, loop, observer=viz.episode(opts.task, seed) if viz else None)
+            if viz:
+                viz.end(stats.success, stats.failure or stats.aborted)
             episodes.append(stats)
             s = stats.summary()
             print(

@@ -38,7 +38,7 @@ def demo_command(args: DemoOptions) -> int:
         results = evaluate(
             policy,
             EvalPlan(tasks, args.episodes, EVAL_SEED0, args.transport),
-            observer_for=(lambda task, seed: viz) if viz else None,
+            observer_for=viz.episode if viz else None,  # each episode its own tree and tab
         )
     finally:
         if viz:

@@ -95,13 +95,12 @@ def evaluate(
                 seed = plan.seed0 + i
                 robot.reset(seed=seed)
                 client = PolicyClient(connect, ClientOptions(timeout_s=30.0, budget_s=60.0))
-                stats = run_episode(
-                    robot,
-                    client,
-                    LoopOptions(seed=seed),
-                    observer=observer_for(task, seed) if observer_for else None,
-                )
+                observer = observer_for(task, seed) if observer_for else None
+                stats = run_episode(robot, client, LoopOptions(seed=seed), observer=observer)
                 client.close()
+                end = getattr(observer, "end", None)  # a recorder that marks how episodes ended
+                if end is not None:
+                    end(stats.success, stats.failure or stats.aborted)
                 results.append(
                     EpisodeResult(
                         task=task,

@@ -25,3 +25,20 @@ def contents(path: Path) -> tuple[set[str], set[str]]:
         return {m.group(1) for m in re.finditer(r"^(\S+): \d+$", body, re.M)}
 
     return section("Num chunks per entity"), section("Num chunks per index")
+
+
+def printed(path: Path) -> str:
+    """Every chunk of the file, data included (``rerun rrd print -vvv``): blueprint and recording."""
+    out = subprocess.run(
+        [str(RERUN), "rrd", "print", "-vvv", str(path)], capture_output=True, text=True, timeout=120
+    )
+    assert out.returncode == 0, out.stderr
+    return out.stdout
+
+
+VIEW_ROW = re.compile(r"┆ \[(2D|3D|TimeSeries|TextLog|TextDocument)\] *┆ \[([^\]]*)\] *┆ \[([^\]]*)\]")
+
+
+def blueprint_views(text: str) -> set[tuple[str, str, str]]:
+    """(kind, name, origin) of every view the file's blueprint(s) declare."""
+    return {m.groups() for m in VIEW_ROW.finditer(text)}

@@ -40,7 +40,8 @@ def test_run_command(app, tmp_path, capsys):
     summary = json.loads(out.read_text())
     assert summary["episodes"] == 2 and summary["aborted"] == 0 and not summary["faults"]
     assert summary["stall_ms"]["n"] == 2 * 3 and summary["rtt_ms"]["p50"] > 0
-    assert "/cameras/top" in contents(rrd)[0]
+    entities = contents(rrd)[0]  # one tree per episode, named by task and seed
+    assert {"/episodes/lift_can/seed_5/cameras/top", "/episodes/lift_can/seed_6/cameras/top"} <= entities
 
 
 def test_run_command_reports_incompatible_server(app, capsys):

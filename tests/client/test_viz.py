@@ -1,4 +1,5 @@
-"""A recorded Rerun session is read back and holds the expected entities and timelines."""
+"""A recorded Rerun session reads back with episodes told apart (task and seed in the entity paths,
+events and tabs), each touch channel in its own view, holds and the block schedule in named views."""
 
 from __future__ import annotations
 
@@ -11,49 +12,94 @@ from tacforcing.client.api import StartRequest
 from tacforcing.client.viz import chunk_flow_times
 from tacforcing.server.model import fake_observation
 from tests.client.conftest import B, K, address, sim_config
-from tests.client.rrd import contents, verify
+from tests.client.rrd import blueprint_views, contents, printed, verify
 
-EXPECTED = {
-    "/cameras/top",
-    "/cameras/left_wrist",
-    "/cameras/right_wrist",
-    "/tactile/lh_thumb/normal",
-    "/tactile/rh_index/normal",
-    "/tactile/rh_thumb/slip",
-    "/actions/executed",
-    "/actions/planned",
-    "/robot/held",
-    "/schedule/chunk_id",
-    "/schedule/block_index",
-    "/schedule/next_block",
-    "/schedule/flow_time",
-    "/latency/stall_ms",
-    "/latency/rtt_ms",
-    "/latency/server_ms",
-    "/events",
-}
+ENTITIES = (
+    "cameras/top",
+    "cameras/left_wrist",
+    "cameras/right_wrist",
+    "tactile/lh_thumb/normal",
+    "tactile/lh_thumb/shear",
+    "tactile/rh_thumb/slip",
+    "actions/executed",
+    "actions/planned",
+    "robot/held",
+    "schedule/chunk/chunk_id",
+    "schedule/blocks/block_index",
+    "schedule/blocks/next_block",
+    "schedule/flow_time",
+    "latency/stall_ms",
+    "latency/rtt_ms",
+    "latency/server_ms",
+    "events",
+)
+SEEDS = (3, 4)
 
 
-def test_session_recording_reads_back(app, sim_robot, tmp_path):
+def _views(root: str) -> set[tuple[str, str, str]]:
+    """What a user should find in an episode's tab without arranging anything."""
+    touch = {
+        ("2D", f"{tip} {channel}", f"{root}/tactile/{tip}/{channel}")
+        for tip in ("lh_thumb", "lh_index", "rh_thumb", "rh_index")
+        for channel in ("normal", "shear", "slip")
+    }
+    return touch | {
+        ("2D", "top", f"{root}/cameras/top"),
+        ("TimeSeries", "held (1 = holding)", f"{root}/robot"),
+        ("TimeSeries", "block schedule: block index", f"{root}/schedule/blocks"),
+        ("TimeSeries", "block schedule: chunk", f"{root}/schedule/chunk"),
+        ("TimeSeries", "block schedule: flow time per block", f"{root}/schedule/flow_time"),
+        ("TextLog", "events", f"{root}/events"),
+    }
+
+
+def test_session_recording_tells_episodes_apart(app, sim_robot, tmp_path):
     from tacforcing.client.viz import SessionViz
 
     path = tmp_path / "session.rrd"
     viz = SessionViz(save=str(path), image_every=2)
-    for episode in range(2):
-        sim_robot.reset(seed=episode)
+    for seed in SEEDS:
+        sim_robot.reset(seed=seed)
         stats = run_episode(
             sim_robot,
             connect(address(app, "zmq"), "zmq"),
             LoopOptions(max_steps=K * B + 2, seed=0),
-            observer=viz,
+            observer=viz.episode("lift_can", seed),
         )
+        viz.end(stats.success, stats.failure)
         assert stats.blocks_received == K + 1
     viz.close()
     verify(path)
     entities, timelines = contents(path)
-    assert entities >= EXPECTED, EXPECTED - entities
-    assert {"step", "time"} <= timelines
-    assert viz._last_step == 2 * (K * B + 2) - 1  # one step timeline across both episodes
+    for seed in SEEDS:
+        expected = {f"/episodes/lift_can/seed_{seed}/{e}" for e in ENTITIES}
+        assert entities >= expected, expected - entities
+    assert "/events" in entities and {"step", "episode", "time"} <= timelines
+    text = printed(path)
+    views = blueprint_views(text)
+    for seed in SEEDS:
+        missing = _views(f"episodes/lift_can/seed_{seed}") - views
+        assert not missing, missing
+        assert f"[lift_can seed {seed}]" in text  # the episode's tab
+        assert f"episode {SEEDS.index(seed)} (lift_can seed {seed}) started" in text
+    assert ("TextLog", "session: episodes", "events") in views
+    assert "[block 1, block 2, block 3, block 4]" in text  # the flow-time series have names
+
+
+def test_the_same_seed_twice_keeps_both_episodes(app, sim_robot, tmp_path):
+    from tacforcing.client.viz import SessionViz
+
+    viz = SessionViz(save=str(tmp_path / "twice.rrd"))
+    for _ in range(2):
+        sim_robot.reset(seed=1)
+        run_episode(
+            sim_robot,
+            connect(address(app, "zmq"), "zmq"),
+            LoopOptions(max_steps=3, seed=0),
+            observer=viz.episode("lift_can", 1),
+        )
+    viz.close()
+    assert [e.root for e in viz.episodes] == ["episodes/lift_can/seed_1", "episodes/lift_can/seed_1_run1"]
 
 
 def test_flow_times_come_from_the_server(app):
