@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import dataclasses
 
-import numpy as np
 import pytest
 import torch
 
@@ -13,8 +12,9 @@ from tacforcing.server.model.normalization import NormStats
 from tacforcing.server.model.policy import TacForcingPolicy
 from tacforcing.server.serving.app import AppOptions, ServingApp
 from tacforcing.server.serving.grpc_service import GrpcOptions
+from tacforcing.server.serving.random_init import sim_robot_norm
 from tacforcing.server.serving.zmq_service import ZmqOptions
-from tacforcing.sim import ACTION_HIGH, ACTION_LOW, SPEC
+from tacforcing.sim import SPEC
 
 torch.set_num_threads(1)
 IMAGE = 32
@@ -40,15 +40,9 @@ def sim_config() -> ModelConfig:
 
 
 def safe_norm(config: ModelConfig) -> NormStats:
-    """Un-normalise an untrained model's O(1) outputs to small moves near home, inside the limits."""
-    span = ACTION_HIGH - ACTION_LOW
-    mean = np.clip(0.0, ACTION_LOW + 0.2 * span, ACTION_HIGH - 0.2 * span).astype(np.float32)
-    return NormStats(
-        mean,
-        (span / 100).astype(np.float32),
-        np.zeros(config.proprio_dim, np.float32),
-        np.ones(config.proprio_dim, np.float32),
-    )
+    """Un-normalise an untrained model's O(1) outputs to small moves near home, inside the limits
+    (``serve --random-init``'s, without its clipping: the tests see what the model asks for)."""
+    return dataclasses.replace(sim_robot_norm(config), action_min=None, action_max=None)
 
 
 @pytest.fixture(scope="session")
