@@ -44,6 +44,10 @@ class EvalOptions:
         metadata={"help": "sample with this initial-noise scale instead of the checkpoint's (1 = trained)"},
     )
     json: str | None = json_field("write per-episode results and the summary here")
+    card: bool = field(
+        default=False,
+        metadata={"help": "add the summary to the checkpoint's eval.json and model card (README.md)"},
+    )
     device: str = device_field()
 
 

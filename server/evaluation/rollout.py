@@ -15,6 +15,7 @@ from dataclasses import dataclass
 from tacforcing.client.api import PolicyTransport
 from tacforcing.client.loop import LoopObserver, LoopOptions, run_episode
 from tacforcing.client.policy_client import ClientOptions, PolicyClient
+from tacforcing.client.progress import Progress
 from tacforcing.client.robots.sim import SimRobot
 from tacforcing.client.transports import TRANSPORTS, open_transport
 from tacforcing.server.evaluation.inproc import InProcessTransport
@@ -22,25 +23,21 @@ from tacforcing.server.evaluation.options import EVAL_SEED0
 from tacforcing.server.evaluation.report import EpisodeResult
 from tacforcing.server.evaluation.transports import EVAL_TRANSPORTS, INPROC
 from tacforcing.server.fields import DEVICE
-from tacforcing.server.model import TacForcingPolicy, load_checkpoint, model_id
+from tacforcing.server.model import TacForcingPolicy
 from tacforcing.server.serving.app import AppOptions, ServingApp, only
 from tacforcing.server.serving.core import new_core
 from tacforcing.server.serving.grpc_service import GrpcOptions
 from tacforcing.server.serving.sessions import SessionStore
 from tacforcing.server.serving.zmq_service import ZmqOptions
-from tacforcing.server.training.progress import Progress
 from tacforcing.sim.commands import ALL_TASKS
 
 
 def task_list(task: str) -> list[str]:
     """The tasks ``--task`` names: one simulator task, or every one for ``all``."""
     from tacforcing.sim import TASKS
+    from tacforcing.sim.registry import check_task
 
-    tasks = list(TASKS) if task == ALL_TASKS else [task]
-    unknown = [t for t in tasks if t not in TASKS]
-    if unknown:
-        raise SystemExit(f"unknown task {unknown[0]!r}; tasks: {', '.join(TASKS)} or {ALL_TASKS}")
-    return tasks
+    return list(TASKS) if check_task(task, allow=ALL_TASKS) == ALL_TASKS else [task]
 
 
 def load_policy(
@@ -57,8 +54,7 @@ def load_policy(
         changes["steps_per_block"] = steps_per_block
     if noise_scale is not None:
         changes["noise_scale"] = noise_scale
-    model, norm, _ = load_checkpoint(checkpoint, device, **changes)
-    return TacForcingPolicy(model, norm, device, model_id=model_id(checkpoint))
+    return TacForcingPolicy.from_pretrained(checkpoint, device, **changes)
 
 
 @contextlib.contextmanager
@@ -107,13 +103,12 @@ def evaluate(
                 seed = plan.seed0 + i
                 robot.reset(seed=seed)
                 client = PolicyClient(connect, ClientOptions(timeout_s=30.0, budget_s=60.0))
-                stats = run_episode(
-                    robot,
-                    client,
-                    LoopOptions(seed=seed),
-                    observer=observer_for(task, seed) if observer_for else None,
-                )
+                observer = observer_for(task, seed) if observer_for else None
+                stats = run_episode(robot, client, LoopOptions(seed=seed), observer=observer)
                 client.close()
+                end = getattr(observer, "end", None)  # a recorder that marks how episodes ended
+                if end is not None:
+                    end(stats.success, stats.failure or stats.aborted)
                 results.append(
                     EpisodeResult(
                         task=task,

@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 import os
 import time
+from collections import Counter
 from dataclasses import asdict
 from pathlib import Path
 
@@ -18,7 +19,16 @@ import numpy as np
 import torch
 import torch.distributed as dist
 
-from tacforcing.server.model import ModelConfig, NormStats, TacForcingModel, save_checkpoint
+from tacforcing.client.errors import missing_path
+from tacforcing.client.progress import Progress
+from tacforcing.server.model import (
+    ModelConfig,
+    NormStats,
+    TacForcingModel,
+    instruction_limit,
+    save_checkpoint,
+)
+from tacforcing.server.model.device import check_device
 from tacforcing.server.training.data import (
     ChunkSampler,
     Episode,
@@ -29,7 +39,6 @@ from tacforcing.server.training.data import (
 from tacforcing.server.training.devices import Placement, placement
 from tacforcing.server.training.optim import EMA, lr_at
 from tacforcing.server.training.options import TrainOptions
-from tacforcing.server.training.progress import Progress
 
 # Network sizes by name; the observation sizes always come from the data.
 PRESETS = {
@@ -38,12 +47,17 @@ PRESETS = {
 }
 
 
-def build_config(episodes: list[Episode], opts: TrainOptions) -> ModelConfig:
+def build_config(
+    episodes: list[Episode], opts: TrainOptions, instruction_bytes: int | None = None
+) -> ModelConfig:
     """The chunk and schedule from ``opts``; observation sizes from the data (camera names and the
-    control rate from the recording's spec)."""
+    control rate from the recording's spec); an instruction limit that holds every instruction of the
+    data whole (``instruction_bytes``: the limit a resumed run was started with)."""
     from tacforcing.sim.spec import CAMERAS, SPEC  # names and rate of the recorded data
 
     ep = episodes[0]
+    if instruction_bytes is None:
+        instruction_bytes = instruction_limit(e.instruction for e in episodes)
     return ModelConfig(
         mode=opts.mode,
         window=opts.window,
@@ -60,8 +74,25 @@ def build_config(episodes: list[Episode], opts: TrainOptions) -> ModelConfig:
         tactile_channels=ep.tactile.shape[2],
         tactile_size=tuple(ep.tactile.shape[3:5]),
         control_hz=float(SPEC.control_hz),
+        max_instruction_bytes=instruction_bytes,
         **PRESETS[opts.preset],
     )
+
+
+def started_instruction_bytes(out: Path) -> int | None:
+    """The instruction limit of a run already started in ``out`` (its config.json), so a resumed run
+    keeps the shapes of its saved weights; None for a fresh run."""
+    saved = out / "config.json"
+    if not saved.exists():
+        return None
+    return int(json.loads(saved.read_text()).get("max_instruction_bytes", ModelConfig.max_instruction_bytes))
+
+
+def check_instructions(episodes: list[Episode], config: ModelConfig) -> list[str]:
+    """Instructions of the data longer than the model's limit (only a run started before the limit was
+    sized from the data has any: they are truncated, as they were when it started)."""
+    limit = config.max_instruction_bytes
+    return sorted({e.instruction for e in episodes if len(e.instruction.encode("utf-8")) > limit})
 
 
 def within_robot_limits(norm: NormStats) -> NormStats:
@@ -83,6 +114,7 @@ def within_robot_limits(norm: NormStats) -> NormStats:
 def _distributed(device: str) -> tuple[int, int, Placement]:
     """(rank, world, placement); under torchrun each rank takes its own GPU before the process group."""
     where = placement(device)
+    check_device(where.device)  # one line with the fix, before torch asserts
     if where.cuda_index is not None:
         torch.cuda.set_device(where.cuda_index)
     if where.world > 1 and not dist.is_initialized():
@@ -110,9 +142,21 @@ class Trainer:
         self.rank, self.world, where = _distributed(opts.device)
         self.device = where.device
         episodes = load_episodes(opts.data)
+        self.data_summary = {
+            "episodes": len(episodes),
+            "tasks": dict(Counter(e.task for e in episodes)),
+            "instructions": sorted({e.instruction for e in episodes}),
+        }
         train_eps, val_eps = split_episodes(episodes, 0.1, opts.seed)
         self.norm: NormStats = within_robot_limits(fit_norm_stats(train_eps))
-        self.config = build_config(episodes, opts)
+        self.config = build_config(episodes, opts, started_instruction_bytes(self.out))
+        too_long = check_instructions(episodes, self.config)
+        if too_long and self.rank == 0:
+            print(
+                f"warning: this run's model takes {self.config.max_instruction_bytes} instruction bytes "
+                f"(set when it started); {len(too_long)} instruction(s) of the data are longer and are "
+                f"truncated, e.g. {too_long[0]!r}. A fresh --out sizes the limit from the data."
+            )
         torch.manual_seed(opts.seed)  # identical initial weights on every rank
         self.model = TacForcingModel(self.config).to(self.device).train()
         self.ema = EMA(self.model, opts.ema_decay)
@@ -176,7 +220,12 @@ class Trainer:
         os.replace(tmp, self._state_path())
         shipped = TacForcingModel(self.config)
         shipped.load_state_dict(self.ema.state_dict())
-        meta = {"train_options": asdict(self.opts), "step": self.step, "world_size": self.world}
+        meta = {
+            "train_options": asdict(self.opts),
+            "step": self.step,
+            "world_size": self.world,
+            "data": self.data_summary,
+        }
         save_checkpoint(self.out / "checkpoint", shipped, self.norm, meta=meta)
 
     def _log(self, record: dict) -> None:
@@ -227,6 +276,8 @@ class Trainer:
 
 def train_command(opts: TrainOptions) -> int:
     """`tacforcing train`: train (resuming), print the checkpoint's path on rank 0; 0 on success."""
+    if not Path(opts.data).exists():
+        raise missing_path("demonstration folder", opts.data)
     trainer = Trainer(opts)
     path = trainer.run()
     if trainer.rank == 0:
