@@ -32,7 +32,9 @@ if ! "$venv/bin/python" -c "import torch" 2>/dev/null; then
   echo "[quickstart] installing torch==2.13.0"
   $pip install -q torch==2.13.0
 fi
-$pip install -q -e ".[server,sim,viz,dev]"
+# The tests also build a tiny VLM (the vlm extra); the demo does not need it.
+extras="server,sim,viz,dev"; [ "$job" = test ] && extras="$extras,vlm"
+$pip install -q -e ".[$extras]"
 
 case "$job" in
   demo) exec "$venv/bin/tacforcing" demo "$@" ;;

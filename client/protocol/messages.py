@@ -44,6 +44,7 @@ class ServerInfo:
     device: str = ""
     active_sessions: int = 0
     schedule_window: int = 0  # w; 0 = not reported (an older server: the paper schedule, w = K)
+    context_encoder: str = ""  # "scratch" or "hf:FOLDER" (a pretrained VLM); "" = not reported
 
 
 class ServedModel(Protocol):
@@ -62,6 +63,9 @@ class ServedModel(Protocol):
 
     @property
     def effective_window(self) -> int: ...
+
+    @property
+    def context_name(self) -> str: ...
 
 
 class ServedLimits(Protocol):
@@ -119,6 +123,7 @@ def describe_server(
         device=device,
         active_sessions=len(store),
         schedule_window=model.effective_window,
+        context_encoder=model.context_name,
     )
 
 

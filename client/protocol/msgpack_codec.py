@@ -239,6 +239,7 @@ def info_from_map(r: dict) -> ServerInfo:
             device=r.get("device", ""),
             active_sessions=r.get("active_sessions", 0),
             schedule_window=r.get("schedule_window", 0),
+            context_encoder=r.get("context_encoder", ""),
         )
     except (KeyError, TypeError) as exc:
         raise invalid(f"malformed server info: {exc!r}") from None

@@ -90,7 +90,7 @@ class Limits(_message.Message):
     def __init__(self, max_message_bytes: _Optional[int] = ..., max_sessions: _Optional[int] = ..., session_ttl_s: _Optional[float] = ..., max_session_age_s: _Optional[float] = ..., max_instruction_bytes: _Optional[int] = ...) -> None: ...
 
 class ServerInfo(_message.Message):
-    __slots__ = ("protocol_version", "model_id", "mode", "horizon", "num_blocks", "block_size", "steps_per_block", "action_dim", "control_hz", "cameras", "proprio", "tactile", "tactile_on_start", "tactile_on_push", "image_encodings", "limits", "device", "active_sessions", "schedule_window")
+    __slots__ = ("protocol_version", "model_id", "mode", "horizon", "num_blocks", "block_size", "steps_per_block", "action_dim", "control_hz", "cameras", "proprio", "tactile", "tactile_on_start", "tactile_on_push", "image_encodings", "limits", "device", "active_sessions", "schedule_window", "context_encoder")
     PROTOCOL_VERSION_FIELD_NUMBER: _ClassVar[int]
     MODEL_ID_FIELD_NUMBER: _ClassVar[int]
     MODE_FIELD_NUMBER: _ClassVar[int]
@@ -110,6 +110,7 @@ class ServerInfo(_message.Message):
     DEVICE_FIELD_NUMBER: _ClassVar[int]
     ACTIVE_SESSIONS_FIELD_NUMBER: _ClassVar[int]
     SCHEDULE_WINDOW_FIELD_NUMBER: _ClassVar[int]
+    CONTEXT_ENCODER_FIELD_NUMBER: _ClassVar[int]
     protocol_version: str
     model_id: str
     mode: str
@@ -129,7 +130,8 @@ class ServerInfo(_message.Message):
     device: str
     active_sessions: int
     schedule_window: int
-    def __init__(self, protocol_version: _Optional[str] = ..., model_id: _Optional[str] = ..., mode: _Optional[str] = ..., horizon: _Optional[int] = ..., num_blocks: _Optional[int] = ..., block_size: _Optional[int] = ..., steps_per_block: _Optional[int] = ..., action_dim: _Optional[int] = ..., control_hz: _Optional[float] = ..., cameras: _Optional[_Iterable[_Union[CameraSpec, _Mapping]]] = ..., proprio: _Optional[_Union[TensorSpec, _Mapping]] = ..., tactile: _Optional[_Union[TensorSpec, _Mapping]] = ..., tactile_on_start: _Optional[bool] = ..., tactile_on_push: _Optional[bool] = ..., image_encodings: _Optional[_Iterable[_Union[Encoding, str]]] = ..., limits: _Optional[_Union[Limits, _Mapping]] = ..., device: _Optional[str] = ..., active_sessions: _Optional[int] = ..., schedule_window: _Optional[int] = ...) -> None: ...
+    context_encoder: str
+    def __init__(self, protocol_version: _Optional[str] = ..., model_id: _Optional[str] = ..., mode: _Optional[str] = ..., horizon: _Optional[int] = ..., num_blocks: _Optional[int] = ..., block_size: _Optional[int] = ..., steps_per_block: _Optional[int] = ..., action_dim: _Optional[int] = ..., control_hz: _Optional[float] = ..., cameras: _Optional[_Iterable[_Union[CameraSpec, _Mapping]]] = ..., proprio: _Optional[_Union[TensorSpec, _Mapping]] = ..., tactile: _Optional[_Union[TensorSpec, _Mapping]] = ..., tactile_on_start: _Optional[bool] = ..., tactile_on_push: _Optional[bool] = ..., image_encodings: _Optional[_Iterable[_Union[Encoding, str]]] = ..., limits: _Optional[_Union[Limits, _Mapping]] = ..., device: _Optional[str] = ..., active_sessions: _Optional[int] = ..., schedule_window: _Optional[int] = ..., context_encoder: _Optional[str] = ...) -> None: ...
 
 class StartChunkRequest(_message.Message):
     __slots__ = ("session_id", "sequence", "images", "proprio", "instruction", "tactile", "seed")

@@ -182,6 +182,7 @@ def info_to_proto(info: ServerInfo) -> pb.ServerInfo:
         device=info.device,
         active_sessions=info.active_sessions,
         schedule_window=info.schedule_window,
+        context_encoder=info.context_encoder,
     )
 
 
@@ -211,4 +212,5 @@ def info_from_proto(m: pb.ServerInfo) -> ServerInfo:
         device=m.device,
         active_sessions=m.active_sessions,
         schedule_window=m.schedule_window,
+        context_encoder=m.context_encoder,
     )

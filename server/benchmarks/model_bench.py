@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import statistics
+import tempfile
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -50,6 +51,16 @@ def _replan(policy: TacForcingPolicy, obs: dict, touch: np.ndarray) -> torch.Ten
         return model.advance(state, model.config.total_steps).actions
 
 
+def _chunk_start_ms(policy: TacForcingPolicy, obs: dict, touch: np.ndarray, repeats: int) -> float:
+    """Median cost of a chunk start: the context encoder (the backbone for a VLM), its K/V, block 1."""
+    times = []
+    for seed in range(repeats):
+        t0 = time.perf_counter()
+        policy.start(obs, touch, seed=seed)
+        times.append((time.perf_counter() - t0) * 1e3)
+    return statistics.median(times)
+
+
 def _streaming_ms(policy: TacForcingPolicy, obs: dict, touch: np.ndarray, repeats: int) -> float:
     """Median cost of one push: encode touch, S expert steps on the cached context."""
     cfg = policy.config
@@ -73,7 +84,39 @@ def param_counts(policy: TacForcingPolicy) -> dict[str, int]:
     return counts
 
 
-def run_model_bench(config: ModelConfig, device: str = "cpu", repeats: int = 30) -> dict:
+def _backbone_kv_bytes(policy: TacForcingPolicy, obs: dict) -> int:
+    """Bytes of every backbone layer's keys/values for one observation: what a session would retain
+    with π0-style joint attention instead of our projected final hidden states (measured, not sized)."""
+    encoder = policy.model.context_encoder
+    ctx = policy.context_inputs([obs])
+    with torch.no_grad():
+        out = encoder.backbone(**encoder.backbone_inputs(ctx.images, ctx.instruction), use_cache=True)
+    cache = getattr(out, "cache", None) or out.past_key_values  # transformers 5 renamed it
+    layers = cache.layers
+    return sum(t.numel() * t.element_size() for layer in layers for t in (layer.keys, layer.values))
+
+
+def vlm_figures(config: ModelConfig, path: str, device: str, repeats: int) -> dict:
+    """The same figures for the hf context encoder on the VLM folder ``path``, keys prefixed ``vlm_``."""
+    policy = random_policy(config.replace(context_encoder="hf", context_path=path), device=device)
+    obs, touch = fake_observation(policy.config, np.random.default_rng(0))
+    policy.start(obs, touch, seed=0)  # warm-up
+    encoder = policy.model.context_encoder
+    return {
+        "vlm_path": path,
+        "vlm_chunk_start_ms": _chunk_start_ms(policy, obs, touch, max(5, repeats // 3)),
+        "vlm_streaming_ms_per_block": _streaming_ms(policy, obs, touch, repeats),
+        "vlm_state_bytes_per_session": policy.start(obs, touch, seed=0)[0].nbytes(),
+        "vlm_prefix_tokens": encoder.num_tokens,
+        "vlm_backbone_params": encoder.backbone_parameters(),
+        "vlm_backbone_kv_bytes": _backbone_kv_bytes(policy, obs),
+        "vlm_params": param_counts(policy),
+    }
+
+
+def run_model_bench(
+    config: ModelConfig, device: str = "cpu", repeats: int = 30, vlm: str | None = None
+) -> dict:
     dev = torch.device(device)
     policy = random_policy(config, device=device)
     obs, touch = fake_observation(config, np.random.default_rng(0))
@@ -84,6 +127,7 @@ def run_model_bench(config: ModelConfig, device: str = "cpu", repeats: int = 30)
         "device": device,
         "torch_threads": torch.get_num_threads(),
         "config": config.to_dict(),
+        "chunk_start_ms": _chunk_start_ms(policy, obs, touch, max(5, repeats // 3)),
         "streaming_ms_per_block": _streaming_ms(policy, obs, touch, repeats),
         "replan_ms_per_block": _median_ms(lambda: _replan(policy, obs, touch), max(5, repeats // 3), dev),
         "state_bytes_per_session": policy.start(obs, touch, seed=0)[0].nbytes(),
@@ -92,6 +136,8 @@ def run_model_bench(config: ModelConfig, device: str = "cpu", repeats: int = 30)
     result["streaming_over_replan"] = result["streaming_ms_per_block"] / result["replan_ms_per_block"]
     window_one = random_policy(config.replace(window=1), device=device)
     result["streaming_ms_per_block_window_1"] = _streaming_ms(window_one, obs, touch, repeats)
+    if vlm is not None:
+        result.update(vlm_figures(config, vlm, device, repeats))
     return result
 
 
@@ -101,6 +147,7 @@ def print_report(r: dict) -> None:
         f"model bench on {r['device']} ({r['torch_threads']} threads), mode={cfg['mode']}, "
         f"K={cfg['num_blocks']} B={cfg['block_size']} S={cfg['steps_per_block']}, params={r['params']['total']:,}"
     )
+    print(f"  chunk start (context + K/V + block 1)          : {r['chunk_start_ms']:8.2f} ms")
     print(f"  streaming per block (S steps, cached context) : {r['streaming_ms_per_block']:8.2f} ms")
     print(f"  re-plan per block (context + N steps)          : {r['replan_ms_per_block']:8.2f} ms")
     print(
@@ -110,11 +157,37 @@ def print_report(r: dict) -> None:
         f"  streaming per block, window w=1                : {r['streaming_ms_per_block_window_1']:8.2f} ms"
     )
     print(f"  retained state per session                     : {r['state_bytes_per_session']:,} bytes")
+    if "vlm_path" in r:
+        _print_side_by_side(r)
+
+
+def _print_side_by_side(r: dict) -> None:
+    print(
+        f"context encoders side by side (VLM: {r['vlm_path']}, {r['vlm_backbone_params']:,} backbone params)"
+    )
+    print(f"  {'':38s} {'scratch':>14s} {'vlm':>14s}")
+    rows = [
+        ("chunk start (context + block 1), ms", "chunk_start_ms", "vlm_chunk_start_ms", ".2f"),
+        ("streaming per block, ms", "streaming_ms_per_block", "vlm_streaming_ms_per_block", ".2f"),
+        ("retained state per session, bytes", "state_bytes_per_session", "vlm_state_bytes_per_session", ",d"),
+    ]
+    for label, scratch, vlm, fmt in rows:
+        print(f"  {label:38s} {r[scratch]:>14{fmt}} {r[vlm]:>14{fmt}}")
+    print(f"  prefix tokens (VLM)                    {r['vlm_prefix_tokens']:>29,d}")
+    print(
+        f"  all backbone layers' K/V, bytes        {r['vlm_backbone_kv_bytes']:>29,d}  (the π0-style alternative)"
+    )
 
 
 def bench_model_command(args: BenchModelOptions) -> int:
     config = ModelConfig(mode=args.mode)
-    result = run_model_bench(config, device=args.device, repeats=args.repeats)
+    with tempfile.TemporaryDirectory() as tmp:
+        vlm = args.vlm
+        if vlm == "tiny":
+            from tacforcing.server.model.hf_tiny import write_tiny_idefics3
+
+            vlm = str(write_tiny_idefics3(Path(tmp) / "tiny-idefics3"))
+        result = run_model_bench(config, device=args.device, repeats=args.repeats, vlm=vlm)
     print_report(result)
     if args.json:
         Path(args.json).write_text(json.dumps(result, indent=2, sort_keys=True))

@@ -20,6 +20,13 @@ class BenchModelOptions:
     device: str = device_field()
     mode: str = field(default=default_of(ModelConfig, "mode"), metadata={"choices": sorted(MODES)})
     repeats: int = field(default=45, metadata={"help": "timed repeats per figure (the median is kept)"})
+    vlm: str | None = field(
+        default=None,
+        metadata={
+            "help": "also bench the hf context encoder on this local VLM folder, side by side "
+            "('tiny': a tiny random SmolVLM/Idefics3 written to a temporary folder)"
+        },
+    )
 
 
 @dataclass(frozen=True)

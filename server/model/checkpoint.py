@@ -10,6 +10,7 @@ import hashlib
 import json
 from pathlib import Path
 
+import torch
 from safetensors.torch import load_file, save_file
 
 from tacforcing.server.model.config import ModelConfig
@@ -22,11 +23,23 @@ WEIGHTS, CONFIG, NORM, META = "model.safetensors", "config.json", "normalization
 def save_checkpoint(
     directory: str | Path, model: TacForcingModel, norm: NormStats, meta: dict | None = None
 ) -> Path:
+    return save_weights(directory, model.config, model.state_dict(), norm, meta)
+
+
+def save_weights(
+    directory: str | Path,
+    config: ModelConfig,
+    weights: dict[str, torch.Tensor],
+    norm: NormStats,
+    meta: dict | None = None,
+) -> Path:
+    """A checkpoint from a state dict (e.g. EMA weights) without building a second model: a frozen
+    pretrained backbone is not in the state dict and is not loaded again for it."""
     out = Path(directory)
     out.mkdir(parents=True, exist_ok=True)
-    state = {k: v.detach().cpu().contiguous() for k, v in model.state_dict().items()}
+    state = {k: v.detach().cpu().contiguous() for k, v in weights.items()}
     save_file(state, str(out / WEIGHTS))
-    (out / CONFIG).write_text(model.config.to_json())
+    (out / CONFIG).write_text(config.to_json())
     (out / NORM).write_text(json.dumps(norm.to_dict()))
     (out / META).write_text(json.dumps(meta or {}, indent=2, sort_keys=True))
     return out
@@ -43,7 +56,8 @@ def load_checkpoint(
     directory: str | Path, device: str = "cpu", **config_changes: object
 ) -> tuple[TacForcingModel, NormStats, dict]:
     """Model, normalisation and metadata; ``config_changes`` (e.g. ``steps_per_block``, a sampling
-    choice the weights do not fix) build the model from a changed copy of the saved config."""
+    choice the weights do not fix, or ``context_path``, where the base VLM weights are on this
+    machine) build the model from a changed copy of the saved config."""
     folder = Path(directory)
     missing = [name for name in (WEIGHTS, CONFIG, NORM) if not (folder / name).exists()]
     if missing:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import json
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 # The paper's ablation (section 4.3), one code path. Each mode is (synchronous, tactile, eata).
@@ -57,6 +58,11 @@ class ModelConfig:
     tactile_channels_hidden: tuple[int, ...] = (16, 32)
     # physical-unit scales of the tactile normalisation log1p(x / scale), per channel
     tactile_scales: tuple[float, ...] = (1e-2, 1e-2, 1e-2, 1e-3, 1e-3)
+    # The context slot (a name of ``CONTEXT_ENCODERS``): "scratch" (the defaults above) or "hf", a
+    # pretrained vision-language model loaded from the local folder ``context_path`` (never downloaded;
+    # the checkpoint stores the path, not the base weights). Old configs lack both: scratch.
+    context_encoder: str = "scratch"
+    context_path: str | None = None
     extra: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -73,6 +79,8 @@ class ModelConfig:
             raise ValueError("d_model must be divisible by num_heads")
         if len(self.tactile_scales) != self.tactile_channels:
             raise ValueError("tactile_scales needs one scale per tactile channel")
+        if self.context_encoder == "hf" and not self.context_path:
+            raise ValueError('context_encoder "hf" needs context_path (a local model folder)')
 
     # derived sizes
     @property
@@ -86,6 +94,13 @@ class ModelConfig:
     @property
     def effective_window(self) -> int:
         return self.num_blocks if self.window is None else self.window
+
+    @property
+    def context_name(self) -> str:
+        """What the handshake reports: "scratch", or "hf:FOLDER" (the base weights' folder name only)."""
+        if self.context_path is None:
+            return self.context_encoder
+        return f"{self.context_encoder}:{Path(self.context_path).name}"
 
     @property
     def synchronous(self) -> bool:

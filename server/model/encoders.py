@@ -20,6 +20,12 @@ def encode_instructions(texts: Sequence[str], max_bytes: int) -> torch.Tensor:
     return out
 
 
+def decode_instructions(tokens: torch.Tensor) -> list[str]:
+    """The inverse of :func:`encode_instructions` (a byte cut mid-character is dropped): the text a
+    pretrained backbone's own tokenizer reads."""
+    return [bytes(int(v) - 1 for v in row if v > 0).decode("utf-8", errors="ignore") for row in tokens]
+
+
 def _conv_stack(in_channels: int, channels: Sequence[int], norm: bool = True) -> nn.Sequential:
     layers: list[nn.Module] = []
     for out_channels in channels:
@@ -69,13 +75,22 @@ class ScratchContextEncoder(nn.Module):
         return self.mixer(tokens)
 
 
-# name → factory(config). A pretrained VLM registers here and loads its weights from a local path
-# given in ``config.extra["context_weights"]``; nothing is ever downloaded.
-CONTEXT_ENCODERS: dict[str, Callable[[ModelConfig], nn.Module]] = {"scratch": ScratchContextEncoder}
+def _hf_context_encoder(config: ModelConfig) -> nn.Module:
+    from tacforcing.server.model.hf_context import HFContextEncoder  # transformers loads only here
+
+    return HFContextEncoder(config)
+
+
+# name (``config.context_encoder``) → factory(config). A pretrained VLM loads its weights from the
+# local folder ``config.context_path``; nothing is ever downloaded.
+CONTEXT_ENCODERS: dict[str, Callable[[ModelConfig], nn.Module]] = {
+    "scratch": ScratchContextEncoder,
+    "hf": _hf_context_encoder,
+}
 
 
 def build_context_encoder(config: ModelConfig) -> nn.Module:
-    name = config.extra.get("context_encoder", "scratch")
+    name = config.context_encoder
     if name not in CONTEXT_ENCODERS:
         raise ValueError(f"unknown context encoder {name!r}; registered: {sorted(CONTEXT_ENCODERS)}")
     return CONTEXT_ENCODERS[name](config)

@@ -89,6 +89,13 @@ class TacForcingPolicy:
             self._flow_times[key] = tuple(float(x) for x in lam[block_index:])
         return self._flow_times[key]
 
+    def session_bytes(self) -> int:
+        """Bytes one session retains between blocks (its state after a chunk start and the block
+        sent), measured on a fake observation: the session store's memory estimate."""
+        obs, tactile = fake_observation(self.config, np.random.default_rng(0))
+        state, block = self.start(obs, tactile if self.config.uses_tactile else None, seed=0)
+        return state.nbytes() + block.nbytes
+
     def start(
         self, observation: Observation, tactile: np.ndarray | None, seed: int
     ) -> tuple[StreamState, np.ndarray]:

@@ -25,11 +25,13 @@ from tacforcing.server.model.state import StreamState
 @dataclass
 class ContextInputs:
     """Model-ready context: images (b, cams, 3, h, w) in [0, 1], proprio (b, d_s) normalised,
-    instruction (b, L) byte tokens."""
+    instruction (b, L) byte tokens; ``features``: a frozen backbone's output for these images and
+    instruction, precomputed (training from a feature cache), used instead of running it again."""
 
     images: torch.Tensor
     proprio: torch.Tensor
     instruction: torch.Tensor
+    features: torch.Tensor | None = None
 
 
 class TacForcingModel(nn.Module):
@@ -42,6 +44,8 @@ class TacForcingModel(nn.Module):
 
     # ----------------------------------------------------------------- building blocks
     def encode_context(self, ctx: ContextInputs) -> torch.Tensor:
+        if ctx.features is not None:
+            return self.context_encoder.from_features(ctx.features, ctx.proprio)
         return self.context_encoder(ctx.images, ctx.proprio, ctx.instruction)
 
     def tactile_kv(self, maps: torch.Tensor | None) -> list[KV] | None:
@@ -83,7 +87,9 @@ class TacForcingModel(nn.Module):
         noise = torch.randn(actions.shape, generator=generator, device=dev)
         t = training_targets(cfg, actions, noise, p)
         touch = self._training_touch(batch.get("tactile"), t.k_star)
-        ctx = ContextInputs(batch["images"], batch["proprio"], batch["instruction"])
+        ctx = ContextInputs(
+            batch["images"], batch["proprio"], batch["instruction"], batch.get("context_features")
+        )
         prefix_kv = self.expert.cond_kv(self.encode_context(ctx))
         pred = self.velocity(t.noisy, t.steps, prefix_kv, self.tactile_kv(touch))
         loss = unfinished_position_loss(pred, t.velocity, t.active)

@@ -19,6 +19,7 @@ from tacforcing.client.transports import TRANSPORTS
 from tacforcing.server.model import TacForcingPolicy
 from tacforcing.server.serving.core import CoreLimits, PolicyCore, new_core
 from tacforcing.server.serving.listeners import Listener, start_listeners
+from tacforcing.server.serving.memory import session_budget
 from tacforcing.server.serving.observe import Observers, SessionLog
 from tacforcing.server.serving.options import AppOptions
 from tacforcing.server.serving.sessions import SessionStore
@@ -42,7 +43,13 @@ def only(transports: Iterable[str], opt: AppOptions | None = None) -> AppOptions
 class ServingApp:
     def __init__(self, policy: TacForcingPolicy, opt: AppOptions, store: SessionStore | None = None) -> None:
         self.opt = opt
-        self.store = store or SessionStore(opt.max_sessions, opt.session_ttl_s, opt.max_session_age_s)
+        self.store = store or SessionStore(
+            opt.max_sessions,
+            opt.session_ttl_s,
+            opt.max_session_age_s,
+            max_bytes=session_budget(opt.session_memory_mb, str(policy.device)),
+            session_bytes=policy.session_bytes(),
+        )
         self.core: PolicyCore = new_core(
             policy, self.store, opt.batching, opt.max_batch, opt.max_wait_s, CoreLimits(opt.max_message_bytes)
         )

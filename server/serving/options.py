@@ -64,6 +64,12 @@ class AppOptions:
     zmq: ZmqOptions | None = ZmqOptions()
     metrics: MetricsOptions | None = None  # None = no /metrics endpoint
     max_sessions: int = field(default=64, metadata={"help": "open sessions at most (more are refused)"})
+    session_memory_mb: float = field(
+        default=0.0,
+        metadata={
+            "help": "MiB all sessions' retained state may take (0 = half the device's free memory at start)"
+        },
+    )
     session_ttl_s: float = field(
         default=60.0, metadata={"flag": "session-ttl", "help": "idle seconds before a session is evicted"}
     )
@@ -112,6 +118,9 @@ class ServeOptions:
         default=None, metadata={"help": "ablation mode for --random-init (default: the config's)"}
     )
     device: str = device_field()
+    context_path: Path | None = _path(
+        "local folder of the base VLM weights (hf context encoder): overrides the checkpoint's config"
+    )
     host: str = field(
         default=GrpcOptions.host, metadata={"help": "address to bind (0.0.0.0 for every interface)"}
     )

@@ -41,7 +41,8 @@ def load_policy(source: ModelSource, opts: ServeOptions):  # noqa: ANN201 - TacF
             logging.getLogger("tacforcing.serve").info(
                 "no --checkpoint: serving the shipped demo checkpoint %s", checkpoint
             )
-        model, norm, _ = load_checkpoint(checkpoint, opts.device)
+        changes = {} if opts.context_path is None else {"context_path": str(opts.context_path)}
+        model, norm, _ = load_checkpoint(checkpoint, opts.device, **changes)
         return TacForcingPolicy(model, norm, opts.device, model_id=model_id(checkpoint))
     config = tiny_config() if opts.size == "tiny" else ModelConfig()
     if opts.mode:
@@ -97,7 +98,11 @@ def serve(source: ModelSource, opts: ServeOptions, app_opts: AppOptions | None =
         options = app_options(opts, app_opts)
         policy = load_policy(source, opts)
         app = ServingApp(policy, options)
-    except (OSError, ValueError) as exc:  # bad flags, missing files, busy ports: one clear line
+    except (
+        OSError,
+        ValueError,
+        ImportError,
+    ) as exc:  # bad flags, missing files or extras, busy ports: one line
         log.error("cannot start: %s", exc)
         return 1
     app.wait()

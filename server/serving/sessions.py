@@ -1,7 +1,9 @@
 """The session store: id -> session, with a lock per session, idle TTL, an age cap and a size cap.
 
 A full store refuses new sessions (RESOURCE_EXHAUSTED) instead of evicting a live one: evicting
-would silently lose another robot's state. Expired sessions are swept on every open and by
+would silently lose another robot's state. Full means ``max_sessions`` open, or — with a memory
+budget ``max_bytes`` — one more session of the largest retained size (a VLM prefix is large) would
+not fit, so the server refuses before it runs out of memory. Expired sessions are swept on every open and by
 :meth:`SessionStore.sweep` (the server calls it periodically). The clock is injectable for tests.
 """
 
@@ -54,8 +56,13 @@ class SessionStore:
         ttl_s: float = AppOptions.session_ttl_s,
         max_age_s: float = AppOptions.max_session_age_s,
         clock: Clock = time.monotonic,
+        max_bytes: int | None = None,
+        session_bytes: int = 0,
     ) -> None:
         self.max_sessions, self.ttl_s, self.max_age_s = max_sessions, ttl_s, max_age_s
+        # Retained bytes of all sessions at most (None: no cap), and what one session retains: the
+        # caller's estimate, raised to the largest session seen.
+        self.max_bytes, self.session_bytes = max_bytes, session_bytes
         self.clock = clock
         self._sessions: dict[str, Session] = {}
         self._gone: OrderedDict[str, str] = OrderedDict()  # id -> why it went
@@ -75,6 +82,7 @@ class SessionStore:
                     Code.RESOURCE_EXHAUSTED,
                     f"server is at its limit of {self.max_sessions} sessions; retry later",
                 )
+            self._check_memory()
             session = Session(id=secrets.token_hex(16), created=now, last_used=now)
             self._sessions[session.id] = session
         log.info("session opened", extra={"session": session.id})
@@ -120,6 +128,19 @@ class SessionStore:
     def total_bytes(self) -> int:
         with self._lock:
             return sum(s.nbytes() for s in self._sessions.values())
+
+    def _check_memory(self) -> None:
+        # Caller holds self._lock.
+        if self.max_bytes is None:
+            return
+        largest = max((s.nbytes() for s in self._sessions.values()), default=0)
+        self.session_bytes = max(self.session_bytes, largest)
+        if (len(self._sessions) + 1) * self.session_bytes > self.max_bytes:
+            raise PolicyError(
+                Code.RESOURCE_EXHAUSTED,
+                f"session memory is full: {len(self._sessions)} sessions of about {self.session_bytes:,} "
+                f"bytes each, budget {self.max_bytes:,} bytes; retry later",
+            )
 
     def _expiry(self, session: Session, now: float) -> str | None:
         if now - session.last_used > self.ttl_s:

@@ -26,6 +26,9 @@ class Episode:
     tactile: np.ndarray  # (T, M, C, h, w) float32
     instruction: str
     task: str
+    # A frozen backbone's features at frames 0, s, 2s, … (s = feature_stride), when cached (features.py)
+    context_features: np.ndarray | None = None
+    feature_stride: int = 1
 
 
 def load_episodes(data_dir: str, successful_only: bool = True) -> list[Episode]:
@@ -99,25 +102,33 @@ class ChunkSampler:
         last = len(ep.actions) - 1
         steps = np.minimum(np.arange(t, t + cfg.horizon), last)
         frames = np.minimum(t + np.arange(cfg.num_blocks) * cfg.block_size, last)
-        return {
+        sample = {
             "images": ep.images[t],
             "proprio": self.norm.normalize_proprio(ep.proprio[t]),
             "actions": self.norm.normalize_actions(ep.actions[steps]),
             "tactile": ep.tactile[frames],
             "instruction": ep.instruction,
         }
+        if ep.context_features is not None:
+            if t % ep.feature_stride:
+                raise ValueError(f"no cached features at t={t} (cached every {ep.feature_stride} frames)")
+            sample["context_features"] = np.asarray(ep.context_features[t // ep.feature_stride])
+        return sample
 
     def collate(self, chunks: list[dict[str, np.ndarray]]) -> dict[str, torch.Tensor]:
         images = (
             torch.from_numpy(np.stack([c["images"] for c in chunks])).permute(0, 1, 4, 2, 3).float() / 255.0
         )
-        return {
+        batch = {
             "images": images,
             "proprio": torch.from_numpy(np.stack([c["proprio"] for c in chunks])),
             "actions": torch.from_numpy(np.stack([c["actions"] for c in chunks])),
             "tactile": torch.from_numpy(np.stack([c["tactile"] for c in chunks])),
             "instruction": torch.stack([self.instructions[c["instruction"]] for c in chunks]),
         }
+        if "context_features" in chunks[0]:
+            batch["context_features"] = torch.from_numpy(np.stack([c["context_features"] for c in chunks]))
+        return batch
 
     def fixed_batches(self, batch_size: int, count: int, seed: int) -> list[dict[str, torch.Tensor]]:
         """The same validation batches every time they are asked for."""

@@ -4,11 +4,22 @@ derived from them (:func:`tacforcing.client.options.add_options`). Light: no tor
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from pathlib import Path
 
 from tacforcing.server.model.config import MODES, ModelConfig
 
 _MODEL = ModelConfig.__dataclass_fields__  # the model's own defaults, not restated here
 PRESET_NAMES = ("small", "default")
+
+
+def parse_context_encoder(spec: str) -> tuple[str, str | None]:
+    """``--context-encoder``: "scratch" or "hf:PATH" → (name, absolute PATH or None)."""
+    name, _, path = spec.partition(":")
+    if name == "scratch" and not path:
+        return "scratch", None
+    if name == "hf" and path:
+        return "hf", str(Path(path).expanduser().resolve())
+    raise ValueError(f"--context-encoder must be 'scratch' or 'hf:PATH' (a local model folder), got {spec!r}")
 
 
 def _model_default(name: str, help: str) -> object:
@@ -42,6 +53,19 @@ class TrainOptions:
     )
     progress_power: float = _model_default(  # type: ignore[assignment]
         "progress_power", "train on progress p = u**POWER (1 = the paper; >1 trains the first blocks more)"
+    )
+    context_encoder: str = field(
+        default=_MODEL["context_encoder"].default,
+        metadata={
+            "help": "scratch (small CNN, trains on a CPU) or hf:PATH, a local pretrained VLM folder "
+            "(SmolVLM/Idefics3; frozen, our projection is trained); the checkpoint stores PATH"
+        },
+    )
+    feature_cache: str | None = field(
+        default=None,
+        metadata={
+            "help": "hf encoder: compute the frozen backbone's features once into this folder, train from them"
+        },
     )
     steps: int = field(default=3000, metadata={"help": "optimiser steps"})
     batch_size: int = 64

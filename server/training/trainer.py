@@ -9,6 +9,7 @@ its own batches, rank 0 writes.
 from __future__ import annotations
 
 import json
+import math
 import os
 import time
 from dataclasses import asdict
@@ -18,7 +19,8 @@ import numpy as np
 import torch
 import torch.distributed as dist
 
-from tacforcing.server.model import ModelConfig, NormStats, TacForcingModel, save_checkpoint
+from tacforcing.server.model import ModelConfig, NormStats, TacForcingModel
+from tacforcing.server.model.checkpoint import save_weights
 from tacforcing.server.training.data import (
     ChunkSampler,
     Episode,
@@ -28,7 +30,7 @@ from tacforcing.server.training.data import (
 )
 from tacforcing.server.training.devices import Placement, placement
 from tacforcing.server.training.optim import EMA, lr_at
-from tacforcing.server.training.options import TrainOptions
+from tacforcing.server.training.options import TrainOptions, parse_context_encoder
 from tacforcing.server.training.progress import Progress
 
 # Network sizes by name; the observation sizes always come from the data.
@@ -44,8 +46,11 @@ def build_config(episodes: list[Episode], opts: TrainOptions) -> ModelConfig:
     from tacforcing.sim.spec import CAMERAS, SPEC  # names and rate of the recorded data
 
     ep = episodes[0]
+    context_encoder, context_path = parse_context_encoder(opts.context_encoder)
     return ModelConfig(
         mode=opts.mode,
+        context_encoder=context_encoder,
+        context_path=context_path,
         window=opts.window,
         strict_isolation=opts.strict_isolation,
         progress_power=opts.progress_power,
@@ -115,6 +120,8 @@ class Trainer:
         self.config = build_config(episodes, opts)
         torch.manual_seed(opts.seed)  # identical initial weights on every rank
         self.model = TacForcingModel(self.config).to(self.device).train()
+        if opts.feature_cache:
+            self._cache_features(episodes, opts.feature_cache)
         self.ema = EMA(self.model, opts.ema_decay)
         self.optim = torch.optim.AdamW(self.model.parameters(), lr=opts.lr, weight_decay=opts.weight_decay)
         ids = None if where.cuda_index is None else [where.cuda_index]
@@ -141,6 +148,19 @@ class Trainer:
         self.generator = torch.Generator(self.device).manual_seed(opts.seed * 1000 + self.rank)
         self.step = 0
         self._resume()
+
+    def _cache_features(self, episodes: list[Episode], folder: str) -> None:
+        """Frozen backbone: its features at every chunk start either sampler uses, once, on disk."""
+        if self.config.context_encoder != "hf":
+            raise ValueError("--feature-cache needs --context-encoder hf:PATH (a frozen pretrained backbone)")
+        from tacforcing.server.training.features import attach_features  # transformers loads here
+
+        stride = math.gcd(self.opts.start_stride, self.config.block_size)  # training and validation starts
+        computed = attach_features(
+            self.model.context_encoder, episodes, folder, stride, self.config.max_instruction_bytes
+        )
+        if self.rank == 0:
+            print(f"feature cache {folder}: {computed} of {len(episodes)} episodes computed, the rest reused")
 
     # ------------------------------------------------------------------ persistence
     def _state_path(self) -> Path:
@@ -174,10 +194,8 @@ class Trainer:
             tmp,
         )
         os.replace(tmp, self._state_path())
-        shipped = TacForcingModel(self.config)
-        shipped.load_state_dict(self.ema.state_dict())
         meta = {"train_options": asdict(self.opts), "step": self.step, "world_size": self.world}
-        save_checkpoint(self.out / "checkpoint", shipped, self.norm, meta=meta)
+        save_weights(self.out / "checkpoint", self.config, self.ema.state_dict(), self.norm, meta=meta)
 
     def _log(self, record: dict) -> None:
         if self.rank == 0:

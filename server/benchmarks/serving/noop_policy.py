@@ -32,6 +32,10 @@ class NoopPolicy:
         self.config, self.model_id, self.device = config, f"noop-{config.mode}", "cpu"
         self._zeros = np.zeros((config.block_size, config.action_dim), np.float32)
 
+    def session_bytes(self) -> int:
+        """What a session retains: the last block sent (the state holds nothing)."""
+        return self._zeros.nbytes
+
     def _blocks(self, n: int) -> np.ndarray:
         return np.broadcast_to(self._zeros, (n, *self._zeros.shape))
 

@@ -1,0 +1,159 @@
+"""A pretrained Hugging Face vision-language model in the context slot (``context_encoder="hf"``).
+
+Tested family: SmolVLM / Idefics3 (SmolVLA's backbone). The code only uses ``AutoProcessor`` and
+``AutoModel`` on a local folder, so PaliGemma-style folders load through the same path, untested.
+
+The prefix is the backbone's final hidden states, projected to the expert's width, plus one
+proprio token. We chose this over the backbone's per-layer keys/values (π0-style joint attention)
+because the expert then keeps its own width and layer count, and a session retains only the expert's
+per-layer K/V of those tokens — far fewer bytes than every backbone layer's K/V
+(``tacforcing bench model`` measures both). The backbone is frozen and held outside the module tree:
+it is moved with the module (``.to``) but is not in ``state_dict`` or ``parameters``, so our
+checkpoint stores the folder's path and our own weights, never a copy of the base weights.
+
+Nothing downloads: the folder must exist (``local_files_only``). Needs the ``[vlm]`` extra.
+"""
+
+from __future__ import annotations
+
+import contextlib
+from collections.abc import Callable, Iterator, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from torch import nn
+
+from tacforcing.server.model.config import ModelConfig
+from tacforcing.server.model.encoders import decode_instructions
+
+INSTALL_HINT = "the hf context encoder needs transformers: pip install 'tacforcing[vlm]'"
+
+
+def autocast_settings(device: torch.device) -> tuple[str, torch.dtype, bool]:
+    """(device type, dtype, enabled) of the backbone's autocast: bf16 on CUDA, off elsewhere (the
+    CPU path stays float32, bit-comparable with the offline reference)."""
+    return device.type, torch.bfloat16, device.type == "cuda"
+
+
+@contextlib.contextmanager
+def backbone_autocast(device: torch.device) -> Iterator[None]:
+    kind, dtype, enabled = autocast_settings(device)
+    if not enabled:
+        yield
+        return
+    with torch.autocast(kind, dtype=dtype):
+        yield
+
+
+def _transformers() -> Any:
+    try:
+        import transformers
+    except ImportError as exc:  # an optional extra: say which
+        raise ImportError(INSTALL_HINT) from exc
+    return transformers
+
+
+def load_backbone(path: str | Path) -> tuple[nn.Module, Any]:
+    """(model, processor) of a local folder written by ``save_pretrained``; never downloads."""
+    folder = Path(path).expanduser()
+    if not folder.is_dir():
+        raise FileNotFoundError(
+            f"context_path {str(folder)!r} is not a local model folder (nothing is downloaded)"
+        )
+    tf = _transformers()
+    level = tf.logging.get_verbosity()
+    tf.logging.set_verbosity_error()  # the base model skips the LM head: say nothing about it
+    try:
+        processor = tf.AutoProcessor.from_pretrained(str(folder), local_files_only=True)
+        model = tf.AutoModel.from_pretrained(str(folder), local_files_only=True)
+    finally:
+        tf.logging.set_verbosity(level)
+    return model.eval().requires_grad_(False), processor
+
+
+def to_uint8_frames(images: torch.Tensor) -> np.ndarray:
+    """(b, cams, 3, h, w) in [0, 1] → (b, cams, h, w, 3) uint8, the camera frames the robot sent."""
+    frames = (images.detach() * 255.0).round().clamp(0, 255).to(torch.uint8)
+    return frames.permute(0, 1, 3, 4, 2).cpu().numpy()
+
+
+class HFContextEncoder(nn.Module):
+    """Cameras + instruction through the backbone's own processor and model; proprio as one token."""
+
+    def __init__(self, config: ModelConfig) -> None:
+        super().__init__()
+        assert config.context_path is not None  # ModelConfig checks it
+        self.path = config.context_path
+        backbone, self.processor = load_backbone(self.path)
+        object.__setattr__(self, "backbone", backbone)  # not a submodule: no state_dict, no params
+        self.cameras = len(config.cameras)
+        self.image_token = getattr(self.processor, "image_token", "<image>")
+        tokenizer = getattr(self.processor, "tokenizer", self.processor)
+        self.pad_id = int(tokenizer.pad_token_id or 0)
+        width = backbone.config.get_text_config().hidden_size
+        d = config.d_model
+        self.proj = nn.Sequential(nn.LayerNorm(width), nn.Linear(width, d))
+        self.proprio_proj = nn.Sequential(nn.Linear(config.proprio_dim, d), nn.SiLU(), nn.Linear(d, d))
+        # A fixed prefix length, so sessions stack into one batch: the prompt's image tokens plus one
+        # token per instruction byte (no tokenizer makes more tokens than bytes); padded on the right.
+        h, w = config.image_size
+        blank = torch.zeros(1, self.cameras, 3, h, w)
+        self.seq_len = self._processed(blank, [""])[0]["input_ids"].shape[1] + config.max_instruction_bytes
+        self.num_tokens = self.seq_len + 1
+        self.width = width
+
+    # ------------------------------------------------------------------ moving the frozen backbone
+    def _apply(self, fn: Callable[[torch.Tensor], torch.Tensor], recurse: bool = True) -> HFContextEncoder:
+        self.backbone._apply(fn)  # .to(device) / .to(dtype) reach the backbone too
+        return super()._apply(fn, recurse)
+
+    @property
+    def device(self) -> torch.device:
+        return next(self.backbone.parameters()).device
+
+    # ------------------------------------------------------------------ processor
+    def _processed(self, images: torch.Tensor, texts: Sequence[str]) -> list[dict[str, torch.Tensor]]:
+        frames = to_uint8_frames(images)
+        out = []
+        for cams, text in zip(frames, texts, strict=True):
+            prompt = self.image_token * self.cameras + text
+            out.append(dict(self.processor(text=[prompt], images=[list(cams)], return_tensors="pt")))
+        return out
+
+    def backbone_inputs(self, images: torch.Tensor, instruction: torch.Tensor) -> dict[str, torch.Tensor]:
+        """The processor's tensors for a batch, text padded (right) or cut to ``seq_len``."""
+        samples = self._processed(images, decode_instructions(instruction))
+        batch: dict[str, torch.Tensor] = {}
+        ids = torch.full((len(samples), self.seq_len), self.pad_id, dtype=torch.long)
+        mask = torch.zeros((len(samples), self.seq_len), dtype=torch.long)
+        for row, sample in enumerate(samples):
+            n = min(self.seq_len, sample["input_ids"].shape[1])
+            ids[row, :n], mask[row, :n] = sample["input_ids"][0, :n], sample["attention_mask"][0, :n]
+        batch["input_ids"], batch["attention_mask"] = ids, mask
+        for key in samples[0]:
+            if key not in batch:
+                batch[key] = torch.cat([s[key] for s in samples])
+        return {k: v.to(self.device) for k, v in batch.items()}
+
+    # ------------------------------------------------------------------ forward
+    @torch.no_grad()
+    def features(self, images: torch.Tensor, instruction: torch.Tensor) -> torch.Tensor:
+        """Frozen backbone: (b, seq_len, width) float32 final hidden states, zero at padding.
+
+        What a frozen-backbone run caches on disk (they do not depend on proprio or training)."""
+        inputs = self.backbone_inputs(images, instruction)
+        with backbone_autocast(self.device):
+            hidden = self.backbone(**inputs, use_cache=False).last_hidden_state
+        return hidden.float() * inputs["attention_mask"].unsqueeze(-1)
+
+    def from_features(self, features: torch.Tensor, proprio: torch.Tensor) -> torch.Tensor:
+        """Cached or fresh backbone features + proprio → prefix tokens (b, seq_len + 1, d)."""
+        return torch.cat([self.proj(features), self.proprio_proj(proprio).unsqueeze(1)], dim=1)
+
+    def forward(self, images: torch.Tensor, proprio: torch.Tensor, instruction: torch.Tensor) -> torch.Tensor:
+        return self.from_features(self.features(images, instruction).to(proprio.device), proprio)
+
+    def backbone_parameters(self) -> int:
+        return sum(p.numel() for p in self.backbone.parameters())
