@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import shutil
 from pathlib import Path
 
 import torch
@@ -18,6 +19,7 @@ from tacforcing.server.model.normalization import NormStats
 from tacforcing.server.model.tacforcing import TacForcingModel
 
 WEIGHTS, CONFIG, NORM, META = "model.safetensors", "config.json", "normalization.json", "meta.json"
+BUNDLED_BACKBONE = "backbone"  # a copy of the base VLM inside the checkpoint, only when asked for
 
 
 def save_checkpoint(
@@ -45,6 +47,17 @@ def save_weights(
     return out
 
 
+def bundle_backbone(directory: str | Path, config: ModelConfig) -> ModelConfig:
+    """Copy the base VLM folder into the checkpoint (once) and point the config at it, relative to
+    the checkpoint: for a checkpoint that must serve without the base weights' own folder."""
+    if config.context_path is None:
+        raise ValueError("only a checkpoint with a pretrained context encoder has base weights to bundle")
+    target = Path(directory) / BUNDLED_BACKBONE
+    if not target.exists():
+        shutil.copytree(config.context_path, target)
+    return config.replace(context_path=BUNDLED_BACKBONE)
+
+
 def model_id(directory: str | Path) -> str:
     """A short content hash of the weights and config: what the server reports as its model id."""
     folder = Path(directory)
@@ -62,7 +75,10 @@ def load_checkpoint(
     missing = [name for name in (WEIGHTS, CONFIG, NORM) if not (folder / name).exists()]
     if missing:
         raise FileNotFoundError(f"{folder} is not a TacForcing checkpoint: missing {missing}")
-    config = ModelConfig.from_dict(json.loads((folder / CONFIG).read_text())).replace(**config_changes)
+    config = ModelConfig.from_dict(json.loads((folder / CONFIG).read_text()))
+    if config.context_path is not None and not Path(config.context_path).is_absolute():
+        config = config.replace(context_path=str(folder / config.context_path))  # bundled: inside
+    config = config.replace(**config_changes)
     model = TacForcingModel(config)
     model.load_state_dict(load_file(str(folder / WEIGHTS), device="cpu"))
     meta = json.loads((folder / META).read_text()) if (folder / META).exists() else {}

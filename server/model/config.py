@@ -60,7 +60,8 @@ class ModelConfig:
     tactile_scales: tuple[float, ...] = (1e-2, 1e-2, 1e-2, 1e-3, 1e-3)
     # The context slot (a name of ``CONTEXT_ENCODERS``): "scratch" (the defaults above) or "hf", a
     # pretrained vision-language model loaded from the local folder ``context_path`` (never downloaded;
-    # the checkpoint stores the path, not the base weights). Old configs lack both: scratch.
+    # the checkpoint stores the path, not the base weights; a relative path is inside the checkpoint,
+    # a copy made by ``train --bundle-backbone``). Old configs lack both: scratch.
     context_encoder: str = "scratch"
     context_path: str | None = None
     extra: dict[str, Any] = field(default_factory=dict)

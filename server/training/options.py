@@ -67,6 +67,12 @@ class TrainOptions:
             "help": "hf encoder: compute the frozen backbone's features once into this folder, train from them"
         },
     )
+    bundle_backbone: bool = field(
+        default=False,
+        metadata={
+            "help": "hf encoder: also copy the base VLM folder into the checkpoint (default: its path only)"
+        },
+    )
     steps: int = field(default=3000, metadata={"help": "optimiser steps"})
     batch_size: int = 64
     lr: float = 1e-3

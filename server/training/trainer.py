@@ -20,7 +20,7 @@ import torch
 import torch.distributed as dist
 
 from tacforcing.server.model import ModelConfig, NormStats, TacForcingModel
-from tacforcing.server.model.checkpoint import save_weights
+from tacforcing.server.model.checkpoint import bundle_backbone, save_weights
 from tacforcing.server.training.data import (
     ChunkSampler,
     Episode,
@@ -195,7 +195,9 @@ class Trainer:
         )
         os.replace(tmp, self._state_path())
         meta = {"train_options": asdict(self.opts), "step": self.step, "world_size": self.world}
-        save_weights(self.out / "checkpoint", self.config, self.ema.state_dict(), self.norm, meta=meta)
+        shipped = self.out / "checkpoint"
+        config = bundle_backbone(shipped, self.config) if self.opts.bundle_backbone else self.config
+        save_weights(shipped, config, self.ema.state_dict(), self.norm, meta=meta)
 
     def _log(self, record: dict) -> None:
         if self.rank == 0:

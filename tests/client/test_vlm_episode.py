@@ -11,6 +11,8 @@ import numpy as np
 import pytest
 
 from tacforcing.client import LoopOptions, PolicyError, connect, run_episode
+from tacforcing.client.cli import build_parser
+from tacforcing.client.options import options_from
 from tacforcing.client.transports import TRANSPORTS
 from tacforcing.server.model.policy import TacForcingPolicy
 from tacforcing.server.serving.app import ServingApp
@@ -50,7 +52,11 @@ def vlm_checkpoint(tmp_path_factory, tiny_vlm):
 @pytest.fixture(scope="module")
 def vlm_policy(vlm_checkpoint, tiny_vlm, tmp_path_factory) -> TacForcingPolicy:
     moved = shutil.copytree(tiny_vlm, tmp_path_factory.mktemp("elsewhere") / FOLDER)
-    served = load_policy(ModelSource(checkpoint=vlm_checkpoint), ServeOptions(context_path=moved))
+    args = build_parser().parse_args(
+        ["serve", "--checkpoint", str(vlm_checkpoint), "--context-path", str(moved)]
+    )
+    served = load_policy(options_from(args, ModelSource), options_from(args, ServeOptions))
+    assert served.config.context_path == str(moved)  # the flag overrides the path in the checkpoint
     # Random demonstrations taught it random jumps the robot's step limit refuses: serve its outputs
     # near home, as the other client tests do with untrained models.
     return TacForcingPolicy(served.model, safe_norm(served.config), "cpu", served.model_id)

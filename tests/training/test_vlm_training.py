@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import shutil
 
 import pytest
 from safetensors.torch import load_file
@@ -67,6 +68,18 @@ def test_vlm_train_live_backbone_without_cache(tmp_path, demos, tiny_vlm):
     trainer.run()
     changed = [k for k, v in trainer.model.state_dict().items() if not v.equal(before[k])]
     assert any(k.startswith("context_encoder.proj") for k in changed)  # the projection is fine-tuned
+
+
+def test_vlm_bundled_backbone_serves_without_the_base_folder(tmp_path, demos, tiny_vlm):
+    base = shutil.copytree(tiny_vlm, tmp_path / "base")
+    Trainer(_options(tmp_path, demos, base, steps=1, val_every=1, bundle_backbone=True)).run()
+    folder = tmp_path / "run" / "checkpoint"
+    assert json.loads((folder / "config.json").read_text())["context_path"] == "backbone"
+    shutil.rmtree(base)
+    model, _, _ = load_checkpoint(folder)
+    assert (
+        model.config.context_path == str(folder / "backbone") and model.context_encoder.backbone_parameters()
+    )
 
 
 def test_vlm_feature_cache_needs_the_hf_encoder(tmp_path, demos, tiny_vlm):
