@@ -64,6 +64,7 @@ class ModelConfig:
     # a copy made by ``train --bundle-backbone``). Old configs lack both: scratch.
     context_encoder: str = "scratch"
     context_path: str | None = None
+    context_lora_rank: int = 0  # hf: rank of LoRA adapters on the backbone's attention (0 = frozen as is)
     extra: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -80,6 +81,12 @@ class ModelConfig:
             raise ValueError("d_model must be divisible by num_heads")
         if len(self.tactile_scales) != self.tactile_channels:
             raise ValueError("tactile_scales needs one scale per tactile channel")
+        if self.context_lora_rank < 0:
+            raise ValueError("context_lora_rank must be >= 0")
+        if self.context_lora_rank and self.context_encoder != "hf":
+            raise ValueError(
+                'context_lora_rank needs context_encoder "hf" (adapters on a pretrained backbone)'
+            )
         if self.context_encoder == "hf" and not self.context_path:
             raise ValueError('context_encoder "hf" needs context_path (a local model folder)')
 

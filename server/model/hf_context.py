@@ -5,11 +5,15 @@ Tested family: SmolVLM / Idefics3 (SmolVLA's backbone). The code only uses ``Aut
 
 The prefix is the backbone's final hidden states, projected to the expert's width, plus one
 proprio token. We chose this over the backbone's per-layer keys/values (π0-style joint attention)
-because the expert then keeps its own width and layer count, and a session retains only the expert's
-per-layer K/V of those tokens — far fewer bytes than every backbone layer's K/V
-(``tacforcing bench model`` measures both). The backbone is frozen and held outside the module tree:
+because any backbone then plugs into the same expert (its width and depth need not match the
+backbone's), the per-block cost does not grow with the backbone, and a session retains the expert's
+per-layer K/V of those tokens, whose size grows with the expert's layers and width, not the
+backbone's depth (``tacforcing bench model --vlm PATH`` measures both on the folder given). The
+backbone is frozen and held outside the module tree:
 it is moved with the module (``.to``) but is not in ``state_dict`` or ``parameters``, so our
-checkpoint stores the folder's path and our own weights, never a copy of the base weights.
+checkpoint stores the folder's path and our own weights, never a copy of the base weights. Optional
+LoRA adapters (``context_lora_rank``) on its attention query/value projections are ours: trained,
+and saved in the checkpoint.
 
 Nothing downloads: the folder must exist (``local_files_only``). Needs the ``[vlm]`` extra.
 """
@@ -73,6 +77,33 @@ def load_backbone(path: str | Path) -> tuple[nn.Module, Any]:
     return model.eval().requires_grad_(False), processor
 
 
+LORA_TARGETS = ("q_proj", "v_proj")  # attention query and value projections, as in the LoRA paper
+
+
+class LoRA(nn.Module):
+    """A low-rank update added to one frozen linear layer's output, (x·Aᵀ)·Bᵀ; B starts at zero, so a
+    fresh adapter leaves the backbone exactly as it was."""
+
+    def __init__(self, linear: nn.Linear, rank: int) -> None:
+        super().__init__()
+        self.down = nn.Parameter(torch.randn(rank, linear.in_features) / linear.in_features**0.5)
+        self.up = nn.Parameter(torch.zeros(linear.out_features, rank))
+
+    def hook(self, module: nn.Module, inputs: tuple[torch.Tensor, ...], output: torch.Tensor) -> torch.Tensor:
+        return output + (inputs[0] @ self.down.t().to(inputs[0].dtype)) @ self.up.t().to(inputs[0].dtype)
+
+
+def attach_lora(backbone: nn.Module, rank: int) -> nn.ModuleDict:
+    """Adapters on every ``LORA_TARGETS`` linear layer, hooked into the backbone's forward."""
+    adapters = nn.ModuleDict()
+    for name, module in backbone.named_modules():
+        if rank and isinstance(module, nn.Linear) and name.rsplit(".", 1)[-1] in LORA_TARGETS:
+            adapter = LoRA(module, rank)
+            adapters[name.replace(".", "__")] = adapter  # a module name may not contain dots
+            module.register_forward_hook(adapter.hook)
+    return adapters
+
+
 def to_uint8_frames(images: torch.Tensor) -> np.ndarray:
     """(b, cams, 3, h, w) in [0, 1] → (b, cams, h, w, 3) uint8, the camera frames the robot sent."""
     frames = (images.detach() * 255.0).round().clamp(0, 255).to(torch.uint8)
@@ -96,6 +127,7 @@ class HFContextEncoder(nn.Module):
         d = config.d_model
         self.proj = nn.Sequential(nn.LayerNorm(width), nn.Linear(width, d))
         self.proprio_proj = nn.Sequential(nn.Linear(config.proprio_dim, d), nn.SiLU(), nn.Linear(d, d))
+        self.lora = attach_lora(backbone, config.context_lora_rank)
         # A fixed prefix length, so sessions stack into one batch: the prompt's image tokens plus one
         # token per instruction byte (no tokenizer makes more tokens than bytes); padded on the right.
         h, w = config.image_size
@@ -138,13 +170,19 @@ class HFContextEncoder(nn.Module):
         return {k: v.to(self.device) for k, v in batch.items()}
 
     # ------------------------------------------------------------------ forward
-    @torch.no_grad()
-    def features(self, images: torch.Tensor, instruction: torch.Tensor) -> torch.Tensor:
-        """Frozen backbone: (b, seq_len, width) float32 final hidden states, zero at padding.
+    @property
+    def tuned(self) -> bool:
+        """Whether the backbone's output depends on our trained weights (LoRA adapters)."""
+        return len(self.lora) > 0
 
-        What a frozen-backbone run caches on disk (they do not depend on proprio or training)."""
+    def features(self, images: torch.Tensor, instruction: torch.Tensor) -> torch.Tensor:
+        """The backbone's (b, seq_len, width) float32 final hidden states, zero at padding.
+
+        What a frozen-backbone run caches on disk (they do not depend on proprio or training); with
+        LoRA adapters gradients flow to them, so nothing is cached."""
         inputs = self.backbone_inputs(images, instruction)
-        with backbone_autocast(self.device):
+        grad = self.tuned and torch.is_grad_enabled()
+        with torch.set_grad_enabled(grad), backbone_autocast(self.device):
             hidden = self.backbone(**inputs, use_cache=False).last_hidden_state
         return hidden.float() * inputs["attention_mask"].unsqueeze(-1)
 

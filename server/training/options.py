@@ -61,6 +61,9 @@ class TrainOptions:
             "(SmolVLM/Idefics3; frozen, our projection is trained); the checkpoint stores PATH"
         },
     )
+    lora_rank: int = _model_default(  # type: ignore[assignment]
+        "context_lora_rank", "hf encoder: also train LoRA adapters of this rank on the backbone's attention"
+    )
     feature_cache: str | None = field(
         default=None,
         metadata={

@@ -51,6 +51,7 @@ def build_config(episodes: list[Episode], opts: TrainOptions) -> ModelConfig:
         mode=opts.mode,
         context_encoder=context_encoder,
         context_path=context_path,
+        context_lora_rank=opts.lora_rank,
         window=opts.window,
         strict_isolation=opts.strict_isolation,
         progress_power=opts.progress_power,
@@ -153,6 +154,10 @@ class Trainer:
         """Frozen backbone: its features at every chunk start either sampler uses, once, on disk."""
         if self.config.context_encoder != "hf":
             raise ValueError("--feature-cache needs --context-encoder hf:PATH (a frozen pretrained backbone)")
+        if self.config.context_lora_rank:
+            raise ValueError(
+                "--lora-rank tunes the backbone, so its features change: train without --feature-cache"
+            )
         from tacforcing.server.training.features import attach_features  # transformers loads here
 
         stride = math.gcd(self.opts.start_stride, self.config.block_size)  # training and validation starts

@@ -146,3 +146,35 @@ def test_vlm_model_moves_and_casts_the_backbone(tiny_vlm):
 def _images_text(cfg) -> tuple[torch.Tensor, torch.Tensor]:
     ctx, _, _ = make_inputs(cfg, batch=1)
     return ctx.images, ctx.instruction
+
+
+def test_vlm_lora_adapters_start_as_the_base_train_and_round_trip(tiny_vlm, tmp_path):
+    base = make_model(vlm_config(tiny_vlm))
+    tuned = make_model(vlm_config(tiny_vlm, context_lora_rank=2))
+    images, text = _images_text(tuned.config)
+    adapters = [k for k in tuned.state_dict() if k.startswith("context_encoder.lora.")]
+    assert adapters and all("q_proj" in k or "v_proj" in k for k in adapters)
+    with torch.no_grad():  # up-projections start at zero: the same backbone output as without LoRA
+        torch.testing.assert_close(
+            tuned.context_encoder.features(images, text), base.context_encoder.features(images, text)
+        )
+
+    ctx, frames, noise = make_inputs(tuned.config, batch=2)
+    batch = {"images": ctx.images, "proprio": ctx.proprio, "instruction": ctx.instruction, "tactile": frames}
+    batch["actions"] = torch.randn(2, tuned.config.horizon, tuned.config.action_dim)
+    optim = torch.optim.SGD(tuned.parameters(), lr=0.5)
+    tuned.train()
+    tuned.compute_loss(batch, torch.Generator().manual_seed(0))[0].backward()
+    optim.step()
+    tuned.eval()
+    up = [v for k, v in tuned.state_dict().items() if k.endswith(".up")]
+    assert any(bool(v.abs().sum() > 0) for v in up)  # gradients reached the adapters through the backbone
+
+    folder = save_checkpoint(tmp_path / "lora", tuned, NormStats.identity(3, 4))
+    loaded, _, _ = load_checkpoint(folder)
+    torch.testing.assert_close(
+        stream_chunk(loaded, ctx, frames, noise), stream_chunk(tuned, ctx, frames, noise)
+    )
+    torch.testing.assert_close(
+        stream_chunk(tuned, ctx, frames, noise), tuned.sample_reference(ctx, frames, noise)
+    )

@@ -82,9 +82,19 @@ def test_vlm_bundled_backbone_serves_without_the_base_folder(tmp_path, demos, ti
     )
 
 
-def test_vlm_feature_cache_needs_the_hf_encoder(tmp_path, demos, tiny_vlm):
+def test_vlm_feature_cache_needs_the_hf_encoder_without_lora(tmp_path, demos, tiny_vlm):
     with pytest.raises(ValueError, match="--feature-cache needs"):
         Trainer(_options(tmp_path, demos, tiny_vlm, context_encoder="scratch", feature_cache=str(tmp_path)))
+    with pytest.raises(ValueError, match="train without --feature-cache"):
+        Trainer(_options(tmp_path, demos, tiny_vlm, lora_rank=2, feature_cache=str(tmp_path)))
+
+
+def test_vlm_train_lora_adapters(tmp_path, demos, tiny_vlm):
+    Trainer(_options(tmp_path, demos, tiny_vlm, lora_rank=2, steps=1, val_every=1)).run()
+    weights = load_file(str(tmp_path / "run" / "checkpoint" / "model.safetensors"))
+    assert any(k.startswith("context_encoder.lora.") for k in weights)
+    model, _, _ = load_checkpoint(tmp_path / "run" / "checkpoint")
+    assert model.config.context_lora_rank == 2
 
 
 def test_vlm_context_encoder_flag(tmp_path):
