@@ -178,3 +178,13 @@ def test_vlm_lora_adapters_start_as_the_base_train_and_round_trip(tiny_vlm, tmp_
     torch.testing.assert_close(
         stream_chunk(tuned, ctx, frames, noise), tuned.sample_reference(ctx, frames, noise)
     )
+
+
+def test_vlm_extra_loads_only_for_the_hf_encoder():
+    from tests.test_boundaries import modules_after
+
+    loaded = modules_after(
+        "from tacforcing.server.model import TacForcingModel, tiny_config\nTacForcingModel(tiny_config())"
+    )
+    assert "tacforcing.server.model.encoders" in loaded
+    assert not [m for m in loaded if m.startswith(("transformers", "tacforcing.server.model.hf_"))]
