@@ -9,8 +9,10 @@ from __future__ import annotations
 
 import hashlib
 import json
+import shutil
 from pathlib import Path
 
+import torch
 from safetensors.torch import load_file, save_file
 
 from tacforcing.client.errors import UsageError, missing_path
@@ -19,6 +21,7 @@ from tacforcing.server.model.normalization import NormStats
 from tacforcing.server.model.tacforcing import TacForcingModel
 
 WEIGHTS, CONFIG, NORM, META = "model.safetensors", "config.json", "normalization.json", "meta.json"
+BUNDLED_BACKBONE = "backbone"  # a copy of the base VLM inside the checkpoint, only when asked for
 REQUIRED = (WEIGHTS, CONFIG, NORM)
 RUN_CHECKPOINT = "checkpoint"  # where `tacforcing train --out RUN` writes its checkpoint: RUN/checkpoint
 
@@ -50,17 +53,40 @@ def find_checkpoint(directory: str | Path) -> Path:
 def save_checkpoint(
     directory: str | Path, model: TacForcingModel, norm: NormStats, meta: dict | None = None
 ) -> Path:
+    return save_weights(directory, model.config, model.state_dict(), norm, meta)
+
+
+def save_weights(
+    directory: str | Path,
+    config: ModelConfig,
+    weights: dict[str, torch.Tensor],
+    norm: NormStats,
+    meta: dict | None = None,
+) -> Path:
+    """A checkpoint from a state dict (e.g. EMA weights) without building a second model: a frozen
+    pretrained backbone is not in the state dict and is not loaded again for it."""
     out = Path(directory)
     out.mkdir(parents=True, exist_ok=True)
-    state = {k: v.detach().cpu().contiguous() for k, v in model.state_dict().items()}
+    state = {k: v.detach().cpu().contiguous() for k, v in weights.items()}
     save_file(state, str(out / WEIGHTS))
-    (out / CONFIG).write_text(model.config.to_json())
+    (out / CONFIG).write_text(config.to_json())
     (out / NORM).write_text(json.dumps(norm.to_dict()))
     (out / META).write_text(json.dumps(meta or {}, indent=2, sort_keys=True))
     from tacforcing.server.model.model_card import write_model_card  # plain text, no torch
 
     write_model_card(out)
     return out
+
+
+def bundle_backbone(directory: str | Path, config: ModelConfig) -> ModelConfig:
+    """Copy the base VLM folder into the checkpoint (once) and point the config at it, relative to
+    the checkpoint: for a checkpoint that must serve without the base weights' own folder."""
+    if config.context_path is None:
+        raise ValueError("only a checkpoint with a pretrained context encoder has base weights to bundle")
+    target = Path(directory) / BUNDLED_BACKBONE
+    if not target.exists():
+        shutil.copytree(config.context_path, target)
+    return config.replace(context_path=BUNDLED_BACKBONE)
 
 
 def model_id(directory: str | Path) -> str:
@@ -74,9 +100,13 @@ def load_checkpoint(
     directory: str | Path, device: str = "cpu", **config_changes: object
 ) -> tuple[TacForcingModel, NormStats, dict]:
     """Model, normalisation and metadata; ``config_changes`` (e.g. ``steps_per_block``, a sampling
-    choice the weights do not fix) build the model from a changed copy of the saved config."""
+    choice the weights do not fix, or ``context_path``, where the base VLM weights are on this
+    machine) build the model from a changed copy of the saved config."""
     folder = find_checkpoint(directory)
-    config = ModelConfig.from_dict(json.loads((folder / CONFIG).read_text())).replace(**config_changes)
+    config = ModelConfig.from_dict(json.loads((folder / CONFIG).read_text()))
+    if config.context_path is not None and not Path(config.context_path).is_absolute():
+        config = config.replace(context_path=str(folder / config.context_path))  # bundled: inside
+    config = config.replace(**config_changes)
     model = TacForcingModel(config)
     model.load_state_dict(load_file(str(folder / WEIGHTS), device="cpu"))
     meta = json.loads((folder / META).read_text()) if (folder / META).exists() else {}

@@ -38,7 +38,8 @@ def load_policy(source: ModelSource, opts: ServeOptions):  # noqa: ANN201 - TacF
             logging.getLogger("tacforcing.serve").info(
                 "no --checkpoint: serving the shipped demo checkpoint %s", checkpoint
             )
-        return TacForcingPolicy.from_pretrained(checkpoint, opts.device)
+        changes = {} if opts.context_path is None else {"context_path": str(opts.context_path)}
+        return TacForcingPolicy.from_pretrained(checkpoint, opts.device, **changes)
     return sim_robot_policy(opts.size, opts.mode, opts.device)
 
 
@@ -137,7 +138,7 @@ def serve(source: ModelSource, opts: ServeOptions, app_opts: AppOptions | None =
         policy = load_policy(source, opts)
         app = start_app(policy, options)
     except UsageError:
-        raise  # the command prints it as one line and exits 2
+        raise  # the command prints it as one line and exits 2 (a missing extra too)
     except (OSError, ValueError) as exc:  # other files or flags: one clear line
         log.error("cannot start: %s", exc)
         return 1
