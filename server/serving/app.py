@@ -1,5 +1,5 @@
 """One serving process: one model, one session store, one batcher, and a listener per transport
-(:data:`~tacforcing.server.serving.listeners.LISTENERS`, gRPC and ZeroMQ) over them.
+(:data:`~tacforcing.server.serving.listeners.LISTENERS`: gRPC and ZeroMQ, openpi's websocket when asked) over them.
 
 Shutdown (SIGTERM/SIGINT or :meth:`ServingApp.drain`): health turns NOT_SERVING and new sessions
 are refused (UNAVAILABLE) for ``drain_s`` so load balancers move new robots elsewhere; then both

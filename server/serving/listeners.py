@@ -1,4 +1,5 @@
-"""The server's listeners by transport name: one per key of the client's ``TRANSPORTS`` registry.
+"""The server's listeners by name: one per key of the client's ``TRANSPORTS`` registry, plus the
+listeners of foreign protocols that our own client does not speak (openpi's websocket).
 
 :class:`~tacforcing.server.serving.options.AppOptions` has one field per key (None = that listener
 off); the app starts ``LISTENERS[name](core, options.<name>)`` for each one that is set.
@@ -26,13 +27,25 @@ class Listener(Protocol):
     def stop(self, grace_s: float) -> None: ...
 
 
-LISTENERS: dict[str, Callable[[PolicyCore, Any], Listener]] = {"grpc": GrpcServer, "zmq": ZmqServer}
-if set(LISTENERS) != set(TRANSPORTS):  # a transport without a listener (or the reverse) is a bug
-    raise ImportError(f"listeners {sorted(LISTENERS)} do not match the transports {sorted(TRANSPORTS)}")
+def _openpi(core: PolicyCore, opt: Any) -> Listener:
+    # Imported when switched on: the websocket library is needed only by servers that speak openpi.
+    from tacforcing.server.serving.openpi_service import OpenpiServer
+
+    return OpenpiServer(core, opt)
+
+
+TRANSPORT_LISTENERS: dict[str, Callable[[PolicyCore, Any], Listener]] = {"grpc": GrpcServer, "zmq": ZmqServer}
+if set(TRANSPORT_LISTENERS) != set(TRANSPORTS):  # a transport without a listener (or the reverse) is a bug
+    raise ImportError(
+        f"listeners {sorted(TRANSPORT_LISTENERS)} do not match the transports {sorted(TRANSPORTS)}"
+    )
+FOREIGN_LISTENERS: dict[str, Callable[[PolicyCore, Any], Listener]] = {"openpi": _openpi}
+LISTENERS = {**TRANSPORT_LISTENERS, **FOREIGN_LISTENERS}
 
 
 def start_listeners(core: PolicyCore, opt: AppOptions) -> dict[str, Listener]:
-    """The listeners ``opt`` turns on, started, in the order of :data:`TRANSPORTS`."""
+    """The listeners ``opt`` turns on, started: our transports in the order of :data:`TRANSPORTS`, then
+    the foreign ones."""
     return {
-        name: LISTENERS[name](core, sub) for name in TRANSPORTS if (sub := getattr(opt, name)) is not None
+        name: make(core, sub) for name, make in LISTENERS.items() if (sub := getattr(opt, name)) is not None
     }

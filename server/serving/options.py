@@ -47,6 +47,16 @@ class ZmqOptions:
 
 
 @dataclass(frozen=True)
+class OpenpiOptions:
+    """openpi's websocket protocol (``openpi_client.WebsocketClientPolicy``): one connection, one session."""
+
+    host: str = BIND_HOST
+    port: int = 8000  # openpi's usual port; 0 = any free port
+    max_message_bytes: int = MAX_MESSAGE_BYTES
+    token: str | None = None  # accepted as openpi's "Authorization: Api-Key T" or "Bearer T"
+
+
+@dataclass(frozen=True)
 class MetricsOptions:
     """The Prometheus ``/metrics`` endpoint (plain HTTP, no token: bind it where only scrapers reach)."""
 
@@ -62,6 +72,7 @@ class AppOptions:
     # One field per listener, named like the client's TRANSPORTS keys (None = that listener off).
     grpc: GrpcOptions | None = GrpcOptions()
     zmq: ZmqOptions | None = ZmqOptions()
+    openpi: OpenpiOptions | None = None  # a foreign protocol: off unless asked for (--openpi-port)
     metrics: MetricsOptions | None = None  # None = no /metrics endpoint
     max_sessions: int = field(default=64, metadata={"help": "open sessions at most (more are refused)"})
     session_ttl_s: float = field(
@@ -117,6 +128,10 @@ class ServeOptions:
     )
     grpc_port: int = field(default=GrpcOptions.port, metadata={"help": "gRPC port (0 = any free; -1 = off)"})
     zmq_port: int = field(default=ZmqOptions.port, metadata={"help": "ZeroMQ port (0 = any free; -1 = off)"})
+    openpi_port: int = field(
+        default=-1,
+        metadata={"help": "also speak openpi's websocket protocol on this port (0 = any free; -1 = off)"},
+    )
     max_message_mb: float = field(
         default=AppOptions.max_message_bytes / (1 << 20), metadata={"help": "largest message, MiB"}
     )

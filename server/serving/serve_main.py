@@ -13,6 +13,7 @@ from tacforcing.server.serving.options import (
     GrpcOptions,
     MetricsOptions,
     ModelSource,
+    OpenpiOptions,
     ServeOptions,
     ZmqOptions,
 )
@@ -79,10 +80,16 @@ def app_options(opts: ServeOptions, app: AppOptions | None = None) -> AppOptions
             curve_clients_dir=opts.zmq_curve_clients,
         )
     )
+    openpi = (
+        None
+        if opts.openpi_port < 0
+        else OpenpiOptions(host=opts.host, port=opts.openpi_port, max_message_bytes=max_bytes, token=token)
+    )
     return dataclasses.replace(
         app or AppOptions(),
         grpc=grpc,
         zmq=zmq,
+        openpi=openpi,
         metrics=None if opts.metrics_port < 0 else MetricsOptions(opts.host, opts.metrics_port),
         max_wait_s=opts.max_wait_ms / 1000,
         max_message_bytes=max_bytes,

@@ -88,9 +88,9 @@ def test_transport_registry_names_the_server_listeners_and_the_app_options():
 
 def test_server_listeners_come_from_the_transport_registry(app):
     from tacforcing.client.transports import TRANSPORTS
-    from tacforcing.server.serving.listeners import LISTENERS
+    from tacforcing.server.serving.listeners import TRANSPORT_LISTENERS
 
-    assert list(LISTENERS) == list(TRANSPORTS)
+    assert list(TRANSPORT_LISTENERS) == list(TRANSPORTS)
     assert list(app.listeners) == list(TRANSPORTS)  # the fixture serves every transport
     assert all(app.address(name) == app.listeners[name].address for name in TRANSPORTS)
 
