@@ -32,7 +32,7 @@ if ! "$venv/bin/python" -c "import torch" 2>/dev/null; then
   echo "[quickstart] installing torch==2.13.0"
   $pip install -q torch==2.13.0
 fi
-$pip install -q -e ".[server,sim,viz,dev]"
+$pip install -q -e ".[server,sim,viz,lerobot,dev]"
 
 case "$job" in
   demo) exec "$venv/bin/tacforcing" demo "$@" ;;

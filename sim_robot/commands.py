@@ -14,6 +14,7 @@ from tacforcing.client.options import add_options, options_from
 from tacforcing.sim.spec import SPEC
 
 ALL_TASKS = "all"  # the --task value that means every registered task
+FORMATS = ("npz", "lerobot")  # npz + manifest (sim_robot/dataset.py) or LeRobotDataset v3.0
 
 
 @dataclass(frozen=True)
@@ -23,6 +24,13 @@ class CollectOptions:
     out: str = field(metadata={"help": "output directory (resumes if it holds a manifest)"})
     seed: int = field(default=0, metadata={"help": "seed of the first episode; episode i uses seed+i"})
     image_size: int = field(default=SPEC.image_size, metadata={"help": "camera size, pixels"})
+    format: str = field(
+        default=FORMATS[0],
+        metadata={
+            "choices": FORMATS,
+            "help": "npz (manifest + .npz per episode) or lerobot (LeRobotDataset v3.0)",
+        },
+    )
 
 
 @dataclass(frozen=True)
@@ -47,6 +55,13 @@ def collect_command(opts: CollectOptions) -> int:
     unknown = [t for t in tasks if t not in TASKS]
     if unknown:
         raise SystemExit(f"unknown task {unknown[0]!r}; choose from {', '.join(TASKS)} or {ALL_TASKS}")
+    if opts.format == "lerobot":
+        from tacforcing.sim.lerobot_collect import collect_lerobot
+
+        rows = collect_lerobot(tasks, opts.episodes, opts.out, seed=opts.seed, image_size=opts.image_size)
+        ok = sum(r["tacforcing/success"] for r in rows)
+        print(f"{len(rows)} episodes in {opts.out} (LeRobotDataset v3.0; {ok} successful)")
+        return 0
     manifest = collect(tasks, opts.episodes, opts.out, seed=opts.seed, image_size=opts.image_size)
     ok = sum(e["success"] for e in manifest["episodes"])
     print(f"{len(manifest['episodes'])} episodes in {opts.out} ({ok} successful)")

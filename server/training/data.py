@@ -3,8 +3,9 @@
 A sample starts at any control step t of an episode: the cameras, proprio and instruction at t,
 the actions t … t+H−1 and the tactile frames observed after each executed block, t + k·B for
 k = 0 … K−1. Past the episode's end actions repeat the last one and frames clamp to the last frame
-(the robot holds). All episodes are held in memory as uint8/float32 arrays: 200 short episodes of
-32 px images are a few hundred MB.
+(the robot holds). All episodes of an npz folder are held in memory as uint8/float32 arrays: 200
+short episodes of 32 px images are a few hundred MB. A LeRobot v3 folder is streamed from disk
+instead (:mod:`.streaming`).
 """
 
 from __future__ import annotations
@@ -59,14 +60,47 @@ def fit_norm_stats(episodes: list[Episode]) -> NormStats:
     )
 
 
+def split_order(count: int, val_fraction: float, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """(train, validation) positions: whole episodes, at least one held out when there are two or more."""
+    order = np.random.default_rng(seed).permutation(count)
+    n_val = min(count - 1, max(1 if count > 1 else 0, round(val_fraction * count)))
+    return order[n_val:], order[:n_val]
+
+
 def split_episodes(
     episodes: list[Episode], val_fraction: float, seed: int
 ) -> tuple[list[Episode], list[Episode]]:
     """Hold out whole episodes (not steps) for validation, at least one when there are two or more."""
-    order = np.random.default_rng(seed).permutation(len(episodes))
-    n_val = min(len(episodes) - 1, max(1 if len(episodes) > 1 else 0, round(val_fraction * len(episodes))))
-    val = [episodes[i] for i in order[:n_val]]
-    return [episodes[i] for i in order[n_val:]], val
+    train, val = split_order(len(episodes), val_fraction, seed)
+    return [episodes[i] for i in train], [episodes[i] for i in val]
+
+
+def make_chunk(ep: Episode, t: int, cfg: ModelConfig, norm: NormStats) -> dict[str, np.ndarray]:
+    """The training chunk starting at step ``t`` of ``ep`` (numpy, normalised)."""
+    last = len(ep.actions) - 1
+    steps = np.minimum(np.arange(t, t + cfg.horizon), last)
+    frames = np.minimum(t + np.arange(cfg.num_blocks) * cfg.block_size, last)
+    return {
+        "images": ep.images[t],
+        "proprio": norm.normalize_proprio(ep.proprio[t]),
+        "actions": norm.normalize_actions(ep.actions[steps]),
+        "tactile": ep.tactile[frames],
+        "instruction": ep.instruction,
+    }
+
+
+def collate(
+    chunks: list[dict[str, np.ndarray]], instructions: dict[str, torch.Tensor]
+) -> dict[str, torch.Tensor]:
+    """Chunks as one model-ready batch (``instructions``: text -> encoded bytes)."""
+    images = torch.from_numpy(np.stack([c["images"] for c in chunks])).permute(0, 1, 4, 2, 3).float() / 255.0
+    return {
+        "images": images,
+        "proprio": torch.from_numpy(np.stack([c["proprio"] for c in chunks])),
+        "actions": torch.from_numpy(np.stack([c["actions"] for c in chunks])),
+        "tactile": torch.from_numpy(np.stack([c["tactile"] for c in chunks])),
+        "instruction": torch.stack([instructions[c["instruction"]] for c in chunks]),
+    }
 
 
 class ChunkSampler:
@@ -95,29 +129,10 @@ class ChunkSampler:
         return self.collate([self.chunk(int(e), int(t)) for e, t in rows])
 
     def chunk(self, e: int, t: int) -> dict[str, np.ndarray]:
-        cfg, ep = self.config, self.episodes[e]
-        last = len(ep.actions) - 1
-        steps = np.minimum(np.arange(t, t + cfg.horizon), last)
-        frames = np.minimum(t + np.arange(cfg.num_blocks) * cfg.block_size, last)
-        return {
-            "images": ep.images[t],
-            "proprio": self.norm.normalize_proprio(ep.proprio[t]),
-            "actions": self.norm.normalize_actions(ep.actions[steps]),
-            "tactile": ep.tactile[frames],
-            "instruction": ep.instruction,
-        }
+        return make_chunk(self.episodes[e], t, self.config, self.norm)
 
     def collate(self, chunks: list[dict[str, np.ndarray]]) -> dict[str, torch.Tensor]:
-        images = (
-            torch.from_numpy(np.stack([c["images"] for c in chunks])).permute(0, 1, 4, 2, 3).float() / 255.0
-        )
-        return {
-            "images": images,
-            "proprio": torch.from_numpy(np.stack([c["proprio"] for c in chunks])),
-            "actions": torch.from_numpy(np.stack([c["actions"] for c in chunks])),
-            "tactile": torch.from_numpy(np.stack([c["tactile"] for c in chunks])),
-            "instruction": torch.stack([self.instructions[c["instruction"]] for c in chunks]),
-        }
+        return collate(chunks, self.instructions)
 
     def fixed_batches(self, batch_size: int, count: int, seed: int) -> list[dict[str, torch.Tensor]]:
         """The same validation batches every time they are asked for."""

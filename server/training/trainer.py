@@ -3,7 +3,8 @@
 AdamW with warm-up and cosine decay, gradient clipping, EMA weights (what is evaluated and shipped),
 periodic validation loss per block on held-out episodes, resumable from ``OUT/train_state.pt``.
 Runs under ``torchrun`` with DistributedDataParallel (gloo on CPU, nccl on GPU): every rank draws
-its own batches, rank 0 writes.
+its own batches, rank 0 writes. Data: an npz demo folder (held in memory) or a LeRobot v3 folder
+(``collect --format lerobot``; streamed from disk, :mod:`.streaming`).
 """
 
 from __future__ import annotations
@@ -30,6 +31,13 @@ from tacforcing.server.training.devices import Placement, placement
 from tacforcing.server.training.optim import EMA, lr_at
 from tacforcing.server.training.options import TrainOptions
 from tacforcing.server.training.progress import Progress
+from tacforcing.server.training.streaming import (
+    DiskEpisodes,
+    StreamingChunkSampler,
+    disk_episodes,
+    fit_norm_disk,
+    split_disk,
+)
 
 # Network sizes by name; the observation sizes always come from the data.
 PRESETS = {
@@ -38,7 +46,7 @@ PRESETS = {
 }
 
 
-def build_config(episodes: list[Episode], opts: TrainOptions) -> ModelConfig:
+def build_config(episodes: list[Episode] | DiskEpisodes, opts: TrainOptions) -> ModelConfig:
     """The chunk and schedule from ``opts``; observation sizes from the data (camera names and the
     control rate from the recording's spec)."""
     from tacforcing.sim.spec import CAMERAS, SPEC  # names and rate of the recorded data
@@ -109,9 +117,20 @@ class Trainer:
         self.opts, self.out = opts, Path(opts.out)
         self.rank, self.world, where = _distributed(opts.device)
         self.device = where.device
-        episodes = load_episodes(opts.data)
-        train_eps, val_eps = split_episodes(episodes, 0.1, opts.seed)
-        self.norm: NormStats = within_robot_limits(fit_norm_stats(train_eps))
+        from tacforcing.sim.lerobot_format import is_lerobot_dataset
+
+        streamed = is_lerobot_dataset(opts.data)
+        sampler_type = StreamingChunkSampler if streamed else ChunkSampler
+        episodes: list[Episode] | DiskEpisodes
+        if streamed:
+            episodes = disk_episodes(opts.data)
+            train_eps, val_eps = split_disk(episodes, 0.1, opts.seed)
+            norm = fit_norm_disk(train_eps)
+        else:  # npz: every episode in memory, exactly as before LeRobot folders existed
+            episodes = load_episodes(opts.data)
+            train_eps, val_eps = split_episodes(episodes, 0.1, opts.seed)
+            norm = fit_norm_stats(train_eps)
+        self.norm: NormStats = within_robot_limits(norm)
         self.config = build_config(episodes, opts)
         torch.manual_seed(opts.seed)  # identical initial weights on every rank
         self.model = TacForcingModel(self.config).to(self.device).train()
@@ -123,16 +142,20 @@ class Trainer:
             if self.world > 1
             else self.model
         )
-        self.sampler = ChunkSampler(
-            train_eps,
+        self.sampler = sampler_type(
+            train_eps,  # type: ignore[arg-type]
             self.config,
             self.norm,
             seed=opts.seed * 1000 + self.rank,
             start_stride=opts.start_stride,
         )
         # Validation chunks start at block boundaries, as evaluation's chunks do, whatever training uses.
-        val_sampler = ChunkSampler(
-            val_eps or train_eps, self.config, self.norm, seed=0, start_stride=self.config.block_size
+        val_sampler = sampler_type(
+            val_eps or train_eps,  # type: ignore[arg-type]
+            self.config,
+            self.norm,
+            seed=0,
+            start_stride=self.config.block_size,
         )
         self.val_batches = [
             {k: v.to(self.device) for k, v in b.items()}

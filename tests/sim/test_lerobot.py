@@ -1,0 +1,115 @@
+"""collect --format lerobot and the npz export: LeRobotDataset v3.0 on disk, read back, resumed."""
+
+import json
+import shutil
+
+import numpy as np
+import pytest
+
+pytest.importorskip("pyarrow")
+
+from tacforcing.sim import SPEC  # noqa: E402
+from tacforcing.sim.collect import collect  # noqa: E402
+from tacforcing.sim.dataset import CorruptEpisodeError, open_dataset  # noqa: E402
+from tacforcing.sim.lerobot_collect import collect_lerobot, export_npz  # noqa: E402
+from tacforcing.sim.lerobot_format import is_lerobot_dataset  # noqa: E402
+from tacforcing.sim.lerobot_reader import open_lerobot  # noqa: E402
+
+SIZE, SEED, TASK = 16, 5, "insert_peg"  # the shortest expert episodes
+ARRAYS = ("images", "proprio", "actions", "tactile")
+
+
+@pytest.fixture(scope="module")
+def recorded(tmp_path_factory):
+    npz, lerobot = tmp_path_factory.mktemp("npz"), tmp_path_factory.mktemp("lerobot")
+    collect([TASK], 2, str(npz), seed=SEED, image_size=SIZE, progress=False)
+    collect_lerobot([TASK], 2, str(lerobot), seed=SEED, image_size=SIZE, progress=False)
+    return npz, lerobot
+
+
+def test_lerobot_collect_records_what_npz_collect_records(recorded):
+    npz, lerobot = open_dataset(recorded[0]), open_lerobot(recorded[1])
+    assert is_lerobot_dataset(recorded[1]) and not is_lerobot_dataset(recorded[0])
+    assert [(e["task"], e["seed"]) for e in lerobot.episodes] == [
+        (e["task"], e["seed"]) for e in npz.episodes
+    ]
+    for i, entry in enumerate(npz.episodes):
+        a, b = npz.load(i), lerobot.load(i)
+        for key in ARRAYS:  # PNG is lossless, floats are stored as float32: equal, not close
+            assert b[key].dtype == a[key].dtype and np.array_equal(a[key], b[key]), key
+        assert b["instruction"] == a["instruction"] and b["success"] == a["success"]
+        got = lerobot.episodes[i]
+        assert (got["length"], got["hidden"], got["failure"]) == (
+            entry["length"],
+            entry["hidden"],
+            entry["failure"],
+        )
+    assert lerobot.verify() == []
+
+
+def test_metadata_follows_the_v3_layout(recorded):
+    root = recorded[1]
+    info = json.loads((root / "meta/info.json").read_text())
+    lengths = [e["length"] for e in open_lerobot(root).episodes]
+    assert info["codebase_version"] == "v3.0" and info["fps"] == SPEC.control_hz
+    assert (info["total_episodes"], info["total_frames"], info["total_tasks"]) == (2, sum(lengths), 1)
+    feats = info["features"]
+    assert feats["observation.images.top"] == {
+        "dtype": "image",
+        "shape": [SIZE, SIZE, 3],
+        "names": ["height", "width", "channels"],
+    }
+    assert feats["observation.state"]["shape"] == [SPEC.proprio_dim]
+    assert feats["action"]["shape"] == [SPEC.action_dim]
+    assert feats["observation.tactile.rh_index"]["shape"] == list(SPEC.tactile_shape[1:])
+    assert (root / "data/chunk-000/file-001.parquet").exists()
+    stats = json.loads((root / "meta/stats.json").read_text())
+    demos = open_lerobot(root)
+    actions = np.concatenate([demos.load_low_dim(i)["actions"] for i in range(len(demos))])
+    np.testing.assert_allclose(stats["action"]["mean"], actions.mean(0), rtol=1e-5, atol=1e-7)
+    np.testing.assert_allclose(stats["action"]["std"], actions.std(0), rtol=1e-5, atol=1e-7)
+    assert stats["action"]["count"] == [len(actions)]
+    assert np.array(stats["observation.images.top"]["mean"]).shape == (3, 1, 1)
+
+
+def test_export_of_npz_demos_matches_collect(recorded, tmp_path):
+    rows = export_npz(str(recorded[0]), str(tmp_path / "out"), progress=False)
+    direct = open_lerobot(recorded[1]).episodes
+    assert [r["tacforcing/sha256"] for r in rows] == [e["sha256"] for e in direct]  # the same bytes
+
+
+def test_resume_keeps_whole_episodes_and_rewrites_a_damaged_one(recorded, tmp_path):
+    out = tmp_path / "ds"
+    shutil.copytree(recorded[1], out)
+    first = open_lerobot(out).episodes
+    path = out / first[1]["file"]
+    path.write_bytes(path.read_bytes()[:100])  # an interrupted copy
+    with pytest.raises(CorruptEpisodeError, match="checksum"):
+        open_lerobot(out).load(1)
+    again = collect_lerobot([TASK], 3, str(out), seed=SEED, image_size=SIZE, progress=False)
+    assert [r["tacforcing/seed"] for r in again] == [SEED, SEED + 1, SEED + 2]
+    assert [e["sha256"] for e in open_lerobot(out).episodes[:2]] == [
+        e["sha256"] for e in first
+    ]  # deterministic
+    assert open_lerobot(out).verify() == []
+
+
+def test_other_camera_size_in_the_same_folder_is_refused(recorded):
+    with pytest.raises(ValueError, match="other features"):
+        collect_lerobot([TASK], 1, str(recorded[1]), seed=SEED, image_size=SIZE * 2, progress=False)
+
+
+def test_lerobot_reads_it(recorded):
+    """LeRobot's own reader, where the ``lerobot`` package installs (it does not beside torch 2.13 on
+    Python 3.11: sim_robot/README.md)."""
+    lerobot_dataset = pytest.importorskip("lerobot.datasets.lerobot_dataset")
+    ds = lerobot_dataset.LeRobotDataset("tacforcing/demo", root=recorded[1])
+    ours = open_lerobot(recorded[1])
+    assert ds.num_episodes == 2 and len(ds) == sum(e["length"] for e in ours.episodes)
+    ep = ours.load(1)
+    item = ds[ours.episodes[0]["length"] + 3]  # frame 3 of episode 1
+    assert item["task"] == ep["instruction"]
+    np.testing.assert_array_equal(item["action"].numpy(), ep["actions"][3])
+    np.testing.assert_array_equal(item["observation.tactile.lh_index"].numpy(), ep["tactile"][3, 1])
+    top = (item["observation.images.top"].permute(1, 2, 0).numpy() * 255).round().astype(np.uint8)
+    np.testing.assert_array_equal(top, ep["images"][3, 0])
