@@ -54,7 +54,8 @@ class OpenpiServer:
             opt.host,
             opt.port,
             compression=None,  # as openpi's server: arrays do not compress, latency matters
-            max_size=opt.max_message_bytes,
+            max_size=opt.max_message_bytes,  # a larger frame closes the connection (1009)
+            close_timeout=2.0,  # at stop, an unresponsive robot holds the shutdown this long at most
             process_request=self._process_request,
         )
         self.port = int(self._server.socket.getsockname()[1])

@@ -17,7 +17,11 @@ def _model_default(name: str, help: str) -> object:
 
 @dataclass
 class TrainOptions:
-    data: str = field(metadata={"help": "demonstration folder written by `tacforcing collect`"})
+    data: str = field(
+        metadata={
+            "help": "demonstration folder written by `tacforcing collect` (npz, or --format lerobot: streamed)"
+        }
+    )
     out: str = field(metadata={"help": "run folder: checkpoint/, train_state.pt, log.jsonl"})
     mode: str = field(
         default=_MODEL["mode"].default, metadata={"help": "ablation configuration", "choices": sorted(MODES)}
