@@ -59,9 +59,11 @@ def _images(obs: dict[str, Any]) -> dict[str, Any]:
 
 def _seed(obs: dict[str, Any]) -> int | None:
     seed = obs.get("seed")
-    if seed is None or (isinstance(seed, int | np.integer) and not isinstance(seed, bool)):
-        return None if seed is None else int(seed)
-    raise invalid(f"seed: expected an int, got {type(seed).__name__}")
+    if seed is None:
+        return None
+    if isinstance(seed, bool) or not isinstance(seed, int | np.integer):
+        raise invalid(f"seed: expected an int, got {type(seed).__name__}")
+    return int(seed)
 
 
 @dataclass

@@ -124,8 +124,9 @@ def test_openpi_client_drives_a_full_simulated_episode():
 
     python = openpi_python()
     server = Server()
-    robot = SimRobot(TASK, image_size=IMAGE_SIZE)
+    robot = driver = None
     try:
+        robot = SimRobot(TASK, image_size=IMAGE_SIZE)
         driver = Driver(python, server.port)
         meta = driver.metadata
         assert meta["protocol_version"] == "tacforcing.v1" and meta["action_dim"] == robot.spec.action_dim
@@ -140,7 +141,10 @@ def test_openpi_client_drives_a_full_simulated_episode():
         assert driver.close() == 0
         status = robot.status()
     finally:
-        robot.close()
+        if driver is not None and driver.proc.poll() is None:
+            driver.proc.kill()
+        if robot is not None:
+            robot.close()
         server.stop()
     B, K = meta["block_size"], meta["num_blocks"]
     # The broker asked for a new block every B steps; the server streamed blocks 1..K, then a new chunk.
