@@ -32,8 +32,8 @@ if ! "$venv/bin/python" -c "import torch" 2>/dev/null; then
   echo "[quickstart] installing torch==2.13.0"
   $pip install -q torch==2.13.0
 fi
-# The tests also build a tiny VLM (the vlm extra); the demo does not need it.
-extras="server,sim,viz,dev"; [ "$job" = test ] && extras="$extras,vlm"
+# The tests also build a tiny VLM (the vlm extra) and write LeRobot folders; the demo needs neither.
+extras="server,sim,viz,dev"; [ "$job" = test ] && extras="$extras,vlm,lerobot"
 $pip install -q -e ".[$extras]"
 
 case "$job" in

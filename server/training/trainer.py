@@ -3,7 +3,8 @@
 AdamW with warm-up and cosine decay, gradient clipping, EMA weights (what is evaluated and shipped),
 periodic validation loss per block on held-out episodes, resumable from ``OUT/train_state.pt``.
 Runs under ``torchrun`` with DistributedDataParallel (gloo on CPU, nccl on GPU): every rank draws
-its own batches, rank 0 writes.
+its own batches, rank 0 writes. Data: an npz demo folder (held in memory) or a LeRobot v3 folder
+(``collect --format lerobot``; streamed from disk, :mod:`.streaming`).
 """
 
 from __future__ import annotations
@@ -40,6 +41,13 @@ from tacforcing.server.training.data import (
 from tacforcing.server.training.devices import Placement, placement
 from tacforcing.server.training.optim import EMA, lr_at
 from tacforcing.server.training.options import TrainOptions, parse_context_encoder
+from tacforcing.server.training.streaming import (
+    DiskEpisodes,
+    StreamingChunkSampler,
+    disk_episodes,
+    fit_norm_disk,
+    split_disk,
+)
 
 # Network sizes by name; the observation sizes always come from the data.
 PRESETS = {
@@ -49,7 +57,7 @@ PRESETS = {
 
 
 def build_config(
-    episodes: list[Episode], opts: TrainOptions, instruction_bytes: int | None = None
+    episodes: list[Episode] | DiskEpisodes, opts: TrainOptions, instruction_bytes: int | None = None
 ) -> ModelConfig:
     """The chunk and schedule from ``opts``; observation sizes from the data (camera names and the
     control rate from the recording's spec); an instruction limit that holds every instruction of the
@@ -58,7 +66,7 @@ def build_config(
 
     ep = episodes[0]
     if instruction_bytes is None:
-        instruction_bytes = instruction_limit(e.instruction for e in episodes)
+        instruction_bytes = instruction_limit(text for _, text in episode_labels(episodes))
     context_encoder, context_path = parse_context_encoder(opts.context_encoder)
     return ModelConfig(
         mode=opts.mode,
@@ -93,11 +101,20 @@ def started_instruction_bytes(out: Path) -> int | None:
     return int(json.loads(saved.read_text()).get("max_instruction_bytes", ModelConfig.max_instruction_bytes))
 
 
-def check_instructions(episodes: list[Episode], config: ModelConfig) -> list[str]:
+def episode_labels(episodes: list[Episode] | DiskEpisodes) -> list[tuple[str, str]]:
+    """(task, instruction) of every episode, without loading a streamed dataset's frames."""
+    if isinstance(episodes, DiskEpisodes):
+        return [
+            (str(episodes.entry(i).get("task", "")), episodes.instruction(i)) for i in range(len(episodes))
+        ]
+    return [(e.task, e.instruction) for e in episodes]
+
+
+def check_instructions(instructions: list[str], config: ModelConfig) -> list[str]:
     """Instructions of the data longer than the model's limit (only a run started before the limit was
     sized from the data has any: they are truncated, as they were when it started)."""
     limit = config.max_instruction_bytes
-    return sorted({e.instruction for e in episodes if len(e.instruction.encode("utf-8")) > limit})
+    return sorted({text for text in instructions if len(text.encode("utf-8")) > limit})
 
 
 def within_robot_limits(norm: NormStats) -> NormStats:
@@ -146,16 +163,28 @@ class Trainer:
         self.opts, self.out = opts, Path(opts.out)
         self.rank, self.world, where = _distributed(opts.device)
         self.device = where.device
-        episodes = load_episodes(opts.data)
+        from tacforcing.sim.lerobot_format import is_lerobot_dataset
+
+        streamed = is_lerobot_dataset(opts.data)
+        sampler_type = StreamingChunkSampler if streamed else ChunkSampler
+        episodes: list[Episode] | DiskEpisodes
+        if streamed:
+            episodes = disk_episodes(opts.data)
+            train_eps, val_eps = split_disk(episodes, 0.1, opts.seed)
+            norm = fit_norm_disk(train_eps)
+        else:  # npz: every episode in memory, exactly as before LeRobot folders existed
+            episodes = load_episodes(opts.data)
+            train_eps, val_eps = split_episodes(episodes, 0.1, opts.seed)
+            norm = fit_norm_stats(train_eps)
+        labels = episode_labels(episodes)
         self.data_summary = {
-            "episodes": len(episodes),
-            "tasks": dict(Counter(e.task for e in episodes)),
-            "instructions": sorted({e.instruction for e in episodes}),
+            "episodes": len(labels),
+            "tasks": dict(Counter(task for task, _ in labels)),
+            "instructions": sorted({text for _, text in labels}),
         }
-        train_eps, val_eps = split_episodes(episodes, 0.1, opts.seed)
-        self.norm: NormStats = within_robot_limits(fit_norm_stats(train_eps))
+        self.norm: NormStats = within_robot_limits(norm)
         self.config = build_config(episodes, opts, started_instruction_bytes(self.out))
-        too_long = check_instructions(episodes, self.config)
+        too_long = check_instructions([text for _, text in labels], self.config)
         if too_long and self.rank == 0:
             print(
                 f"warning: this run's model takes {self.config.max_instruction_bytes} instruction bytes "
@@ -174,16 +203,20 @@ class Trainer:
             if self.world > 1
             else self.model
         )
-        self.sampler = ChunkSampler(
-            train_eps,
+        self.sampler = sampler_type(
+            train_eps,  # type: ignore[arg-type]
             self.config,
             self.norm,
             seed=opts.seed * 1000 + self.rank,
             start_stride=opts.start_stride,
         )
         # Validation chunks start at block boundaries, as evaluation's chunks do, whatever training uses.
-        val_sampler = ChunkSampler(
-            val_eps or train_eps, self.config, self.norm, seed=0, start_stride=self.config.block_size
+        val_sampler = sampler_type(
+            val_eps or train_eps,  # type: ignore[arg-type]
+            self.config,
+            self.norm,
+            seed=0,
+            start_stride=self.config.block_size,
         )
         self.val_batches = [
             {k: v.to(self.device) for k, v in b.items()}
