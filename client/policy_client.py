@@ -3,12 +3,15 @@
 It owns the session id, the sequence numbers and the chunk bookkeeping. Each request gets one
 sequence number; a retry (on UNAVAILABLE, with exponential backoff, inside the request's budget)
 sends the same number again, so a server that already computed the block answers from its cache
-and the schedule never advances twice.
+and the schedule never advances twice. An opening StartChunk carries a ``request_id`` that the
+client keeps until the opening's reply arrives: a reply lost on the way back and the next start
+then land on the session the server already opened, never on a second one.
 """
 
 from __future__ import annotations
 
 import logging
+import secrets
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, replace
@@ -56,6 +59,7 @@ class PolicyClient:
         self.chunk_id = 0
         self.last: Block | None = None
         self.retries = 0  # attempts repeated on UNAVAILABLE, over the client's life
+        self._opening = ""  # request_id of an opening whose reply has not arrived yet
         self._warned_instruction = False
 
     # ---------------------------------------------------------------- connection
@@ -88,8 +92,9 @@ class PolicyClient:
         tactile = _float32(tactile) if info.tactile_on_start else None
         proprio = _float32(obs.proprio)
         instruction = self._instruction(obs.instruction, info.max_instruction_bytes)
+        request = StartRequest(self.session_id, 0, images, proprio, instruction, tactile, seed)
         try:
-            block = self._start(StartRequest(self.session_id, 0, images, proprio, instruction, tactile, seed))
+            block = self._start(request)
         except PolicyError as exc:
             if exc.code is not Code.NOT_FOUND or not self.session_id:
                 raise
@@ -97,11 +102,15 @@ class PolicyClient:
                 "session %s is gone on the server (%s): opening a new one", self.session_id, exc.message
             )
             self.session_id = ""
-            block = self._start(StartRequest("", 0, images, proprio, instruction, tactile, seed))
+            block = self._start(replace(request, session_id=""))
         self.session_id, self.chunk_id = block.session_id, block.chunk_id
+        self._opening = ""
         return block
 
     def _start(self, request: StartRequest) -> Block:
+        if not request.session_id:  # an opening: named, so that its retry finds the same session
+            self._opening = self._opening or secrets.token_hex(16)
+            request = replace(request, request_id=self._opening)
         request = replace(request, sequence=self._next_sequence())
         block = self._retrying(lambda t: self.transport.start_chunk(request, t))
         return self._accept(block, request.sequence, 1)

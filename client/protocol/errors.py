@@ -15,6 +15,7 @@ class Code(str, enum.Enum):
     RESOURCE_EXHAUSTED = "RESOURCE_EXHAUSTED"  # too many sessions, message too large
     UNAVAILABLE = "UNAVAILABLE"  # draining or stopped: retry elsewhere / later
     UNAUTHENTICATED = "UNAUTHENTICATED"  # missing or wrong token
+    PERMISSION_DENIED = "PERMISSION_DENIED"  # the session belongs to another principal
     DEADLINE_EXCEEDED = "DEADLINE_EXCEEDED"  # the caller's deadline passed before the model ran
     INTERNAL = "INTERNAL"  # a bug, or a reply the client cannot decode; never carries a traceback
     INCOMPATIBLE = "INCOMPATIBLE"  # client-side only: the server's model does not fit this robot

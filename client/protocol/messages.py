@@ -173,6 +173,9 @@ class StartChunk:
     instruction: str
     tactile: np.ndarray | None
     seed: int | None = None
+    # Names an opening (empty session_id): a retry with the same id gets the same session, and with
+    # the same sequence the same block, instead of a second session (at most 64 bytes).
+    request_id: str = ""
 
 
 @dataclass(frozen=True)

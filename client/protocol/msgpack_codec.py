@@ -26,7 +26,7 @@ from tacforcing.client.protocol.messages import (
     StartChunk,
     Timing,
 )
-from tacforcing.client.protocol.msgpack_ndarray import CodecError, packb, unpackb
+from tacforcing.client.protocol.msgpack_ndarray import CodecError, first_error, packb, unpackb
 from tacforcing.client.protocol.tensors import DTYPE_NAMES, Jpeg, TensorError, check_shape, from_raw
 
 __all__ = [
@@ -41,6 +41,9 @@ __all__ = [
     "end_reply_from_map",
     "error_map",
     "error_from_map",
+    "check_request",
+    "reply_head",
+    "timeout_ms",
 ]
 
 _DTYPES = {name: np.dtype(name).newbyteorder("<") for name in DTYPE_NAMES.values()}
@@ -51,6 +54,68 @@ OPS: dict[type, str] = {
     PushTactile: "push_tactile",
     EndSession: "end_session",
 }
+ENVELOPE_KEYS = frozenset({"op", "id", "token", "timeout_ms"})  # any request may carry these
+FIELDS: dict[str, frozenset[str]] = {  # and these per op; any other key is refused
+    "ping": frozenset(),
+    "get_server_info": frozenset(),
+    "start_chunk": frozenset(
+        {"session_id", "sequence", "images", "proprio", "instruction", "tactile", "seed", "request_id"}
+    ),
+    "push_tactile": frozenset({"session_id", "sequence", "chunk_id", "tactile"}),
+    "end_session": frozenset({"session_id"}),
+}
+TENSOR_KEYS = frozenset({"dtype", "shape", "data", "encoding"})
+ID_TYPES = (int, str, bytes)  # an ``id`` is nil or one of these (echoed as it came)
+
+
+# ---------------------------------------------------------------- envelope
+def _valid_id(value: object) -> bool:
+    return value is None or (isinstance(value, ID_TYPES) and not isinstance(value, bool))
+
+
+def reply_head(msg: object) -> dict:
+    """The ``op`` and ``id`` a reply to ``msg`` echoes: whatever of them is readable and valid."""
+    if not isinstance(msg, dict):
+        return {}
+    head = {}
+    if isinstance(msg.get("op"), str):
+        head["op"] = msg["op"]
+    if "id" in msg and _valid_id(msg["id"]):
+        head["id"] = msg["id"]
+    return head
+
+
+def check_request(msg: object) -> str:
+    """The op of a well-formed request map; ``PolicyError(INVALID_ARGUMENT)`` for anything else: not
+    a map, no string op, unknown op or key, an ``id`` of another type, an undecodable value."""
+    if not isinstance(msg, dict) or not isinstance(msg.get("op"), str):
+        raise invalid("a request is a map with a string 'op'")
+    op = msg["op"]
+    if op not in FIELDS:
+        raise invalid(f"unknown op {op[:64]!r}")
+    unknown = set(msg) - ENVELOPE_KEYS - FIELDS[op]
+    if unknown:
+        raise invalid(f"unknown key(s) for {op}: {sorted(str(k)[:64] for k in unknown)[:8]}")
+    if not _valid_id(msg.get("id")):
+        raise invalid("id: must be nil, an int, a str or bin")
+    if msg.get("token") is not None and not isinstance(msg["token"], str):
+        raise invalid("token: must be a str")
+    error = first_error(msg)
+    if error is not None:
+        raise invalid(str(error))
+    timeout_ms(msg)
+    return op
+
+
+def timeout_ms(msg: dict) -> int | None:
+    """The request's ``timeout_ms`` (None: absent, nil or 0 = no deadline); anything but a
+    non-negative int is INVALID_ARGUMENT."""
+    value = msg.get("timeout_ms")
+    if value is None:
+        return None
+    if not isinstance(value, int) or isinstance(value, bool) or value < 0:
+        raise invalid("timeout_ms: must be a non-negative int (milliseconds)")
+    return value or None
 
 
 def _shallow(obj: object) -> dict:
@@ -77,10 +142,18 @@ def _tensor_to_map(value: np.ndarray | Jpeg | None) -> Any:
 
 
 def _tensor_from_tensor_map(name: str, value: dict) -> np.ndarray | Jpeg:
-    """The map form of a Tensor: {dtype, shape, data, encoding}, as in the proto."""
-    shape = check_shape(_field(value, "shape", list))
+    """The map form of a Tensor: {dtype, shape, data, encoding}, as in the proto; every key present
+    must be non-nil (``encoding`` may be left out: raw)."""
+    if not TENSOR_KEYS.issuperset(value):
+        raise invalid(f"{name}: a tensor map has only the keys {sorted(TENSOR_KEYS)}")
+    dims = _field(value, "shape", list)
+    if not all(isinstance(d, int) and not isinstance(d, bool) for d in dims):
+        raise invalid(f"{name}: shape must be a list of ints")
+    shape = check_shape(dims)
     data, dtype = _field(value, "data", bytes), _field(value, "dtype", str)
-    encoding = _field(value, "encoding", str, "raw")
+    if "encoding" in value and not isinstance(value["encoding"], str):
+        raise invalid(f"{name}: encoding must be a str ('raw' or 'jpeg')")
+    encoding = value.get("encoding", "raw")
     if encoding == "jpeg":
         if dtype != "uint8":
             raise invalid(f"{name}: a JPEG tensor must have dtype uint8")
@@ -150,6 +223,7 @@ def request_from_map(op: str, msg: dict) -> Request:
             _field(msg, "instruction", str, ""),
             _tensor(msg, "tactile"),
             _field(msg, "seed", int, None),
+            _field(msg, "request_id", str, ""),
         )
     if op == "push_tactile":
         return PushTactile(

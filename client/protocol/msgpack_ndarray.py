@@ -8,6 +8,7 @@ both sides, and nothing is ever pickled (unpickling a peer's bytes runs the peer
 
 from __future__ import annotations
 
+import datetime
 from typing import Any
 
 import msgpack
@@ -20,7 +21,19 @@ MAX_DIMS = 8
 
 
 class CodecError(ValueError):
-    """A message could not be encoded or decoded."""
+    """A message could not be encoded or decoded (a malformed one: INVALID_ARGUMENT)."""
+
+
+class OversizeError(CodecError):
+    """A message longer than the receiver's limit (RESOURCE_EXHAUSTED)."""
+
+
+class BadValue:
+    """Where a value could not be decoded (an ndarray, an ext type), in a leniently decoded message:
+    the rest of the message, ``op`` and ``id`` included, is still read (see :func:`unpack_lenient`)."""
+
+    def __init__(self, error: CodecError) -> None:
+        self.error = error
 
 
 def _encode_array(array: np.ndarray) -> msgpack.ExtType:
@@ -73,13 +86,76 @@ def packb(obj: Any) -> bytes:
         raise CodecError(str(exc)) from None
 
 
-def unpackb(data: bytes, max_bytes: int | None = None) -> Any:
-    """Decode one message; raises :class:`CodecError` on anything malformed or oversized."""
+def _check_size(data: bytes, max_bytes: int | None) -> None:
     if max_bytes is not None and len(data) > max_bytes:
-        raise CodecError(f"message of {len(data)} bytes exceeds the {max_bytes}-byte limit")
+        raise OversizeError(f"message of {len(data)} bytes exceeds the {max_bytes}-byte limit")
+
+
+def _unpack(data: bytes, ext_hook: Any) -> Any:
     try:
-        return msgpack.unpackb(data, ext_hook=_ext_hook, raw=False, strict_map_key=True)
+        # msgpack decodes ext type -1 (timestamp) itself, never calling ext_hook: timestamp=3 makes
+        # it a datetime, which :func:`first_error` refuses like any other foreign ext type.
+        return msgpack.unpackb(data, ext_hook=ext_hook, raw=False, strict_map_key=True, timestamp=3)
     except CodecError:
         raise
     except (ValueError, TypeError, msgpack.UnpackException, msgpack.ExtraData, RecursionError) as exc:
         raise CodecError(f"malformed msgpack message: {type(exc).__name__}") from None
+
+
+def unpackb(data: bytes, max_bytes: int | None = None) -> Any:
+    """Decode one message; raises :class:`CodecError` on anything malformed (:class:`OversizeError`
+    when over ``max_bytes``)."""
+    _check_size(data, max_bytes)
+    return _unpack(data, _ext_hook)
+
+
+def _lenient_hook(code: int, payload: bytes) -> Any:
+    try:
+        return _ext_hook(code, payload)
+    except CodecError as exc:
+        return BadValue(exc)
+
+
+def unpack_lenient(data: bytes, max_bytes: int | None = None) -> Any:
+    """Decode one message, leaving a :class:`BadValue` where an ext value (ndarray or other) is bad,
+    so a reply can still echo the message's ``op`` and ``id``. Raises :class:`CodecError` only when
+    the msgpack structure itself is broken, :class:`OversizeError` when over ``max_bytes``."""
+    _check_size(data, max_bytes)
+    return _unpack(data, _lenient_hook)
+
+
+def first_error(value: Any) -> CodecError | None:
+    """The first undecodable value (a :class:`BadValue` or a msgpack timestamp) anywhere in
+    ``value`` (walked without recursion: a hostile message may nest deeply)."""
+    todo = [value]
+    while todo:
+        item = todo.pop()
+        if isinstance(item, BadValue):
+            return item.error
+        if isinstance(item, datetime.datetime):
+            return CodecError("msgpack ext type -1 (timestamp) is not part of this protocol")
+        if isinstance(item, dict):
+            todo.extend(item.values())
+        elif isinstance(item, list):
+            todo.extend(item)
+    return None
+
+
+def peek_head(data: bytes) -> dict:
+    """``op`` and ``id`` of a message too large to decode, read without decoding its other values
+    (an empty dict when the frame does not start as a map)."""
+    reader = msgpack.Unpacker(raw=False, ext_hook=_lenient_hook, timestamp=3, max_buffer_size=len(data) + 1)
+    reader.feed(data)
+    head: dict = {}
+    try:
+        for _ in range(reader.read_map_header()):
+            key = reader.unpack()
+            if key in ("op", "id") and key not in head:
+                head[key] = reader.unpack()
+            else:
+                reader.skip()
+            if len(head) == 2:
+                break
+    except (ValueError, TypeError, msgpack.UnpackException, msgpack.ExtraData, RecursionError, StopIteration):
+        pass
+    return head

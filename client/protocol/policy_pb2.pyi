@@ -132,7 +132,7 @@ class ServerInfo(_message.Message):
     def __init__(self, protocol_version: _Optional[str] = ..., model_id: _Optional[str] = ..., mode: _Optional[str] = ..., horizon: _Optional[int] = ..., num_blocks: _Optional[int] = ..., block_size: _Optional[int] = ..., steps_per_block: _Optional[int] = ..., action_dim: _Optional[int] = ..., control_hz: _Optional[float] = ..., cameras: _Optional[_Iterable[_Union[CameraSpec, _Mapping]]] = ..., proprio: _Optional[_Union[TensorSpec, _Mapping]] = ..., tactile: _Optional[_Union[TensorSpec, _Mapping]] = ..., tactile_on_start: _Optional[bool] = ..., tactile_on_push: _Optional[bool] = ..., image_encodings: _Optional[_Iterable[_Union[Encoding, str]]] = ..., limits: _Optional[_Union[Limits, _Mapping]] = ..., device: _Optional[str] = ..., active_sessions: _Optional[int] = ..., schedule_window: _Optional[int] = ...) -> None: ...
 
 class StartChunkRequest(_message.Message):
-    __slots__ = ("session_id", "sequence", "images", "proprio", "instruction", "tactile", "seed")
+    __slots__ = ("session_id", "sequence", "images", "proprio", "instruction", "tactile", "seed", "request_id")
     class ImagesEntry(_message.Message):
         __slots__ = ("key", "value")
         KEY_FIELD_NUMBER: _ClassVar[int]
@@ -147,6 +147,7 @@ class StartChunkRequest(_message.Message):
     INSTRUCTION_FIELD_NUMBER: _ClassVar[int]
     TACTILE_FIELD_NUMBER: _ClassVar[int]
     SEED_FIELD_NUMBER: _ClassVar[int]
+    REQUEST_ID_FIELD_NUMBER: _ClassVar[int]
     session_id: str
     sequence: int
     images: _containers.MessageMap[str, Tensor]
@@ -154,7 +155,8 @@ class StartChunkRequest(_message.Message):
     instruction: str
     tactile: Tensor
     seed: int
-    def __init__(self, session_id: _Optional[str] = ..., sequence: _Optional[int] = ..., images: _Optional[_Mapping[str, Tensor]] = ..., proprio: _Optional[_Union[Tensor, _Mapping]] = ..., instruction: _Optional[str] = ..., tactile: _Optional[_Union[Tensor, _Mapping]] = ..., seed: _Optional[int] = ...) -> None: ...
+    request_id: str
+    def __init__(self, session_id: _Optional[str] = ..., sequence: _Optional[int] = ..., images: _Optional[_Mapping[str, Tensor]] = ..., proprio: _Optional[_Union[Tensor, _Mapping]] = ..., instruction: _Optional[str] = ..., tactile: _Optional[_Union[Tensor, _Mapping]] = ..., seed: _Optional[int] = ..., request_id: _Optional[str] = ...) -> None: ...
 
 class PushTactileRequest(_message.Message):
     __slots__ = ("session_id", "sequence", "chunk_id", "tactile")

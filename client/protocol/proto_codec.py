@@ -52,7 +52,11 @@ def _put(value: np.ndarray | Jpeg, out: pb.Tensor) -> None:
 # ---------------------------------------------------------------- requests
 def start_to_proto(req: StartChunk) -> pb.StartChunkRequest:
     msg = pb.StartChunkRequest(
-        session_id=req.session_id, sequence=req.sequence, instruction=req.instruction, seed=req.seed
+        session_id=req.session_id,
+        sequence=req.sequence,
+        instruction=req.instruction,
+        seed=req.seed,
+        request_id=req.request_id,
     )
     for cam, image in req.images.items():
         _put(image, msg.images[cam])
@@ -72,6 +76,7 @@ def start_from_proto(msg: pb.StartChunkRequest) -> StartChunk:
         instruction=msg.instruction,
         tactile=_tensor(msg.tactile, "tactile", msg.HasField("tactile")),
         seed=msg.seed if msg.HasField("seed") else None,
+        request_id=msg.request_id,
     )
 
 

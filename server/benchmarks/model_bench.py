@@ -20,6 +20,8 @@ from tacforcing.server.model import (
     random_policy,
 )
 
+BATCHES = (1, 4, 16, 32)  # sessions per cross-session push in the batch-invariance comparison
+
 
 def _median_ms(fn: Callable[[], object], repeats: int, device: torch.device) -> float:
     times = []
@@ -63,6 +65,26 @@ def _streaming_ms(policy: TacForcingPolicy, obs: dict, touch: np.ndarray, repeat
     return statistics.median(times)
 
 
+def _batched_step_ms(policy: TacForcingPolicy, sessions: int, repeats: int) -> dict[str, float]:
+    """Median cost of one cross-session push of ``sessions`` sessions, today's batched step and the
+    batch-invariant one, timed alternately on the same states (so machine load hits both alike)."""
+    rng = np.random.default_rng(1)
+    inputs = [fake_observation(policy.config, rng) for _ in range(sessions)]
+    obs, touch = [o for o, _ in inputs], [t for _, t in inputs]
+    states, _ = policy.start_batch(obs, touch, list(range(sessions)))
+    times: dict[bool, list[float]] = {False: [], True: []}
+    for i in range(2 * repeats + 2):
+        invariant = bool(i % 2)
+        policy.model.batch_invariant = invariant
+        t0 = time.perf_counter()
+        policy.step_batch(states, touch)
+        if i >= 2:  # the first pair warms up
+            times[invariant].append((time.perf_counter() - t0) * 1e3)
+    policy.model.batch_invariant = False
+    batched, invariant = statistics.median(times[False]), statistics.median(times[True])
+    return {"batched_ms": batched, "invariant_ms": invariant, "invariant_over_batched": invariant / batched}
+
+
 def param_counts(policy: TacForcingPolicy) -> dict[str, int]:
     model = policy.model
     parts = {"context_encoder": model.context_encoder, "expert": model.expert}
@@ -90,6 +112,7 @@ def run_model_bench(config: ModelConfig, device: str = "cpu", repeats: int = 30)
         "params": param_counts(policy),
     }
     result["streaming_over_replan"] = result["streaming_ms_per_block"] / result["replan_ms_per_block"]
+    result["batched_step"] = {str(n): _batched_step_ms(policy, n, repeats) for n in BATCHES}
     window_one = random_policy(config.replace(window=1), device=device)
     result["streaming_ms_per_block_window_1"] = _streaming_ms(window_one, obs, touch, repeats)
     return result
@@ -110,6 +133,11 @@ def print_report(r: dict) -> None:
         f"  streaming per block, window w=1                : {r['streaming_ms_per_block_window_1']:8.2f} ms"
     )
     print(f"  retained state per session                     : {r['state_bytes_per_session']:,} bytes")
+    for n, b in r["batched_step"].items():
+        print(
+            f"  push of {n:>2} sessions, batched / batch-invariant : {b['batched_ms']:8.2f} / "
+            f"{b['invariant_ms']:.2f} ms (x{b['invariant_over_batched']:.3f}, goal <= 1.15)"
+        )
 
 
 def bench_model_command(args: BenchModelOptions) -> int:

@@ -8,6 +8,7 @@ import torch
 from torch import nn
 
 from tacforcing.server.model.config import ModelConfig
+from tacforcing.server.model.invariant import linear
 
 
 def encode_instructions(texts: Sequence[str], max_bytes: int) -> torch.Tensor:
@@ -103,9 +104,17 @@ class TactileEncoder(nn.Module):
             nn.Linear(2 * hidden, config.d_model), nn.SiLU(), nn.Linear(config.d_model, config.d_model)
         )
         self.finger_embed = nn.Parameter(torch.randn(config.num_fingertips, config.d_model) * 0.02)
+        # Inference only (tacforcing.server.model.invariant): the projection as one GEMM per sample.
+        # The convolutions stay batched: per-sample results do not depend on the batch on CPU (held
+        # by tests/model/test_batch_invariance.py).
+        self.batch_invariant = False
 
     def forward(self, maps: torch.Tensor) -> torch.Tensor:
         b, m = maps.shape[:2]
         feats = self.cnn(normalise_tactile(maps.flatten(0, 1), self.scales))
         pooled = torch.cat([feats.mean(dim=(2, 3)), feats.amax(dim=(2, 3))], dim=-1)  # mean + peak contact
-        return self.proj(pooled).view(b, m, -1) + self.finger_embed
+        if not self.batch_invariant:
+            return self.proj(pooled).view(b, m, -1) + self.finger_embed
+        up, act, down = self.proj
+        tokens = linear(down, act(linear(up, pooled.view(b, m, -1), True)), True)
+        return tokens + self.finger_embed

@@ -15,6 +15,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from tacforcing.server.model.config import ModelConfig
+from tacforcing.server.model.invariant import linear
 
 KV = tuple[torch.Tensor, torch.Tensor]  # (b, heads, tokens, d_head) each
 
@@ -32,6 +33,7 @@ class ExpertLayer(nn.Module):
         super().__init__()
         d = config.d_model
         self.heads = config.num_heads
+        self.batch_invariant = False  # inference only: see tacforcing.server.model.invariant
         self.norm_attn = nn.LayerNorm(d)
         self.norm_cond = nn.LayerNorm(d)
         self.qkv = nn.Linear(d, 3 * d)
@@ -48,17 +50,19 @@ class ExpertLayer(nn.Module):
 
     def cond_kv(self, tokens: torch.Tensor) -> KV:
         """Keys/values of condition tokens (prefix or touch) for this layer: cache them."""
-        k, v = self.cond_proj(self.norm_cond(tokens)).chunk(2, dim=-1)
+        k, v = linear(self.cond_proj, self.norm_cond(tokens), self.batch_invariant).chunk(2, dim=-1)
         return self._split(k), self._split(v)
 
     def forward(self, x: torch.Tensor, cond: list[KV], mask: torch.Tensor) -> torch.Tensor:
         """x (b, H, d); cond: cached K/V in key order; mask (b, 1, H, keys) additive."""
-        q, k, v = (self._split(t) for t in self.qkv(self.norm_attn(x)).chunk(3, dim=-1))
+        inv = self.batch_invariant
+        q, k, v = (self._split(t) for t in linear(self.qkv, self.norm_attn(x), inv).chunk(3, dim=-1))
         keys = torch.cat([c[0] for c in cond] + [k], dim=2)
         values = torch.cat([c[1] for c in cond] + [v], dim=2)
         attn = F.scaled_dot_product_attention(q, keys, values, attn_mask=mask)
-        x = x + self.out(attn.transpose(1, 2).flatten(2))
-        return x + self.mlp(self.norm_mlp(x))
+        x = x + linear(self.out, attn.transpose(1, 2).flatten(2), inv)
+        up, act, down = self.mlp
+        return x + linear(down, act(linear(up, self.norm_mlp(x), inv)), inv)
 
 
 class StreamingActionExpert(nn.Module):
@@ -74,6 +78,17 @@ class StreamingActionExpert(nn.Module):
         self.norm_out = nn.LayerNorm(d)
         self.action_out = nn.Linear(d, config.action_dim)
         self.d_model = d
+        self.batch_invariant = False
+
+    @property
+    def batch_invariant(self) -> bool:
+        return self._batch_invariant
+
+    @batch_invariant.setter
+    def batch_invariant(self, on: bool) -> None:
+        self._batch_invariant = on
+        for layer in self.layers:
+            layer.batch_invariant = on
 
     def cond_kv(self, tokens: torch.Tensor) -> list[KV]:
         """Per-layer keys/values of condition tokens (b, n, d)."""
@@ -83,7 +98,10 @@ class StreamingActionExpert(nn.Module):
         self, actions: torch.Tensor, tau: torch.Tensor, cond: list[list[KV]], mask: torch.Tensor
     ) -> torch.Tensor:
         """actions (b, H, d_a) noisy states; tau (b, H) flow times; cond: per source, per layer K/V."""
-        x = self.action_in(actions) + self.time_mlp(time_embedding(tau, self.d_model)) + self.position
+        inv = self._batch_invariant
+        up, act, down = self.time_mlp
+        t = linear(down, act(linear(up, time_embedding(tau, self.d_model), inv)), inv)
+        x = linear(self.action_in, actions, inv) + t + self.position
         for i, layer in enumerate(self.layers):
             x = layer(x, [source[i] for source in cond], mask)
-        return self.action_out(self.norm_out(x))
+        return linear(self.action_out, self.norm_out(x), inv)

@@ -17,6 +17,7 @@ from tacforcing.server.model import schedule
 from tacforcing.server.model.config import ModelConfig
 from tacforcing.server.model.encoders import TactileEncoder, build_context_encoder
 from tacforcing.server.model.expert import KV, StreamingActionExpert
+from tacforcing.server.model.invariant import per_sample
 from tacforcing.server.model.masks import expert_mask
 from tacforcing.server.model.objective import training_targets, unfinished_position_loss
 from tacforcing.server.model.state import StreamState
@@ -40,8 +41,21 @@ class TacForcingModel(nn.Module):
         self.tactile_encoder = TactileEncoder(config) if config.uses_tactile else None
         self.expert = StreamingActionExpert(config)
 
+    @property
+    def batch_invariant(self) -> bool:
+        """Inference whose every session's numbers are those it gets alone (:mod:`.invariant`)."""
+        return self.expert.batch_invariant
+
+    @batch_invariant.setter
+    def batch_invariant(self, on: bool) -> None:
+        self.expert.batch_invariant = on
+        if self.tactile_encoder is not None:
+            self.tactile_encoder.batch_invariant = on
+
     # ----------------------------------------------------------------- building blocks
     def encode_context(self, ctx: ContextInputs) -> torch.Tensor:
+        if self.batch_invariant:
+            return per_sample(self.context_encoder, ctx.images, ctx.proprio, ctx.instruction)
         return self.context_encoder(ctx.images, ctx.proprio, ctx.instruction)
 
     def tactile_kv(self, maps: torch.Tensor | None) -> list[KV] | None:

@@ -42,6 +42,9 @@ def only(transports: Iterable[str], opt: AppOptions | None = None) -> AppOptions
 class ServingApp:
     def __init__(self, policy: TacForcingPolicy, opt: AppOptions, store: SessionStore | None = None) -> None:
         self.opt = opt
+        model = getattr(policy, "model", None)  # a stand-in policy (benchmarks) may have none
+        if model is not None:  # a session replays bit for bit whatever its batch
+            model.batch_invariant = opt.batch_invariant
         self.store = store or SessionStore(opt.max_sessions, opt.session_ttl_s, opt.max_session_age_s)
         self.core: PolicyCore = new_core(
             policy, self.store, opt.batching, opt.max_batch, opt.max_wait_s, CoreLimits(opt.max_message_bytes)

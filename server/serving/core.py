@@ -3,7 +3,8 @@
 Per session, requests run one at a time under the session's lock; sessions run in parallel and
 meet only in the batcher. Sequence rule: a request must carry a sequence number above the
 session's last; one equal to the last (same kind) gets the cached reply again, with nothing
-recomputed. Nothing is stored unless the model call succeeded, so a failed request leaves the
+recomputed. A session belongs to the principal that opened it (``ctx.principal``); an opening
+named by ``request_id`` is found again by its retry. Nothing is stored unless the model call succeeded, so a failed request leaves the
 session exactly as it was.
 """
 
@@ -84,7 +85,7 @@ class PolicyCore:
         if isinstance(request, PushTactile):
             return self.push_tactile(request, ctx)
         if isinstance(request, EndSession):
-            return self.end_session(request)
+            return self.end_session(request, ctx)
         raise PolicyError(Code.INVALID_ARGUMENT, f"unknown request type {type(request).__name__}")
 
     def begin_drain(self) -> None:
@@ -100,12 +101,17 @@ class PolicyCore:
         received = time.perf_counter()
         with self.batcher.arriving():
             obs, tactile = validation.validate_start(self.config, req)
-            known = self.store.get(req.session_id) if req.session_id else None
+            if req.session_id:
+                known = self.store.get(req.session_id, ctx.principal)
+            else:
+                known = self.store.find(ctx.principal, req.request_id)
         if known is not None:
             return self._start_on(known, req, obs, tactile, ctx, received)
         if self.draining:
             raise PolicyError(Code.UNAVAILABLE, "server is draining: open the session elsewhere")
-        session = self.store.open()
+        session, new = self.store.open(ctx.principal, req.request_id)
+        if not new:  # a retry of this opening arrived while the first was being opened
+            return self._start_on(session, req, obs, tactile, ctx, received)
         try:
             return self._start_on(session, req, obs, tactile, ctx, received)
         except BaseException:  # the client never learnt this id: do not leave it behind
@@ -147,7 +153,7 @@ class PolicyCore:
         received = time.perf_counter()
         with self.batcher.arriving():
             tactile = validation.validate_push(self.config, req)
-            session = self.store.get(req.session_id)
+            session = self.store.get(req.session_id, ctx.principal)
         with session.lock:
             replay = self._replay_or_check(session, req.sequence, "push")
             if replay is not None:
@@ -170,10 +176,10 @@ class PolicyCore:
             self._commit(session, req.sequence, "push", reply, state)
         return reply
 
-    def end_session(self, req: EndSession) -> EndSessionReply:
-        session = self.store.get(req.session_id)
+    def end_session(self, req: EndSession, ctx: CallContext) -> EndSessionReply:
+        session = self.store.get(req.session_id, ctx.principal)
         freed = session.nbytes()
-        self.store.end(req.session_id)
+        self.store.end(req.session_id, ctx.principal)
         return EndSessionReply(req.session_id, freed)
 
     # ---------------------------------------------------------------- helpers

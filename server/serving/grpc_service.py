@@ -22,7 +22,7 @@ from tacforcing.client.protocol import policy_pb2_grpc as pb_grpc
 from tacforcing.client.protocol import proto_codec as conv
 from tacforcing.client.protocol.errors import Code, PolicyError
 from tacforcing.client.protocol.messages import GetServerInfo, Request
-from tacforcing.server.serving.auth import TokenAuthInterceptor
+from tacforcing.server.serving.auth import TokenAuthInterceptor, TokenTable, grpc_principal, tokens
 from tacforcing.server.serving.core import PolicyCore
 from tacforcing.server.serving.grpc_stream import serve_stream
 from tacforcing.server.serving.messages import CallContext
@@ -31,18 +31,18 @@ from tacforcing.server.serving.options import GrpcOptions
 log = logging.getLogger(__name__)
 
 
-def _context(context: grpc.ServicerContext) -> CallContext:
-    remaining = context.time_remaining()
-    return CallContext(None if remaining is None else time.monotonic() + remaining, "grpc")
-
-
 class PolicyServicer(pb_grpc.PolicyServiceServicer):
-    def __init__(self, core: PolicyCore) -> None:
-        self.core = core
+    def __init__(self, core: PolicyCore, tokens: TokenTable | None = None) -> None:
+        self.core, self.tokens = core, tokens or TokenTable()
+
+    def _context(self, context: grpc.ServicerContext) -> CallContext:
+        remaining = context.time_remaining()
+        deadline = None if remaining is None else time.monotonic() + remaining
+        return CallContext(deadline, "grpc", grpc_principal(self.tokens, context))
 
     def _call(self, context: grpc.ServicerContext, build: Callable[[], Request], out: Callable):  # noqa: ANN202
         try:
-            return out(self.core.handle(build(), _context(context)))
+            return out(self.core.handle(build(), self._context(context)))
         except PolicyError as exc:
             context.abort(grpc.StatusCode[exc.code.value], exc.message)
         except Exception:  # a bug: log it here, tell the client nothing but the code
@@ -63,7 +63,8 @@ class PolicyServicer(pb_grpc.PolicyServiceServicer):
 
     def Stream(self, requests: Iterator[object], context: grpc.ServicerContext) -> Iterator[pb.StreamReply]:
         parsed = (None if isinstance(m, _Undecodable) else m for m in requests)
-        return serve_stream(self.core, parsed, context)  # type: ignore[arg-type]
+        principal = grpc_principal(self.tokens, context)
+        return serve_stream(self.core, parsed, context, principal)  # type: ignore[arg-type]
 
 
 class _Undecodable:
@@ -144,14 +145,15 @@ class GrpcServer:
     """A started gRPC server: ``port`` is the bound one; ``drain`` then ``stop`` shut it down."""
 
     def __init__(self, core: PolicyCore, opt: GrpcOptions) -> None:
-        interceptors = [TokenAuthInterceptor(opt.token)] if opt.token else []
+        table = TokenTable(tokens(opt.token) + opt.tokens)
+        interceptors = [TokenAuthInterceptor(table)] if table else []
         self.server = grpc.server(
             futures.ThreadPoolExecutor(opt.max_workers, thread_name_prefix="grpc"),
             interceptors=interceptors,
             options=_channel_options(opt),
             maximum_concurrent_rpcs=opt.max_workers * 4,
         )
-        self.server.add_generic_rpc_handlers((_policy_handlers(PolicyServicer(core), opt.stream),))
+        self.server.add_generic_rpc_handlers((_policy_handlers(PolicyServicer(core, table), opt.stream),))
         self.health = health.HealthServicer()
         health_pb2_grpc.add_HealthServicer_to_server(self.health, self.server)
         if opt.reflection:
@@ -171,7 +173,8 @@ class GrpcServer:
         if self.port == 0:
             raise OSError(f"gRPC could not bind {address}")
         self.address = f"{opt.host}:{self.port}"
-        self.tls, self.token_auth = creds is not None, bool(opt.token)
+        self.tls, self.token_auth = creds is not None, bool(table)
+        self.authenticates = bool(table) or opt.tls_client_ca is not None  # every call names a principal
         self.server.start()
         self.set_serving(True)
 

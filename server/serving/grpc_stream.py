@@ -30,7 +30,9 @@ def _deadline(timeout_s: float | None, context: grpc.ServicerContext) -> float |
     return min(ends) if ends else None
 
 
-def answer(core: PolicyCore, msg: pb.StreamRequest | None, context: grpc.ServicerContext) -> pb.StreamReply:
+def answer(
+    core: PolicyCore, msg: pb.StreamRequest | None, context: grpc.ServicerContext, principal: str = ""
+) -> pb.StreamReply:
     """The reply to one stream request (``None``: bytes that were not a StreamRequest)."""
     if msg is None:
         return stream_codec.error_reply(
@@ -39,7 +41,7 @@ def answer(core: PolicyCore, msg: pb.StreamRequest | None, context: grpc.Service
     try:
         request, timeout_s = stream_codec.request_from_proto(msg)
         return stream_codec.block_reply(
-            core.handle(request, CallContext(_deadline(timeout_s, context), "grpc"))
+            core.handle(request, CallContext(_deadline(timeout_s, context), "grpc", principal))
         )
     except PolicyError as exc:
         return stream_codec.error_reply(exc.code, exc.message)
@@ -49,7 +51,11 @@ def answer(core: PolicyCore, msg: pb.StreamRequest | None, context: grpc.Service
 
 
 def serve_stream(
-    core: PolicyCore, requests: Iterable[pb.StreamRequest | None], context: grpc.ServicerContext
+    core: PolicyCore,
+    requests: Iterable[pb.StreamRequest | None],
+    context: grpc.ServicerContext,
+    principal: str = "",
 ) -> Iterator[pb.StreamReply]:
+    """The replies of one stream; ``principal``: the caller, established when the stream opened."""
     for msg in requests:
-        yield answer(core, msg, context)
+        yield answer(core, msg, context, principal)

@@ -18,6 +18,7 @@ from tacforcing.server.serving.zmq_service import ZmqServer
 
 class Listener(Protocol):
     address: str  # where clients of this transport connect
+    authenticates: bool  # every call must present credentials that name a principal
 
     def describe(self) -> str: ...
 
@@ -32,7 +33,33 @@ if set(LISTENERS) != set(TRANSPORTS):  # a transport without a listener (or the 
 
 
 def start_listeners(core: PolicyCore, opt: AppOptions) -> dict[str, Listener]:
-    """The listeners ``opt`` turns on, started, in the order of :data:`TRANSPORTS`."""
-    return {
-        name: LISTENERS[name](core, sub) for name in TRANSPORTS if (sub := getattr(opt, name)) is not None
-    }
+    """The listeners ``opt`` turns on, started, in the order of :data:`TRANSPORTS`. When any of
+    them requires credentials, all must (ValueError), except those ``opt.allow_unauthenticated``
+    names: one open port would undo the others' protection."""
+    started: dict[str, Listener] = {}
+    try:
+        for name in TRANSPORTS:
+            if (sub := getattr(opt, name)) is not None:
+                started[name] = LISTENERS[name](core, sub)
+        check_auth(started, opt.allow_unauthenticated)
+    except BaseException:
+        for listener in started.values():
+            listener.stop(0.0)
+        raise
+    return started
+
+
+def check_auth(listeners: dict[str, Listener], allowed: str = "") -> None:
+    """ValueError when some listeners authenticate and another, not allowed to, does not."""
+    open_ok = {name.strip() for name in allowed.split(",") if name.strip()}
+    unknown = open_ok - set(TRANSPORTS)
+    if unknown:
+        raise ValueError(f"--allow-unauthenticated: unknown transport(s) {sorted(unknown)}")
+    secured = [name for name, lst in listeners.items() if lst.authenticates]
+    exposed = [name for name, lst in listeners.items() if not lst.authenticates and name not in open_ok]
+    if secured and exposed:
+        raise ValueError(
+            f"{', '.join(secured)} require(s) credentials but {', '.join(exposed)} would accept anyone: "
+            f"configure auth there too (--token / --token-file), turn it off (port -1), or pass "
+            f"--allow-unauthenticated {','.join(exposed)}"
+        )

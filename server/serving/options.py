@@ -29,6 +29,7 @@ class GrpcOptions:
     stream: bool = True  # offer the bidirectional Stream method (False: unary only, like older servers)
     reflection: bool = True
     token: str | None = None
+    tokens: tuple[tuple[str, str], ...] = ()  # (principal, token) pairs, beside ``token``
     tls_cert: Path | None = None
     tls_key: Path | None = None
     tls_client_ca: Path | None = None  # set = mutual TLS (clients must present a cert it signed)
@@ -42,6 +43,7 @@ class ZmqOptions:
     max_message_bytes: int = MAX_MESSAGE_BYTES
     heartbeat_s: float = 5.0
     token: str | None = None
+    tokens: tuple[tuple[str, str], ...] = ()  # (principal, token) pairs, beside ``token``
     curve_secret_key: Path | None = None  # a zmq certificate file holding the server's secret key
     curve_clients_dir: Path | None = None  # allow-list: one public-key certificate file per client
 
@@ -83,6 +85,14 @@ class AppOptions:
         metadata={"flag": "drain-seconds", "help": "seconds new sessions are refused before stopping"},
     )
     grace_s: float = field(default=10.0, metadata={"help": "seconds in-flight calls may finish at stop"})
+    batch_invariant: bool = field(
+        default=True,
+        metadata={"help": "a block's numbers do not depend on its batch (--no-batch-invariant: faster)"},
+    )
+    allow_unauthenticated: str = field(
+        default="",
+        metadata={"help": "comma list of transports that may stay open while another requires credentials"},
+    )
 
 
 def _path(help: str) -> Path | None:
@@ -126,6 +136,7 @@ class ServeOptions:
     token: str | None = field(
         default=GrpcOptions.token, metadata={"help": f"require this bearer token (or env {TOKEN_ENV})"}
     )
+    token_file: Path | None = _path("'principal token' pairs, one a line: one principal per robot")
     tls_cert: Path | None = _path("gRPC TLS certificate")
     tls_key: Path | None = _path("gRPC TLS key")
     tls_client_ca: Path | None = _path("require client certificates signed by this CA (mTLS)")

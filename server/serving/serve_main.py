@@ -7,6 +7,7 @@ import logging
 
 from tacforcing.client.transports import Security
 from tacforcing.server.serving.app import ServingApp
+from tacforcing.server.serving.auth import tokens
 from tacforcing.server.serving.logs import configure_logging
 from tacforcing.server.serving.options import (
     AppOptions,
@@ -52,6 +53,7 @@ def load_policy(source: ModelSource, opts: ServeOptions):  # noqa: ANN201 - TacF
 def app_options(opts: ServeOptions, app: AppOptions | None = None) -> AppOptions:
     """``app`` (the session and batching flags) with the listeners ``opts`` describes."""
     token = Security(opts.token).with_env_token().token
+    pairs = tokens(None, opts.token_file)
     max_bytes = int(opts.max_message_mb * (1 << 20))
     grpc = (
         None
@@ -62,6 +64,7 @@ def app_options(opts: ServeOptions, app: AppOptions | None = None) -> AppOptions
             max_message_bytes=max_bytes,
             reflection=opts.reflection,
             token=token,
+            tokens=pairs,
             tls_cert=opts.tls_cert,
             tls_key=opts.tls_key,
             tls_client_ca=opts.tls_client_ca,
@@ -75,6 +78,7 @@ def app_options(opts: ServeOptions, app: AppOptions | None = None) -> AppOptions
             port=opts.zmq_port,
             max_message_bytes=max_bytes,
             token=token,
+            tokens=pairs,
             curve_secret_key=opts.zmq_curve_key,
             curve_clients_dir=opts.zmq_curve_clients,
         )

@@ -1,5 +1,10 @@
 """The session store: id -> session, with a lock per session, idle TTL, an age cap and a size cap.
 
+Each session belongs to the principal that opened it (``owner``); another principal is refused
+(PERMISSION_DENIED) before anything of the session is read or refreshed. An opening may be named by
+the client (``request_id``): the store remembers (owner, request_id) -> session for the session's
+life, so a retried opening finds the session it already opened instead of leaving a second one.
+
 A full store refuses new sessions (RESOURCE_EXHAUSTED) instead of evicting a live one: evicting
 would silently lose another robot's state. Expired sessions are swept on every open and by
 :meth:`SessionStore.sweep` (the server calls it periodically). The clock is injectable for tests.
@@ -32,6 +37,8 @@ class Session:
     id: str
     created: float
     last_used: float
+    owner: str = ""  # the principal that opened it (auth.ANONYMOUS without auth)
+    request_id: str = ""  # the client's name for the opening ("" = unnamed)
     lock: threading.Lock = field(default_factory=threading.Lock, repr=False)
     chunk_id: int = 0
     seed: int = 0
@@ -59,32 +66,50 @@ class SessionStore:
         self.clock = clock
         self._sessions: dict[str, Session] = {}
         self._gone: OrderedDict[str, str] = OrderedDict()  # id -> why it went
+        self._named: dict[tuple[str, str], Session] = {}  # (owner, request_id) -> live session
         self._lock = threading.Lock()
         self.evictions = 0  # sessions expired (idle TTL or age cap), over the store's life
 
     def __len__(self) -> int:
         return len(self._sessions)
 
-    def open(self) -> Session:
-        """A new, empty session (RESOURCE_EXHAUSTED when the store is full of live sessions)."""
+    def open(self, owner: str = "", request_id: str = "") -> tuple[Session, bool]:
+        """The session named (owner, ``request_id``) if it is live, else a new, empty one; the flag
+        says whether it is new (RESOURCE_EXHAUSTED when the store is full of live sessions)."""
         self.sweep()
         now = self.clock()
         with self._lock:
+            named = self._named.get((owner, request_id)) if request_id else None
+            if named is not None:
+                named.last_used = now
+                return named, False
             if len(self._sessions) >= self.max_sessions:
                 raise PolicyError(
                     Code.RESOURCE_EXHAUSTED,
                     f"server is at its limit of {self.max_sessions} sessions; retry later",
                 )
-            session = Session(id=secrets.token_hex(16), created=now, last_used=now)
+            session = Session(secrets.token_hex(16), now, now, owner, request_id)
             self._sessions[session.id] = session
+            if request_id:
+                self._named[(owner, request_id)] = session
         log.info("session opened", extra={"session": session.id})
-        return session
+        return session, True
 
-    def get(self, session_id: str) -> Session:
-        """The live session (NOT_FOUND when unknown, ended or expired); refreshes its idle timer."""
+    def find(self, owner: str, request_id: str) -> Session | None:
+        """The live session that ``owner`` opened under ``request_id`` (no side effects)."""
+        with self._lock:
+            return self._named.get((owner, request_id)) if request_id else None
+
+    def get(self, session_id: str, principal: str = "") -> Session:
+        """The live session (NOT_FOUND when unknown, ended or expired; PERMISSION_DENIED when another
+        principal opened it, with nothing of it touched); refreshes its idle timer."""
         now = self.clock()
         with self._lock:
             session = self._sessions.get(session_id)
+            if session is not None and session.owner != principal:
+                raise PolicyError(
+                    Code.PERMISSION_DENIED, f"session {session_id[:64]!r} belongs to another principal"
+                )
             why = self._expiry(session, now) if session is not None else None
             if why is not None:
                 self._remove(session, why, evicted=True)
@@ -95,8 +120,8 @@ class SessionStore:
             session.last_used = now
         return session
 
-    def end(self, session_id: str) -> Session:
-        session = self.get(session_id)
+    def end(self, session_id: str, principal: str = "") -> Session:
+        session = self.get(session_id, principal)
         with self._lock:
             self._remove(session, "was ended")
         return session
@@ -132,6 +157,8 @@ class SessionStore:
         # Caller holds self._lock. The record is dropped; a request already holding the session's
         # lock finishes on its own copy and sees `closed` before it stores anything.
         self._sessions.pop(session.id, None)
+        if self._named.get((session.owner, session.request_id)) is session:
+            del self._named[(session.owner, session.request_id)]
         session.closed = True
         session.state, session.last_reply = None, None
         self.evictions += evicted

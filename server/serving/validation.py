@@ -14,6 +14,8 @@ from tacforcing.client.protocol.tensors import Jpeg
 from tacforcing.server.model import ModelConfig
 from tacforcing.server.serving.images import decode_jpeg
 
+MAX_REQUEST_ID_BYTES = 64
+
 
 def check_array(name: str, value: object, dtype: np.dtype, shape: tuple[int, ...]) -> np.ndarray:
     if not isinstance(value, np.ndarray):
@@ -65,6 +67,8 @@ def validate_start(config: ModelConfig, req: StartChunk) -> tuple[dict, np.ndarr
         raise invalid(f"instruction: longer than {config.max_instruction_bytes} UTF-8 bytes")
     if req.seed is not None and not 0 <= req.seed < 1 << 63:
         raise invalid("seed: must be in [0, 2**63)")
+    if len(req.request_id.encode("utf-8")) > MAX_REQUEST_ID_BYTES:
+        raise invalid(f"request_id: longer than {MAX_REQUEST_ID_BYTES} UTF-8 bytes")
     tactile = _tactile(config, req.tactile, required=config.uses_tactile)
     return {"images": images, "proprio": proprio, "instruction": req.instruction}, tactile
 

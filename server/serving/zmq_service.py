@@ -20,7 +20,8 @@ import zmq
 from tacforcing.client.protocol import msgpack_codec
 from tacforcing.client.protocol.errors import Code, PolicyError
 from tacforcing.client.protocol.msgpack_codec import error_map
-from tacforcing.server.serving.auth import token_ok
+from tacforcing.client.protocol.msgpack_ndarray import CodecError, OversizeError, peek_head, unpack_lenient
+from tacforcing.server.serving.auth import ANONYMOUS, TokenTable, tokens
 from tacforcing.server.serving.core import PolicyCore
 from tacforcing.server.serving.messages import CallContext
 from tacforcing.server.serving.options import ZmqOptions
@@ -29,16 +30,34 @@ log = logging.getLogger(__name__)
 _ids = itertools.count()
 
 
-def _deadline(timeout_ms: object) -> float | None:
+def _deadline(msg: dict) -> float | None:
     """A request's optional ``timeout_ms`` as a monotonic deadline, counted from its arrival."""
-    if isinstance(timeout_ms, int) and not isinstance(timeout_ms, bool) and timeout_ms > 0:
-        return time.monotonic() + timeout_ms / 1000
-    return None
+    ms = msgpack_codec.timeout_ms(msg)
+    return None if ms is None else time.monotonic() + ms / 1000
+
+
+def _decode(payload: bytes, max_bytes: int) -> tuple[dict, dict | PolicyError]:
+    """(reply head, request map) of a frame, or (head, the refusal): every refusal of a frame that
+    names an ``op``/``id`` echoes them. The code comes from the error's type, never its text."""
+    try:
+        msg = unpack_lenient(payload, max_bytes)
+    except OversizeError as exc:
+        return msgpack_codec.reply_head(peek_head(payload)), PolicyError(Code.RESOURCE_EXHAUSTED, str(exc))
+    except CodecError as exc:
+        return {}, PolicyError(Code.INVALID_ARGUMENT, str(exc))
+    head = msgpack_codec.reply_head(msg)
+    try:
+        msgpack_codec.check_request(msg)
+    except PolicyError as exc:
+        return head, exc
+    return head, msg
 
 
 class ZmqServer:
     def __init__(self, core: PolicyCore, opt: ZmqOptions, context: zmq.Context | None = None) -> None:
         self.core, self.opt = core, opt
+        self.tokens = TokenTable(tokens(opt.token) + opt.tokens)
+        self.authenticates = bool(self.tokens) or opt.curve_secret_key is not None
         self.ctx = context or zmq.Context()
         self._auth = self._setup_curve()
         self.sock = self._router()
@@ -92,50 +111,56 @@ class ZmqServer:
         poller = zmq.Poller()
         poller.register(self.sock, zmq.POLLIN)
         poller.register(self._results, zmq.POLLIN)
-        reading = True
         while not self._abort.is_set():
-            if self._closing.is_set():
-                if reading:
-                    poller.unregister(self.sock)
-                    reading = False
-                if self._idle():
-                    return
+            if self._closing.is_set() and self._idle():
+                return
             events = dict(poller.poll(50))
             if self._results in events:
                 while self._results.poll(0):
                     self.sock.send_multipart(self._results.recv_multipart(), copy=False)
             if self.sock in events:
-                self._receive(self.sock.recv_multipart())
+                # While stopping, every request still gets a reply (UNAVAILABLE), never silence.
+                self._receive(self.sock.recv_multipart(copy=False))
 
     def _idle(self) -> bool:
         with self._pending_lock:
             return self._pending == 0 and not self._results.poll(0)
 
-    def _receive(self, frames: list[bytes]) -> None:
-        envelope, payload = frames[:-1], frames[-1]
-        try:
-            msg = msgpack_codec.unpackb(payload, max_bytes=self.opt.max_message_bytes)
-        except msgpack_codec.CodecError as exc:
-            code = Code.RESOURCE_EXHAUSTED if "exceeds" in str(exc) else Code.INVALID_ARGUMENT
-            self._send(envelope, error_map(code, str(exc)))
+    def _receive(self, frames: list[zmq.Frame]) -> None:
+        envelope, last = [f.bytes for f in frames[:-1]], frames[-1]
+        head, msg = _decode(last.bytes, self.opt.max_message_bytes)
+        if isinstance(msg, PolicyError):
+            self._send(envelope, {**head, **error_map(msg.code, msg.message)})
             return
-        if not isinstance(msg, dict) or not isinstance(msg.get("op"), str):
-            self._send(envelope, error_map(Code.INVALID_ARGUMENT, "a request is a map with a string 'op'"))
+        if self._closing.is_set() and msg["op"] != "ping":
+            self._send(envelope, {**head, **error_map(Code.UNAVAILABLE, "server is stopping")})
             return
-        if msg["op"] in ("ping", "get_server_info"):  # cheap: answer on this thread
-            self._send(envelope, self._answer(msg))
+        principal = self._principal(msg, last)
+        if isinstance(principal, PolicyError) or msg["op"] in ("ping", "get_server_info"):
+            self._send(envelope, self._answer(msg, head, principal))  # cheap: answer on this thread
             return
         with self._pending_lock:
             self._pending += 1
-        self._pool.submit(self._work, envelope, msg, _deadline(msg.get("timeout_ms")))
+        self._pool.submit(self._work, envelope, msg, head, principal, _deadline(msg))
+
+    def _principal(self, msg: dict, frame: zmq.Frame) -> str | PolicyError:
+        """The caller: its token's principal, else its CURVE public key (Z85), else anonymous."""
+        if self.tokens:
+            found = self.tokens.principal(msg.get("token"))
+            return PolicyError(Code.UNAUTHENTICATED, "missing or wrong 'token'") if found is None else found
+        if self._auth is not None:
+            return frame.get("User-Id") or ANONYMOUS
+        return ANONYMOUS
 
     def _send(self, envelope: list[bytes], reply: dict) -> None:
         self.sock.send_multipart([*envelope, msgpack_codec.packb(reply)])
 
     # ---------------------------------------------------------------- workers
-    def _work(self, envelope: list[bytes], msg: dict, deadline: float | None) -> None:
+    def _work(
+        self, envelope: list[bytes], msg: dict, head: dict, principal: str, deadline: float | None
+    ) -> None:
         try:
-            frames = [*envelope, msgpack_codec.packb(self._answer(msg, deadline))]
+            frames = [*envelope, msgpack_codec.packb(self._answer(msg, head, principal, deadline))]
             self._pusher().send_multipart(frames)
         finally:
             with self._pending_lock:
@@ -150,18 +175,19 @@ class ZmqServer:
                 self._pushers.append(sock)
         return sock
 
-    def _answer(self, msg: dict, deadline: float | None = None) -> dict:
+    def _answer(
+        self, msg: dict, head: dict, principal: str | PolicyError, deadline: float | None = None
+    ) -> dict:
         op = msg["op"]
-        head = {"op": op, "id": msg.get("id")}
+        head = {"op": op, "id": msg.get("id"), **head}
         try:
             if op == "ping":
                 return {**head, "ok": True, "op": "pong"}
-            if self.opt.token and not token_ok(
-                self.opt.token, msg.get("token") if isinstance(msg.get("token"), str) else None
-            ):
-                raise PolicyError(Code.UNAUTHENTICATED, "missing or wrong 'token'")
+            if isinstance(principal, PolicyError):
+                raise principal
             request = msgpack_codec.request_from_map(op, msg)
-            reply = msgpack_codec.reply_to_map(self.core.handle(request, CallContext(deadline, "zmq")))
+            context = CallContext(deadline, "zmq", principal)
+            reply = msgpack_codec.reply_to_map(self.core.handle(request, context))
             head["ok"] = True
             head.update(reply)
             return head

@@ -131,3 +131,24 @@ def test_leader_waits_only_for_requests_already_received(policy):
     core.handle(PushTactile(sessions[1].session_id, 2, 1, frames[1]))
     core.batcher.stop()
     assert core.batcher.stats.lingers == 1
+
+
+def test_batched_blocks_are_bit_identical_to_serving_alone(policy):
+    # Defect 2 of the audit: with batching on, blocks differed by a few ulp from the session alone.
+    policy.model.batch_invariant = True  # what ServingApp sets (AppOptions.batch_invariant)
+    core = new_core(policy, SessionStore(max_sessions=SESSIONS), max_batch=SESSIONS, max_wait_s=0.2)
+    inputs = [episode_inputs(policy.config, seed=200 + i) for i in range(SESSIONS)]
+    out: list = [None] * SESSIONS
+    barrier = threading.Barrier(SESSIONS)
+    threads = [
+        threading.Thread(target=_session, args=(core, *inputs[i], i, out, i, barrier))
+        for i in range(SESSIONS)
+    ]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(timeout=60)
+    core.batcher.stop()
+    assert max(r.timing.batch_size for replies in out for r in replies) > 1
+    for i, replies in enumerate(out):
+        np.testing.assert_array_equal(np.stack([r.actions for r in replies]), _serial(policy, *inputs[i], i))

@@ -1,0 +1,33 @@
+"""Batch-invariant inference: a session's numbers do not depend on which other sessions share its batch.
+
+A GEMM kernel picks its blocking (and so its summation order) from the matrix sizes, and a batch of
+b sessions is a b-times taller matrix than one session: the same row comes out a few ulp apart
+(measured: up to 3.6e-7 on a block). Here every per-session matrix keeps its own size whatever the
+batch: linear layers of the expert and of the touch projection run as batched GEMMs of per-session
+matrices (``baddbmm``, one product per session, the same shape alone or in a batch of 32), and the
+context encoder (once per chunk) runs one session at a time. Training never takes these paths.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import torch
+from torch import nn
+
+
+def linear(layer: nn.Linear, x: torch.Tensor, invariant: bool) -> torch.Tensor:
+    """``layer(x)`` for x (b, n, in); with ``invariant`` one GEMM per sample (same shape at any b)."""
+    if not invariant:
+        return layer(x)
+    weight = layer.weight.t().expand(x.shape[0], -1, -1)
+    if layer.bias is None:
+        return torch.bmm(x, weight)
+    return torch.baddbmm(layer.bias.expand(x.shape[0], 1, -1), x, weight)
+
+
+def per_sample(fn: Callable[..., torch.Tensor], *inputs: torch.Tensor) -> torch.Tensor:
+    """``fn`` over the batch one sample at a time, concatenated (the result a lone sample gets)."""
+    if inputs[0].shape[0] == 1:
+        return fn(*inputs)
+    return torch.cat([fn(*(x[i : i + 1] for x in inputs)) for i in range(inputs[0].shape[0])])
