@@ -8,19 +8,22 @@ server, batching off) rather than pre-fetching: a pre-fetched block would not ha
 
 Whenever no safe block is available (missed deadline, dead server, a rejected block) the robot holds
 its last commanded target at the very next tick, never extrapolating. The loop then reconnects with
-backoff and starts a fresh chunk. ``realtime=True`` paces ticks at ``control_hz`` and holds on every
-tick a reply is late (requests run on a worker thread); ``realtime=False`` runs as fast as the robot
-steps (for simulation: the simulated world waits while the request is out).
+backoff and starts a fresh chunk. ``realtime=True`` keeps a fixed tick grid at ``control_hz``: each
+command waits for its tick, the push leaves right after a block's last command, and its reply is
+due at the next tick; from the first tick it misses, the held target is sent on every tick (requests,
+reconnects and handshakes run on a worker thread) until blocks flow again. ``realtime=False`` runs as
+fast as the robot steps (for simulation: the simulated world waits while the request is out).
 """
 
 from __future__ import annotations
 
 import logging
 import time
-from concurrent.futures import ThreadPoolExecutor
+from collections.abc import Callable
+from concurrent.futures import Future, ThreadPoolExecutor
 from concurrent.futures import TimeoutError as FutureTimeout
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Protocol, TypeVar
 
 import numpy as np
 
@@ -31,6 +34,8 @@ from tacforcing.client.safety import SafetyLimits, check_block
 from tacforcing.client.stats import EpisodeStats
 
 log = logging.getLogger("tacforcing.client.loop")
+T = TypeVar("T")
+SERVER_GONE = "server did not come back"  # EpisodeStats.aborted when reconnecting gave up
 FATAL = (Code.INCOMPATIBLE, Code.UNAUTHENTICATED, Code.INVALID_ARGUMENT)  # retrying cannot help
 NO_RECONNECT = (Code.FAILED_PRECONDITION, Code.NOT_FOUND)  # the server is fine: just start a fresh chunk
 
@@ -76,6 +81,7 @@ class ControlLoop:
         self.period = 1.0 / robot.spec.control_hz
         self._pool = ThreadPoolExecutor(1, thread_name_prefix="policy-rpc") if self.opt.realtime else None
         self._tick_started = time.monotonic()
+        self._due = self._tick_started  # when the next command is due (realtime)
         self._consecutive = 0
         self._retries_before = client.retries
 
@@ -83,7 +89,15 @@ class ControlLoop:
     def run(self) -> EpisodeStats:
         """Play one episode (the robot already reset). Raises PolicyError(INCOMPATIBLE) before moving."""
         started = time.monotonic()
-        info = self.client.check(self.robot.spec)
+        try:
+            info = self.client.check(self.robot.spec)
+        except PolicyError as exc:  # the server is down between episodes: hold and reconnect
+            if exc.code in FATAL or not self._recover(exc.code):
+                self._finish(started, end_session=False)
+                if exc.code in FATAL:
+                    raise
+                return self.stats
+            info = self.client.info
         if self.observer is not None:
             self.observer.on_start(info, self.robot.spec)
         try:
@@ -93,6 +107,7 @@ class ControlLoop:
         return self.stats
 
     def _episode(self) -> None:
+        self._due = time.monotonic() + self.period  # the first command's tick
         need_start = True
         while not self._over():
             try:
@@ -122,10 +137,14 @@ class ControlLoop:
     # ---------------------------------------------------------------- requests
     def _fetch(self, start: bool) -> tuple[Block, float]:
         """The next block and the stall it cost; holds on every tick it is late (realtime)."""
-        due = time.monotonic()
+        due = self._due if self._pool is not None else time.monotonic()
         call = self._start_call() if start else self._push_call()
-        block = call() if self._pool is None else self._wait_holding(self._pool.submit(call))
-        return block, time.monotonic() - due
+        block = self._off_thread(call)
+        return block, max(0.0, time.monotonic() - due)
+
+    def _off_thread(self, call: Callable[[], T]) -> T:
+        """``call()``; in realtime on the worker thread, holding on every tick it is late."""
+        return call() if self._pool is None else self._wait_holding(self._pool.submit(call))
 
     def _start_call(self):  # noqa: ANN202 - a zero-argument callable returning a Block
         obs, tactile = self.robot.observe(), self.robot.read_tactile()
@@ -137,15 +156,14 @@ class ControlLoop:
         tactile = self.robot.read_tactile()
         return lambda: self.client.push_tactile(tactile)
 
-    def _wait_holding(self, future) -> Block:  # noqa: ANN001 - a concurrent.futures.Future
-        # A reply within one period is played at once (the servos keep the last target meanwhile);
-        # after that the robot holds tick by tick, each hold lasting its own period.
-        timeout = self.period
+    def _wait_holding(self, future: Future[T]) -> T:
+        # Due at the next tick; from the first tick missed, the held target goes out on every tick.
         while True:
             try:
-                return future.result(timeout=timeout)
+                return future.result(timeout=max(0.0, self._due - time.monotonic()))
             except FutureTimeout:
-                timeout = 0.0 if self._hold() else self.period  # a held tick already took its period
+                if not self._hold():  # the robot is done: nothing to command, keep the grid
+                    self._due += self.period
 
     # ---------------------------------------------------------------- robot
     def _play(self, block: Block) -> None:
@@ -162,7 +180,12 @@ class ControlLoop:
         return True
 
     def _tick(self, action: np.ndarray, held: bool) -> None:
+        if self.opt.realtime:  # each command on its tick; a late tick is not made up by a burst
+            time.sleep(max(0.0, self._due - time.monotonic()))
         self._tick_started = time.monotonic()
+        # on the grid; after a long stall the grid restarts from this command
+        nxt = self._due + self.period
+        self._due = nxt if nxt > self._tick_started else self._tick_started + self.period
         if held:
             self.robot.hold()
             self.stats.hold_ticks += 1
@@ -172,12 +195,6 @@ class ControlLoop:
         if self.observer is not None:
             self.observer.on_tick(self.stats.steps, self.robot, action, held)
         self.stats.steps += 1
-        self._pace()
-
-    def _pace(self) -> None:
-        # Each tick lasts one period from its command; a late tick is not made up by a burst.
-        if self.opt.realtime:
-            time.sleep(max(0.0, self._tick_started + self.period - time.monotonic()))
 
     # ---------------------------------------------------------------- faults
     def _fault(self, code: str, message: str, count: bool = True) -> bool:
@@ -201,9 +218,9 @@ class ControlLoop:
         give_up, pause = time.monotonic() + self.opt.recover_timeout_s, self.opt.reconnect_backoff_s
         while time.monotonic() < give_up and not self._over():
             try:
-                self.client.reconnect()
+                self.stats.reconnect_attempts += 1
+                self._off_thread(self._reconnect)
                 self.stats.reconnects += 1
-                self.client.check(self.robot.spec)
                 self._event("reconnected", self.client.info.model_id if self.client.info else "")
                 return True
             except PolicyError as exc:
@@ -212,8 +229,12 @@ class ControlLoop:
                     return False
                 self._sleep_holding(pause)
                 pause = min(2 * pause, self.opt.max_reconnect_backoff_s)
-        self.stats.aborted = self.stats.aborted or "server did not come back"
+        self.stats.aborted = self.stats.aborted or SERVER_GONE
         return False
+
+    def _reconnect(self) -> None:
+        self.client.reconnect()
+        self.client.check(self.robot.spec)
 
     def _sleep_holding(self, seconds: float) -> None:
         """Wait ``seconds``; the robot holds on every tick (realtime) or once (simulation speed)."""
@@ -240,11 +261,11 @@ class ControlLoop:
         if self.observer is not None:
             self.observer.on_event(self.stats.steps, kind, detail)
 
-    def _finish(self, started: float) -> None:
+    def _finish(self, started: float, end_session: bool = True) -> None:
         s, status = self.stats, self.robot.status()
         s.done, s.success, s.failure = status.done, status.success, status.failure
         s.retries = self.client.retries - self._retries_before
-        if self.opt.end_session:
+        if self.opt.end_session and end_session:
             try:
                 self.client.end_session()
             except PolicyError as exc:  # the server may be gone; its TTL frees the session

@@ -10,9 +10,9 @@ from pathlib import Path
 
 import numpy as np
 
-from tacforcing.client.api import PolicyError
+from tacforcing.client.api import Code, PolicyError
 from tacforcing.client.connection import connect
-from tacforcing.client.loop import LoopOptions, run_episode
+from tacforcing.client.loop import SERVER_GONE, ControlLoop, LoopOptions
 from tacforcing.client.policy_client import ClientOptions, PolicyClient
 from tacforcing.client.run_options import RunOptions, VizOptions
 from tacforcing.client.stats import EpisodeStats, latency_summary
@@ -65,20 +65,27 @@ def _viz(opts: VizOptions, stack: ExitStack):  # noqa: ANN202 - a SessionViz or 
 
 
 def run(opts: RunOptions, viz: VizOptions | None = None, security: Security | None = None) -> int:
-    """Run the episodes, print one line each and a summary; 4 when nothing could move."""
+    """Run the episodes, print one line each and a summary; 4 when the server refused or could not
+    be reached, 130 on Ctrl-C. The ``--json`` summary is written on every exit path: the finished
+    episodes plus the interrupted one (``interrupted`` says why)."""
     logging.basicConfig(level=opts.log_level.upper(), format="%(levelname)s %(name)s: %(message)s")
     episodes: list[EpisodeStats] = []
+    rc = 0
     try:
         _episodes(opts, viz or VizOptions(), security or Security(), episodes)
-    except PolicyError as exc:  # incompatible model, bad token, server down at the start: nothing moved
+    except PolicyError as exc:  # incompatible model, bad token, server gone for good
         print(f"tacforcing run: {exc}", file=sys.stderr)
-        return 4
-    summary = summarize(episodes)
-    text = json.dumps({k: v for k, v in summary.items() if k != "per_episode"}, indent=1)
-    print(text)
-    if opts.json:
-        Path(opts.json).write_text(json.dumps(summary, indent=1) + "\n")
-    return 0
+        rc = 4
+    except KeyboardInterrupt:
+        print("tacforcing run: interrupted", file=sys.stderr)
+        rc = 130
+    finally:
+        summary = summarize(episodes)
+        summary["interrupted"] = sum(e.interrupted is not None for e in episodes)
+        if opts.json:
+            Path(opts.json).write_text(json.dumps(summary, indent=1) + "\n")
+    print(json.dumps({k: v for k, v in summary.items() if k != "per_episode"}, indent=1))
+    return rc
 
 
 def _episodes(
@@ -97,9 +104,22 @@ def _episodes(
         for i in range(opts.episodes):
             seed = opts.seed + i
             robot.reset(seed=seed)
-            loop = LoopOptions(max_steps=opts.max_steps, realtime=opts.realtime, seed=seed)
-            stats = run_episode(robot, client, loop, observer=viz)
+            loop = ControlLoop(
+                robot,
+                client,
+                LoopOptions(max_steps=opts.max_steps, realtime=opts.realtime, seed=seed),
+                observer=viz,
+            )
+            try:
+                stats = loop.run()
+            except BaseException as exc:  # the summary still reports this episode, marked
+                loop.stats.interrupted = f"{type(exc).__name__}: {exc}"[:200]
+                episodes.append(loop.stats)
+                raise
             episodes.append(stats)
+            if stats.aborted == SERVER_GONE:  # no point starting the next episode
+                stats.interrupted = stats.aborted
+                raise PolicyError(Code.UNAVAILABLE, f"episode {i}: {SERVER_GONE}")
             s = stats.summary()
             print(
                 f"episode {i} seed {seed}: success={stats.success} failure={stats.failure} "

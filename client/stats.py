@@ -41,7 +41,9 @@ class EpisodeStats:
     replayed_blocks: int = 0
     rejected: Counter = field(default_factory=Counter)  # safety verdict reason -> count
     faults: Counter = field(default_factory=Counter)  # error code -> count
-    reconnects: int = 0
+    reconnects: int = 0  # reconnections that reached a server that answered (not attempts)
+    reconnect_attempts: int = 0
+    interrupted: str | None = None  # set when the run stopped inside this episode (outage, signal)
     retries: int = 0
     stall_s: list[float] = field(default_factory=list)
     rtt_s: list[float] = field(default_factory=list)
@@ -65,6 +67,8 @@ class EpisodeStats:
             "rejected": dict(self.rejected),
             "faults": dict(self.faults),
             "reconnects": self.reconnects,
+            "reconnect_attempts": self.reconnect_attempts,
+            "interrupted": self.interrupted,
             "retries": self.retries,
             "stall_ms": latency_summary(self.stall_s),
             "rtt_ms": latency_summary(self.rtt_s),

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable
 from dataclasses import replace
 
@@ -21,6 +22,7 @@ class RecordingRobot:
     ) -> None:
         self.robot, self.spec = robot, robot.spec
         self.ticks: list[tuple[str, np.ndarray]] = []
+        self.times: list[float] = []  # time.monotonic() of each command, the client's own clock
         self.on_apply, self.on_hold = on_apply, on_hold
         self.holds = 0
 
@@ -40,11 +42,13 @@ class RecordingRobot:
         assert np.isfinite(action).all()
         self.robot.apply(action)
         self.ticks.append(("apply", np.array(action)))
+        self.times.append(time.monotonic())
         if self.on_apply:
             self.on_apply(len(self.ticks))
 
     def hold(self):
         self.ticks.append(("hold", self.robot.last_target()))
+        self.times.append(time.monotonic())
         self.robot.hold()
         self.holds += 1
         if self.on_hold:

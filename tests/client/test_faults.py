@@ -50,7 +50,7 @@ def test_server_killed_mid_chunk_robot_holds_then_recovers(make_app, sim_robot, 
     assert robot.kinds().startswith("a" * 2 * B + "H")  # the push after block 2 failed: hold at once
     assert_held_in_place(robot, 2 * B)
     assert stats.faults and set(stats.faults) <= {"UNAVAILABLE", "DEADLINE_EXCEEDED"}
-    assert stats.reconnects >= 2 and stats.aborted is None
+    assert 1 <= stats.reconnects <= stats.reconnect_attempts and stats.aborted is None
     assert stats.steps == 6 * B and robot.kinds().endswith("a" * B)  # playing again after recovery
     assert (
         stats.chunks_started == 2 and len(apps) == 2 and len(apps[1].store) == 0

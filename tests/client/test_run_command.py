@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 from tacforcing.client.cli import main
@@ -59,3 +60,51 @@ def test_run_command_reports_incompatible_server(app, capsys):
     )
     assert rc == 4
     assert "INCOMPATIBLE" in capsys.readouterr().err
+
+
+def test_an_outage_across_an_episode_boundary_keeps_the_summary(make_app, tmp_path, capsys):
+    # Defect 6 of the audit: the run exited with code 4 and no --json of the finished episodes.
+    from tacforcing.client import loop
+
+    served = make_app()
+    out = tmp_path / "summary.json"
+    addr = address(served, "zmq")
+    real_run = loop.ControlLoop.run
+    calls = {"n": 0}
+
+    def run_then_die(self):
+        calls["n"] += 1
+        if calls["n"] == 2:  # the server goes between episode 0 and episode 1, for good
+            served.drain()
+            self.opt = dataclasses.replace(self.opt, recover_timeout_s=0.5)
+        return real_run(self)
+
+    loop.ControlLoop.run = run_then_die
+    try:
+        rc = main(
+            [
+                "run",
+                "--task",
+                "lift_can",
+                "--server",
+                addr,
+                "--transport",
+                "zmq",
+                "--episodes",
+                "3",
+                "--max-steps",
+                "6",
+                "--image-size",
+                str(IMAGE),
+                "--json",
+                str(out),
+            ]
+        )
+    finally:
+        loop.ControlLoop.run = real_run
+    assert rc == 4
+    summary = json.loads(out.read_text())
+    assert summary["episodes"] == 2 and summary["interrupted"] == 1
+    first, second = summary["per_episode"]
+    assert first["interrupted"] is None and first["steps"] == 6
+    assert second["interrupted"] and second["reconnects"] == 0 and second["reconnect_attempts"] >= 1
