@@ -182,7 +182,17 @@ class ControlLoop:
     def _tick(self, action: np.ndarray, held: bool) -> None:
         if self.opt.realtime:  # each command on its tick; a late tick is not made up by a burst
             time.sleep(max(0.0, self._due - time.monotonic()))
-        self._tick_started = time.monotonic()
+        now = time.monotonic()
+        if self.stats.steps:
+            gap = now - self._tick_started
+            self.stats.max_gap_s = max(self.stats.max_gap_s, gap)
+            if gap > 2 * self.period:
+                log.warning(
+                    "step %d: %.0f ms since the last command (the process was late)",
+                    self.stats.steps,
+                    gap * 1e3,
+                )
+        self._tick_started = now
         # on the grid; after a long stall the grid restarts from this command
         nxt = self._due + self.period
         self._due = nxt if nxt > self._tick_started else self._tick_started + self.period

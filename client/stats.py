@@ -49,6 +49,7 @@ class EpisodeStats:
     rtt_s: list[float] = field(default_factory=list)
     server_ms: list[float] = field(default_factory=list)
     wall_s: float = 0.0
+    max_gap_s: float = 0.0  # longest time between two commands (played or held), client clock
 
     def summary(self) -> dict:
         """JSON-ready figures (latencies in ms)."""
@@ -74,4 +75,5 @@ class EpisodeStats:
             "rtt_ms": latency_summary(self.rtt_s),
             "server_ms": latency_summary(self.server_ms, 1.0),
             "wall_s": self.wall_s,
+            "max_command_gap_ms": self.max_gap_s * 1e3,
         }

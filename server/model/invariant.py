@@ -20,10 +20,22 @@ def linear(layer: nn.Linear, x: torch.Tensor, invariant: bool) -> torch.Tensor:
     """``layer(x)`` for x (b, n, in); with ``invariant`` one GEMM per sample (same shape at any b)."""
     if not invariant:
         return layer(x)
-    weight = layer.weight.t().expand(x.shape[0], -1, -1)
+    weight = _transposed(layer).expand(x.shape[0], -1, -1)
     if layer.bias is None:
         return torch.bmm(x, weight)
     return torch.baddbmm(layer.bias.expand(x.shape[0], 1, -1), x, weight)
+
+
+def _transposed(layer: nn.Linear) -> torch.Tensor:
+    """The layer's weight transposed into its own contiguous (in, out) copy, made once per weight
+    version: batched GEMMs over a strided transpose run up to 2x slower on this CPU."""
+    w = layer.weight
+    key = (w.data_ptr(), w._version, w.device)
+    cached = layer.__dict__.get("_invariant_wt")
+    if cached is None or cached[0] != key:
+        cached = (key, w.detach().t().contiguous())
+        layer.__dict__["_invariant_wt"] = cached
+    return cached[1]
 
 
 def per_sample(fn: Callable[..., torch.Tensor], *inputs: torch.Tensor) -> torch.Tensor:

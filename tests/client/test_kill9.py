@@ -1,0 +1,130 @@
+"""kill -9 of a real server process mid-chunk under a real `tacforcing run` (realtime, ZeroMQ): the
+robot holds from the next tick, at its last target, and plays blocks again after the restart."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from tacforcing.server.model import save_checkpoint
+from tests.client.conftest import IMAGE
+
+TACFORCING = str(Path(sys.executable).with_name("tacforcing"))
+ENV = {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONUNBUFFERED": "1"}
+# The replacement server: imports and loads first, binds only when told (a cold start would spend
+# the robot's whole reconnect budget importing torch).
+LATER = """
+import sys
+from pathlib import Path
+from tacforcing.server.model import TacForcingPolicy, load_checkpoint
+from tacforcing.server.serving.app import AppOptions, ServingApp
+from tacforcing.server.serving.zmq_service import ZmqOptions
+model, norm, _ = load_checkpoint(Path(sys.argv[1]))
+policy = TacForcingPolicy(model, norm, "cpu", model_id="kill9")
+print("loaded", flush=True)
+sys.stdin.readline()
+app = ServingApp(policy, AppOptions(grpc=None, zmq=ZmqOptions(port=int(sys.argv[2])), drain_s=0.0))
+print("serving", flush=True)
+sys.stdin.readline()
+app.drain()
+"""
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _wait_for(stream, text: str, limit_s: float = 300.0) -> None:
+    end = time.monotonic() + limit_s
+    while time.monotonic() < end:
+        line = stream.readline()
+        if text in line:
+            return
+        assert line, f"process ended before printing {text!r}"
+    raise AssertionError(f"no {text!r} within {limit_s} s")
+
+
+def test_kill9_mid_chunk_under_tacforcing_run(sim_policy, tmp_path):
+    ckpt = save_checkpoint(tmp_path / "ckpt", sim_policy.model, sim_policy.norm)
+    port, out = _free_port(), tmp_path / "run.json"
+    serve = [TACFORCING, "serve", "--checkpoint", str(ckpt)]
+    first = subprocess.Popen(
+        [*serve, "--grpc-port", "-1", "--zmq-port", str(port), "--max-wait-ms", "0"],
+        env=ENV,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    later = subprocess.Popen(
+        [sys.executable, "-c", LATER, str(ckpt), str(port)],
+        env=ENV,
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        text=True,
+    )
+    run = None
+    try:
+        _wait_for(first.stderr, "ZeroMQ listening")
+        _wait_for(later.stdout, "loaded")
+        run = subprocess.Popen(
+            [
+                sys.executable,
+                "-m",
+                "tacforcing.client.cli",
+                "run",
+                "--task",
+                "lift_can",
+                "--server",
+                f"127.0.0.1:{port}",
+                "--transport",
+                "zmq",
+                "--episodes",
+                "1",
+                "--max-steps",
+                "240",
+                "--realtime",
+                "--image-size",
+                str(IMAGE),
+                "--budget",
+                "1.0",
+                "--timeout",
+                "0.5",
+                "--json",
+                str(out),
+            ],
+            env=ENV,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+        )
+        _wait_for(first.stderr, "session opened")
+        time.sleep(1.0)  # a few blocks into the episode
+        first.send_signal(signal.SIGKILL)
+        first.wait(30)
+        time.sleep(0.5)  # the robot holds meanwhile
+        later.stdin.write("go\n")
+        later.stdin.flush()
+        _wait_for(later.stdout, "serving")
+        printed, _ = run.communicate(timeout=300)
+        assert run.returncode == 0, printed
+        print(printed)
+    finally:
+        for proc in (first, run):
+            if proc is not None and proc.poll() is None:
+                proc.kill()
+        if later.poll() is None:
+            later.stdin.write("stop\n")
+            later.stdin.flush()
+            later.wait(60)
+    episode = json.loads(out.read_text())["per_episode"][0]
+    print("max command gap", episode["max_command_gap_ms"], "ms; holds", episode["hold_ticks"])
+    assert episode["faults"] and episode["hold_ticks"] > 0 and episode["aborted"] is None
+    assert episode["reconnects"] >= 1
+    assert episode["chunks_started"] >= 2 and episode["blocks_played"] >= 2  # blocks flow again
