@@ -43,14 +43,18 @@ def test_same_seed_same_actions(app, sim_robot):
 def test_realtime_paces_at_control_rate(app, sim_robot):
     sim_robot.reset(seed=0)
     steps = 12
+    robot = RecordingRobot(sim_robot)
     t0 = time.monotonic()
     stats = run_episode(
-        sim_robot, connect(address(app, "grpc"), "grpc"), LoopOptions(max_steps=steps, realtime=True)
+        robot, connect(address(app, "grpc"), "grpc"), LoopOptions(max_steps=steps, realtime=True)
     )
     wall = time.monotonic() - t0
     assert stats.steps == steps and not stats.faults
     assert wall >= (steps - 1) / sim_robot.spec.control_hz  # never faster than 30 Hz
-    assert stats.hold_ticks <= 2  # a tiny model answers well within one tick
+    # Every tick is a command; holds only while a block is awaited (before a block, never inside
+    # one): how many depends on the machine's load, not asserted.
+    runs = [run for run in robot.kinds().split("H") if run]
+    assert all(len(run) == B for run in runs[:-1]) and 0 < len(runs[-1]) <= B
 
 
 def test_incompatible_server_refused_before_moving(app, sim_robot):

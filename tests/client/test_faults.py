@@ -101,8 +101,10 @@ def test_late_reply_holds_tick_by_tick_in_realtime(app, sim_robot):
     stats = run_episode(robot, client, LoopOptions(max_steps=2 * B + 6, seed=0, realtime=True))
     kinds = robot.kinds()
     lead = len(kinds) - len(kinds.lstrip("H"))  # a first block late on a loaded machine is held too
-    late = stats.hold_ticks - lead
-    assert not stats.faults and 3 <= late <= 6
-    assert kinds[lead:].startswith("a" * B + "H" * late + "a" * B)
-    assert_held_in_place(robot, lead + B)
+    after = kinds[lead + B :]
+    late = len(after) - len(after.lstrip("H"))
+    assert not stats.faults and kinds[lead:].startswith("a" * B + "H")
+    assert late >= 3 and after[late:].startswith("a")  # held on every tick of the 0.15 s, then played
+    for tick in range(lead + B, lead + B + late):
+        assert_held_in_place(robot, tick)
     assert max(stats.stall_s) >= 0.15

@@ -1,5 +1,6 @@
-"""kill -9 of a real server process mid-chunk under a real `tacforcing run` (realtime, ZeroMQ): the
-robot holds from the next tick, at its last target, and plays blocks again after the restart."""
+"""Real server processes: kill -9 mid-chunk under a real `tacforcing run` (realtime, ZeroMQ) — the
+robot holds from the next tick, at its last target, and plays blocks again after the restart — and
+a SIGTERM drain that serves live sessions and refuses new ones."""
 
 from __future__ import annotations
 
@@ -11,6 +12,8 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+
+import numpy as np
 
 from tacforcing.server.model import save_checkpoint
 from tests.client.conftest import IMAGE
@@ -128,3 +131,53 @@ def test_kill9_mid_chunk_under_tacforcing_run(sim_policy, tmp_path):
     assert episode["faults"] and episode["hold_ticks"] > 0 and episode["aborted"] is None
     assert episode["reconnects"] >= 1
     assert episode["chunks_started"] >= 2 and episode["blocks_played"] >= 2  # blocks flow again
+
+
+def test_sigterm_drains_a_real_server(sim_policy, tmp_path):
+    from tacforcing.client.protocol.errors import PolicyError
+    from tacforcing.client.protocol.messages import StartChunk
+    from tacforcing.client.transports import open_transport
+    from tacforcing.server.model import fake_observation
+
+    ckpt = save_checkpoint(tmp_path / "ckpt", sim_policy.model, sim_policy.norm)
+    ports = {"grpc": _free_port(), "zmq": _free_port()}
+    server = subprocess.Popen(
+        [
+            TACFORCING,
+            "serve",
+            "--checkpoint",
+            str(ckpt),
+            "--grpc-port",
+            str(ports["grpc"]),
+            "--zmq-port",
+            str(ports["zmq"]),
+            "--drain-seconds",
+            "3",
+        ],
+        env=ENV,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        _wait_for(server.stderr, "ZeroMQ listening")
+        obs, touch = fake_observation(sim_policy.config, np.random.default_rng(0))
+        start = StartChunk("", 1, obs["images"], obs["proprio"], "", touch, 1)
+        wires = {name: open_transport(name, f"127.0.0.1:{port}") for name, port in ports.items()}
+        live = {name: wire.start_chunk(start, 30.0) for name, wire in wires.items()}
+        server.send_signal(signal.SIGTERM)
+        _wait_for(server.stderr, "draining")
+        for name, wire in wires.items():  # live sessions: served in the window
+            block = live[name]
+            for k in range(2, 4):
+                block = wire.push_tactile(block.session_id, k, 1, touch, 30.0)
+                assert block.block_index == k
+            try:
+                wire.start_chunk(start, 30.0)
+                raise AssertionError("a new session was opened while draining")
+            except PolicyError as exc:
+                assert exc.code == "UNAVAILABLE"  # new ones go elsewhere
+            wire.close()
+        assert server.wait(120) == 0
+    finally:
+        if server.poll() is None:
+            server.kill()
