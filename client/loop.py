@@ -162,7 +162,7 @@ class ControlLoop:
             try:
                 return future.result(timeout=max(0.0, self._due - time.monotonic()))
             except FutureTimeout:
-                if not self._hold():  # the robot is done: nothing to command, keep the grid
+                if not self._hold():  # the episode is over: nothing to command, keep the grid
                     self._due += self.period
 
     # ---------------------------------------------------------------- robot
@@ -174,7 +174,7 @@ class ControlLoop:
         self.stats.blocks_played += 1
 
     def _hold(self) -> bool:
-        if self.robot.status().done:
+        if self._over():  # done, or max_steps commanded: no more ticks
             return False
         self._tick(self.robot.last_target(), held=True)
         return True

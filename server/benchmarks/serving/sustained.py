@@ -84,6 +84,8 @@ def run_level(address: str, sessions: int, seconds: float, obs: dict, tactile: n
         "errors": len(errors),
         "p50_ms": float(np.percentile(a, 50)),
         "p99_ms": float(np.percentile(a, 99)),
+        "max_ms": float(a.max()),
+        "late_blocks": int((a > 1e3 / BLOCK_HZ).sum()),  # waited longer than one block period
         "expected_blocks": int(sessions * seconds * BLOCK_HZ),
     }
 
