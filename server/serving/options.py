@@ -87,7 +87,7 @@ class AppOptions:
     grace_s: float = field(default=10.0, metadata={"help": "seconds in-flight calls may finish at stop"})
     batch_invariant: bool = field(
         default=True,
-        metadata={"help": "a block's numbers do not depend on its batch (--no-batch-invariant: faster)"},
+        metadata={"help": "a block's numbers do not depend on its batch (off: plain batched GEMMs)"},
     )
     allow_unauthenticated: str = field(
         default="",

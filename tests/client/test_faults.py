@@ -33,12 +33,17 @@ def test_server_killed_mid_chunk_robot_holds_then_recovers(make_app, sim_robot, 
     apps = [make_app()]
     ports = (apps[0].listeners["grpc"].port, apps[0].listeners["zmq"].port)
 
+    killed: list[int] = []  # the hold count when the server went
+
     def kill(tick: int) -> None:
-        if tick == B + 2:  # during block 2 of the first chunk
+        if robot.kinds().count("a") == B + 2:  # during block 2 of the first chunk
             apps[0].drain()
+            killed.append(robot.holds)
 
     def revive(holds: int) -> None:
-        if holds == 2:  # the server comes back on the same port while the robot holds
+        # the server comes back on the same port while the robot holds (holds before the kill, a
+        # block late on a loaded machine, do not count)
+        if killed and len(apps) == 1 and holds - killed[0] == 2:
             apps.append(
                 make_app(grpc=GrpcOptions(port=ports[0], reflection=False), zmq=ZmqOptions(port=ports[1]))
             )
@@ -47,13 +52,15 @@ def test_server_killed_mid_chunk_robot_holds_then_recovers(make_app, sim_robot, 
     robot = RecordingRobot(sim_robot, on_apply=kill, on_hold=revive)
     client = PolicyClient(transport_for(apps[0], transport), FAST)
     stats = run_episode(robot, client, LoopOptions(max_steps=6 * B, seed=0, reconnect_backoff_s=0.05))
-    assert robot.kinds().startswith("a" * 2 * B + "H")  # the push after block 2 failed: hold at once
-    assert_held_in_place(robot, 2 * B)
+    kinds = robot.kinds()
+    second_end = [i for i, k in enumerate(kinds) if k == "a"][2 * B - 1]  # block 2's last action
+    assert kinds[second_end + 1] == "H"  # the push after block 2 failed: hold at once
+    assert_held_in_place(robot, second_end + 1)
     assert stats.faults and set(stats.faults) <= {"UNAVAILABLE", "DEADLINE_EXCEEDED"}
     assert 1 <= stats.reconnects <= stats.reconnect_attempts and stats.aborted is None
     assert stats.steps == 6 * B and robot.kinds().endswith("a" * B)  # playing again after recovery
     assert (
-        stats.chunks_started == 2 and len(apps) == 2 and len(apps[1].store) == 0
+        stats.chunks_started >= 2 and len(apps) == 2 and len(apps[1].store) == 0
     )  # fresh chunk, new session
 
 

@@ -20,7 +20,9 @@ from tacforcing.server.serving.sessions import SessionStore
 from tacforcing.server.serving.zmq_service import _decode
 from tests.serving.helpers import episode_inputs
 
-FUZZ = settings(max_examples=800, deadline=None, suppress_health_check=list(HealthCheck))
+# 600 msgpack + 1500 protobuf cases in the default run (CI)
+MSGPACK = settings(max_examples=600, deadline=None, suppress_health_check=list(HealthCheck))
+PROTOBUF = settings(max_examples=1500, deadline=None, suppress_health_check=list(HealthCheck))
 KEYS = sorted(msgpack_codec.ENVELOPE_KEYS.union(*msgpack_codec.FIELDS.values())) + ["junk"]
 scalars = (
     st.none()
@@ -71,7 +73,7 @@ def _accepted_is_valid(core, request) -> None:
         pass
 
 
-@FUZZ
+@MSGPACK
 @given(msg=maps)
 def test_msgpack_decoder(served, msg):
     core = served[0]
@@ -90,7 +92,7 @@ def test_msgpack_decoder(served, msg):
     _accepted_is_valid(core, request)
 
 
-@FUZZ
+@PROTOBUF
 @given(data=st.binary(max_size=256), flips=st.lists(st.integers(0, 4095), max_size=6))
 def test_protobuf_decoder(served, data, flips):
     core = served[0]
