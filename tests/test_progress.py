@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import io
 import re
+import sys
 
 from tacforcing.client.progress import Progress, duration
 
@@ -38,9 +39,10 @@ def test_duration_reads_well():
     assert [duration(s) for s in (4.4, 65, 3725)] == ["4 s", "1 min 05 s", "1 h 02 min"]
 
 
-def test_collect_prints_a_line_per_episode(tmp_path, capsys):
+def test_collect_prints_a_line_per_episode(tmp_path, capsys, monkeypatch):
     from tacforcing.sim.collect import collect
 
+    monkeypatch.setitem(sys.modules, "tqdm", None)  # the plain lines (the vlm extra brings tqdm's bar)
     collect(["insert_peg"], 2, str(tmp_path), image_size=16)
     lines = capsys.readouterr().err.strip().splitlines()
     assert len(lines) == 2 and lines[0].startswith("1/2 episodes (50%) insert_peg seed 0: ")

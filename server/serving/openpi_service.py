@@ -47,6 +47,7 @@ def presented_token(request: Request) -> str | None:
 class OpenpiServer:
     def __init__(self, core: PolicyCore, opt: OpenpiOptions) -> None:
         self.core, self.opt = core, opt
+        self.authenticates = bool(opt.token)  # the API key; every connection is its own session
         self._connections: set[ServerConnection] = set()
         self._lock = threading.Lock()
         self._server = serve(

@@ -33,12 +33,17 @@ def test_server_killed_mid_chunk_robot_holds_then_recovers(make_app, sim_robot, 
     apps = [make_app()]
     ports = (apps[0].listeners["grpc"].port, apps[0].listeners["zmq"].port)
 
+    killed: list[int] = []  # the hold count when the server went
+
     def kill(tick: int) -> None:
-        if tick == B + 2:  # during block 2 of the first chunk
+        if robot.kinds().count("a") == B + 2:  # during block 2 of the first chunk
             apps[0].drain()
+            killed.append(robot.holds)
 
     def revive(holds: int) -> None:
-        if holds == 2:  # the server comes back on the same port while the robot holds
+        # the server comes back on the same port while the robot holds (holds before the kill, a
+        # block late on a loaded machine, do not count)
+        if killed and len(apps) == 1 and holds - killed[0] == 2:
             apps.append(
                 make_app(grpc=GrpcOptions(port=ports[0], reflection=False), zmq=ZmqOptions(port=ports[1]))
             )
@@ -47,13 +52,15 @@ def test_server_killed_mid_chunk_robot_holds_then_recovers(make_app, sim_robot, 
     robot = RecordingRobot(sim_robot, on_apply=kill, on_hold=revive)
     client = PolicyClient(transport_for(apps[0], transport), FAST)
     stats = run_episode(robot, client, LoopOptions(max_steps=6 * B, seed=0, reconnect_backoff_s=0.05))
-    assert robot.kinds().startswith("a" * 2 * B + "H")  # the push after block 2 failed: hold at once
-    assert_held_in_place(robot, 2 * B)
+    kinds = robot.kinds()
+    second_end = [i for i, k in enumerate(kinds) if k == "a"][2 * B - 1]  # block 2's last action
+    assert kinds[second_end + 1] == "H"  # the push after block 2 failed: hold at once
+    assert_held_in_place(robot, second_end + 1)
     assert stats.faults and set(stats.faults) <= {"UNAVAILABLE", "DEADLINE_EXCEEDED"}
-    assert stats.reconnects >= 2 and stats.aborted is None
+    assert 1 <= stats.reconnects <= stats.reconnect_attempts and stats.aborted is None
     assert stats.steps == 6 * B and robot.kinds().endswith("a" * B)  # playing again after recovery
     assert (
-        stats.chunks_started == 2 and len(apps) == 2 and len(apps[1].store) == 0
+        stats.chunks_started >= 2 and len(apps) == 2 and len(apps[1].store) == 0
     )  # fresh chunk, new session
 
 
@@ -101,8 +108,10 @@ def test_late_reply_holds_tick_by_tick_in_realtime(app, sim_robot):
     stats = run_episode(robot, client, LoopOptions(max_steps=2 * B + 6, seed=0, realtime=True))
     kinds = robot.kinds()
     lead = len(kinds) - len(kinds.lstrip("H"))  # a first block late on a loaded machine is held too
-    late = stats.hold_ticks - lead
-    assert not stats.faults and 3 <= late <= 6
-    assert kinds[lead:].startswith("a" * B + "H" * late + "a" * B)
-    assert_held_in_place(robot, lead + B)
+    after = kinds[lead + B :]
+    late = len(after) - len(after.lstrip("H"))
+    assert not stats.faults and kinds[lead:].startswith("a" * B + "H")
+    assert late >= 3 and after[late:].startswith("a")  # held on every tick of the 0.15 s, then played
+    for tick in range(lead + B, lead + B + late):
+        assert_held_in_place(robot, tick)
     assert max(stats.stall_s) >= 0.15

@@ -122,8 +122,15 @@ def test_a_refused_request_is_one_text_line_and_the_session_goes_on(openpi_app):
 
 
 def test_api_key_is_required_when_the_server_has_a_token(make_app):
-    app = make_app(openpi=OpenpiOptions(port=0, token="s3cret"))
+    app = make_app(
+        token="s3cret", openpi=OpenpiOptions(port=0, token="s3cret")
+    )  # every listener keyed (issue 13)
     with pytest.raises(Exception, match="401"):
         connect(app.address("openpi"))
     with connect(app.address("openpi"), additional_headers={"Authorization": "Api-Key s3cret"}) as ws:
         assert openpi_numpy.unpackb(ws.recv())["protocol_version"] == "tacforcing.v1"
+
+
+def test_an_open_openpi_port_beside_keyed_transports_is_refused(make_app):
+    with pytest.raises(ValueError, match="openpi would accept anyone"):
+        make_app(token="s3cret", openpi=OpenpiOptions(port=0))

@@ -13,7 +13,7 @@ from tacforcing.server.serving.sessions import SessionStore
 
 def test_budget_refuses_the_session_that_would_not_fit():
     store = SessionStore(max_sessions=10, max_bytes=2500, session_bytes=1000)
-    first, _ = store.open(), store.open()
+    (first, _), _ = store.open(), store.open()  # open() also says whether the session is new
     with pytest.raises(PolicyError) as err:
         store.open()
     assert err.value.code == Code.RESOURCE_EXHAUSTED and "2,500" in err.value.message
@@ -24,7 +24,7 @@ def test_budget_refuses_the_session_that_would_not_fit():
 
 def test_budget_learns_the_largest_session_seen():
     store = SessionStore(max_sessions=10, max_bytes=2500, session_bytes=1)
-    big = store.open()
+    big, _ = store.open()
     big.nbytes = lambda: 2000  # type: ignore[method-assign] - a session holding a large VLM prefix
     with pytest.raises(PolicyError):
         store.open()
