@@ -53,8 +53,9 @@ def test_realtime_paces_at_control_rate(app, sim_robot):
     assert wall >= (steps - 1) / sim_robot.spec.control_hz  # never faster than 30 Hz
     # Every tick is a command; holds only while a block is awaited (before a block, never inside
     # one): how many depends on the machine's load, not asserted.
-    runs = [run for run in robot.kinds().split("H") if run]
-    assert all(len(run) == B for run in runs[:-1]) and 0 < len(runs[-1]) <= B
+    kinds = robot.kinds()
+    actions_before_each_hold = [kinds[:i].count("a") for i, kind in enumerate(kinds) if kind == "H"]
+    assert all(n % B == 0 for n in actions_before_each_hold), kinds  # a block is never cut by a hold
 
 
 def test_incompatible_server_refused_before_moving(app, sim_robot):

@@ -114,4 +114,5 @@ def test_late_reply_holds_tick_by_tick_in_realtime(app, sim_robot):
     assert late >= 3 and after[late:].startswith("a")  # held on every tick of the 0.15 s, then played
     for tick in range(lead + B, lead + B + late):
         assert_held_in_place(robot, tick)
-    assert max(stats.stall_s) >= 0.15
+    # the push leaves a tick before its block is due, so the stall is the delay less up to a tick
+    assert max(stats.stall_s) >= 0.15 - 1.5 / sim_robot.spec.control_hz

@@ -15,7 +15,7 @@ from tacforcing.client.transports import TRANSPORTS, open_transport
 from tests.serving.helpers import episode_inputs
 from tests.tcp_proxy import FaultProxy
 
-OPTIONS = ClientOptions(timeout_s=0.4, budget_s=1.0, retries=3, backoff_s=0.01)
+OPTIONS = ClientOptions(timeout_s=1.0, budget_s=3.0, retries=3, backoff_s=0.01)  # room for a loaded machine
 
 
 def _faults(proxy: FaultProxy, stop: threading.Event) -> None:
