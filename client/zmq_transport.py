@@ -38,7 +38,11 @@ class ZmqSecurity:
 
 
 class ZmqTransport:
-    """A :class:`~tacforcing.client.api.PolicyTransport` over ZeroMQ (``address`` = ``tcp://host:port``)."""
+    """A :class:`~tacforcing.client.api.PolicyTransport` over ZeroMQ (``address`` = ``tcp://host:port``).
+
+    ``context`` defaults to the process-wide ``zmq.Context.instance()``. A private context stays the
+    caller's: close this transport, then ``destroy()`` the context; one left to the garbage collector
+    can block forever in ``term()`` (pyzmq clears its weak socket list before the finalizer runs)."""
 
     def __init__(
         self,

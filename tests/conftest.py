@@ -1,8 +1,36 @@
+import faulthandler
 import os
+import sys
+import threading
 
 import pytest
 
 os.environ.setdefault("MUJOCO_GL", "egl")
+
+# A test that hangs (a blocked ZeroMQ term(), a thread never joined) must not eat CI's whole budget in
+# silence: after this many seconds every thread's stack goes to stderr and the run exits, failing.
+HANG_S = float(os.environ.get("TACFORCING_TEST_HANG_S", "600"))
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_protocol(item, nextitem):
+    watchdog = threading.Timer(HANG_S, _report_hang_and_exit, args=(item,))
+    watchdog.daemon = True
+    watchdog.start()
+    try:
+        yield
+    finally:
+        watchdog.cancel()
+
+
+def _report_hang_and_exit(item) -> None:
+    capture = item.config.pluginmanager.getplugin("capturemanager")
+    if capture is not None:  # write to the real terminal, not to the captured output we are about to lose
+        capture.suspend_global_capture(in_=True)
+    sys.stderr.write(f"\n{item.nodeid} ran over {HANG_S:g} s (TACFORCING_TEST_HANG_S); all threads:\n")
+    faulthandler.dump_traceback(file=sys.stderr, all_threads=True)
+    sys.stderr.flush()
+    os._exit(3)
 
 
 @pytest.fixture(scope="session")

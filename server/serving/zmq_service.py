@@ -58,6 +58,7 @@ class ZmqServer:
         self.core, self.opt = core, opt
         self.tokens = TokenTable(tokens(opt.token) + opt.tokens)
         self.authenticates = bool(self.tokens) or opt.curve_secret_key is not None
+        self._owns_ctx = context is None
         self.ctx = context or zmq.Context()
         self._auth = self._setup_curve()
         self.sock = self._router()
@@ -218,3 +219,5 @@ class ZmqServer:
         self.sock.close(linger=0)
         if self._auth is not None:
             self._auth.stop()
+        if self._owns_ctx:  # now, not in the garbage collector, where term() can block forever
+            self.ctx.destroy(linger=0)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 
 import pytest
+import zmq
 
 from tacforcing.client.transports import TRANSPORTS
 from tacforcing.server.model import random_policy, tiny_config
@@ -38,6 +39,16 @@ def make_app(policy):
     yield make
     for app in apps:
         app.drain()
+
+
+@pytest.fixture
+def zmq_context():
+    """A private ZeroMQ context, destroyed at teardown. Never leave one to the garbage collector: a
+    context collected in a cycle with its sockets sees none of them (weak references are cleared
+    first), and its term() then blocks forever on the sockets still open in libzmq."""
+    ctx = zmq.Context()
+    yield ctx
+    ctx.destroy(linger=0)
 
 
 @pytest.fixture

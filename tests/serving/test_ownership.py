@@ -111,7 +111,7 @@ def test_request_ids_over_the_limit_are_refused(app, policy):
         assert err.value.code == "INVALID_ARGUMENT"
 
 
-def test_curve_keys_are_principals(make_app, policy, tmp_path):
+def test_curve_keys_are_principals(make_app, policy, tmp_path, zmq_context):
     server_dir, allowed = tmp_path / "server", tmp_path / "allowed"
     server_dir.mkdir(), allowed.mkdir()
     _, server_secret = zmq.auth.create_certificates(server_dir, "server")
@@ -125,7 +125,7 @@ def test_curve_keys_are_principals(make_app, policy, tmp_path):
         sec = ZmqSecurity(
             curve_server_cert=server_dir / "server.key", curve_client_cert=allowed / f"{name}.key_secret"
         )
-        return ZmqTransport(app.address("zmq"), sec, context=zmq.Context())
+        return ZmqTransport(app.address("zmq"), sec, context=zmq_context)
 
     obs, frames = episode_inputs(policy.config, 0)
     a, b = robot("a"), robot("b")

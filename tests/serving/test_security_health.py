@@ -134,7 +134,7 @@ def test_mutual_tls(make_app, tmp_path):
         GrpcTransport(app.listeners["grpc"].address, anonymous).server_info(3.0)
 
 
-def test_curve_allow_list(make_app, tmp_path):
+def test_curve_allow_list(make_app, tmp_path, zmq_context):
     server_dir, allowed, other = (tmp_path / d for d in ("server", "allowed", "other"))
     for d in (server_dir, allowed, other):
         d.mkdir()
@@ -149,7 +149,7 @@ def test_curve_allow_list(make_app, tmp_path):
         sec = ZmqSecurity(
             curve_server_cert=server_dir / "server.key", curve_client_cert=folder / f"{name}.key_secret"
         )
-        return ZmqTransport(app.listeners["zmq"].address, sec, context=zmq.Context())
+        return ZmqTransport(app.listeners["zmq"].address, sec, context=zmq_context)
 
     assert client(allowed, "robot").server_info(10.0).protocol_version == "tacforcing.v1"
     with pytest.raises(PolicyError) as err:  # the handshake is refused: no reply at all
