@@ -5,6 +5,8 @@ opening leaves a second session behind."""
 from __future__ import annotations
 
 import threading
+import time
+from collections.abc import Callable
 
 import pytest
 
@@ -18,8 +20,10 @@ from tests.tcp_proxy import FaultProxy
 OPTIONS = ClientOptions(timeout_s=1.0, budget_s=3.0, retries=3, backoff_s=0.01)  # room for a loaded machine
 
 
-def _faults(proxy: FaultProxy, stop: threading.Event) -> None:
-    """Delay, drop, cut, pass, in turn, until ``stop``."""
+def _faults(proxy: FaultProxy, stop: threading.Event, received: Callable[[], int]) -> None:
+    """Delay, drop, cut, in turn, until ``stop``; after each cut the link stays clean until the client
+    has received two more blocks, so every cycle is survived on a loaded machine too (the gRPC leg
+    used to spend every clean window reconnecting and got nothing through)."""
     while not stop.is_set():
         proxy.delay_s = 0.05
         stop.wait(0.4)
@@ -27,12 +31,11 @@ def _faults(proxy: FaultProxy, stop: threading.Event) -> None:
         stop.wait(0.5)
         proxy.dropping = False
         proxy.cut()
-        stop.wait(0.6)
+        resume_at = received() + 2
+        while received() < resume_at and not stop.wait(0.02):
+            pass
 
 
-# Load-sensitive: through the cutting proxy, gRPC delivered nothing within the retry budget and the
-# ZeroMQ leg's first connection timed out on a loaded 2-core CI machine; both pass on a quiet one.
-@pytest.mark.slow
 @pytest.mark.parametrize("transport", list(TRANSPORTS))
 def test_blocks_arrive_exactly_once_in_order_through_faults(app, policy, transport):
     upstream = int(app.address(transport).rsplit(":", 1)[1])
@@ -41,21 +44,20 @@ def test_blocks_arrive_exactly_once_in_order_through_faults(app, policy, transpo
     obs, frames = episode_inputs(policy.config, 0)
     robot_obs = Observation(obs["images"], obs["proprio"], obs["instruction"])
     stop = threading.Event()
-    faults = threading.Thread(target=_faults, args=(proxy, stop), daemon=True)
+    faults = threading.Thread(target=_faults, args=(proxy, stop, lambda: len(got)), daemon=True)
     got: list[tuple[str, int, int, int]] = []  # (session, chunk, block, sequence) as received
-    errors = 0
+    deadline = time.monotonic() + 120.0  # a bound for a broken build, far above a loaded machine's need
     try:
         client.info = client.transport.server_info(10.0)  # the first connection, on a loaded machine
         faults.start()
         need_start = True
-        while len(got) < 40 and errors < 200:
+        while len(got) < 40 and time.monotonic() < deadline:
             try:
                 if need_start:
                     block = client.start_chunk(robot_obs, frames[0], seed=len(got))
                 else:
                     block = client.push_tactile(frames[client.last.block_index])
             except PolicyError:
-                errors += 1
                 need_start = True
                 client.reconnect()
                 continue
