@@ -64,6 +64,34 @@ def test_server_killed_mid_chunk_robot_holds_then_recovers(make_app, sim_robot, 
     )  # fresh chunk, new session
 
 
+def test_realtime_commands_never_stop_through_an_outage(make_app, sim_robot):
+    # Defect 5 of the audit: after the server died the first hold came 2 ticks late, and while the
+    # client reconnected no command went out for 0.34-1.0 s. Measured on the client's own clock.
+    apps = [make_app()]
+    port = apps[0].listeners["zmq"].port
+    killed: list[int] = []
+
+    def kill(tick: int) -> None:
+        if not killed and robot.kinds().count("a") == B + 2:
+            apps[0].drain()
+            killed.append(robot.holds)
+
+    def revive(holds: int) -> None:  # back on the same port after ~0.5 s of holding
+        if killed and len(apps) == 1 and holds - killed[0] == 15:
+            apps.append(make_app(grpc=None, zmq=ZmqOptions(port=port)))
+
+    sim_robot.reset(seed=0)
+    robot = RecordingRobot(sim_robot, on_apply=kill, on_hold=revive)
+    client = PolicyClient(transport_for(apps[0], "zmq"), FAST)
+    options = LoopOptions(max_steps=8 * B, seed=0, realtime=True, reconnect_backoff_s=0.05)
+    stats = run_episode(robot, client, options)
+    period = 1.0 / sim_robot.spec.control_hz
+    gaps = np.diff(robot.times)
+    assert stats.faults and stats.aborted is None and len(apps) == 2 and robot.kinds().endswith("a")
+    # every tick is commanded; the bound is for a loaded machine's jitter, not for a silent stretch
+    assert gaps.max() < 5 * period, f"{gaps.max() * 1e3:.0f} ms without a command"
+
+
 @pytest.mark.parametrize(
     "reason, corrupt",
     [

@@ -129,6 +129,10 @@ def test_kill9_mid_chunk_under_tacforcing_run(sim_policy, tmp_path):
     episode = json.loads(out.read_text())["per_episode"][0]
     print("max command gap", episode["max_command_gap_ms"], "ms; holds", episode["hold_ticks"])
     assert episode["faults"] and episode["hold_ticks"] > 0 and episode["aborted"] is None
+    # The hold starts on the next tick and goes on through the reconnect: before that fix the loop
+    # sent nothing for 0.34-1.0 s. Measured here: 40 ms (one 33 ms tick plus scheduling jitter) with
+    # two trainings on the cores; the bound leaves room for a loaded machine, not for a silent stretch.
+    assert episode["max_command_gap_ms"] < 5 * 1e3 / 30
     assert episode["reconnects"] >= 1
     assert episode["chunks_started"] >= 2 and episode["blocks_played"] >= 2  # blocks flow again
 

@@ -56,3 +56,38 @@ def test_live_sessions_are_served_for_the_whole_window(make_app, policy, transpo
     window_end = min(stopping)
     inside = [code for at, code in log if at < window_end]
     assert len(inside) > 5 and set(inside) == {"ok"}  # not one refusal before the listeners stop
+
+
+def test_a_request_during_the_zmq_stop_gets_an_answer_not_silence(make_app, policy):
+    # Defect 7 of the audit: while the ZeroMQ listener finished its in-flight replies it stopped
+    # reading, so a request sent then got no reply at all and its client waited out its timeout.
+    app = make_app(grace_s=10.0)
+    real_handle, release = app.core.handle, threading.Event()
+
+    def slow_push(request, ctx):  # holds the stop phase open: one reply still in flight
+        if type(request).__name__ == "PushTactile":
+            release.wait(30)
+        return real_handle(request, ctx)
+
+    app.core.handle = slow_push
+    busy, other = connect(app, "zmq"), connect(app, "zmq")
+    obs, frames = episode_inputs(policy.config, 0)
+    sid = busy.start(obs, frames[0], 1, seed=1).session_id
+    in_flight = threading.Thread(target=lambda: busy.push(sid, 2, 1, frames[1]), daemon=True)
+    in_flight.start()
+    while app.listeners["zmq"]._pending == 0:  # the push has reached a worker
+        time.sleep(0.01)
+    listener = app.listeners["zmq"]
+    stopper = threading.Thread(target=listener.stop, args=(10.0,))
+    stopper.start()
+    while not listener._closing.is_set():
+        time.sleep(0.01)
+    time.sleep(0.2)  # past the I/O loop's 50 ms poll: it now knows it is stopping
+    try:
+        with pytest.raises(PolicyError) as err:
+            other.start(obs, frames[0], 1, seed=2)
+        assert err.value.code == "UNAVAILABLE"  # an answer, not DEADLINE_EXCEEDED
+    finally:
+        release.set()
+        stopper.join(30)
+        in_flight.join(30)
