@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -51,21 +52,13 @@ def collect(
     progress: bool = True,
 ) -> dict[str, Any]:
     """Record `episodes` per task into `out`; skips episodes already recorded there."""
-    from tacforcing.sim import make_env, make_expert
-
     root = Path(out)
     root.mkdir(parents=True, exist_ok=True)
     manifest = read_manifest(root)
     done = _done_files(root, manifest)
     manifest["episodes"] = [e for e in manifest["episodes"] if e["file"] in done]
     jobs = [(t, seed + i) for t in tasks for i in range(episodes) if f"{t}/ep_{seed + i:06d}.npz" not in done]
-    bar = Progress(len(jobs), enabled=progress, unit="episodes", every=1)  # a line per episode, with ETA
-    envs: dict[str, Any] = {}
-    for task, ep_seed in jobs:
-        if task not in envs:
-            env = make_env(task, image_size=image_size)
-            envs[task] = (env, make_expert(task, env))
-        arrays, info = record_episode(*envs[task], seed=ep_seed)
+    for task, ep_seed, arrays, info in record_jobs(jobs, image_size, progress):
         rel = f"{task}/ep_{ep_seed:06d}.npz"
         digest = save_episode(root, rel, arrays)
         manifest["episodes"].append(
@@ -81,9 +74,28 @@ def collect(
             }
         )
         write_manifest(root, manifest)  # after every episode: an interrupted run resumes from here
-        outcome = "success" if info["success"] else f"failed ({info['failure']})"
-        bar.update(1, f"{task} seed {ep_seed}: {outcome}")
-    bar.close()
-    for env, _ in envs.values():
-        env.close()
     return manifest
+
+
+def record_jobs(
+    jobs: list[tuple[str, int]], image_size: int, progress: bool
+) -> Iterator[tuple[str, int, dict[str, np.ndarray], dict[str, Any]]]:
+    """(task, seed, arrays, info) for each (task, seed) job, one environment per task, with a
+    progress line per episode; the caller stores each before the next is recorded."""
+    from tacforcing.sim import make_env, make_expert
+
+    bar = Progress(len(jobs), enabled=progress, unit="episodes", every=1)  # a line per episode, with ETA
+    envs: dict[str, Any] = {}
+    try:
+        for task, ep_seed in jobs:
+            if task not in envs:
+                env = make_env(task, image_size=image_size)
+                envs[task] = (env, make_expert(task, env))
+            arrays, info = record_episode(*envs[task], seed=ep_seed)
+            yield task, ep_seed, arrays, info
+            outcome = "success" if info["success"] else f"failed ({info['failure']})"
+            bar.update(1, f"{task} seed {ep_seed}: {outcome}")
+    finally:
+        bar.close()
+        for env, _ in envs.values():
+            env.close()

@@ -16,6 +16,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -95,13 +96,18 @@ class Dataset:
 
     def verify(self) -> list[str]:
         """Check every episode; returns one message per bad episode (empty when all are sound)."""
-        bad = []
-        for i in range(len(self)):
-            try:
-                self.load(i)
-            except CorruptEpisodeError as exc:
-                bad.append(str(exc))
-        return bad
+        return unreadable_episodes(self.load, len(self))
+
+
+def unreadable_episodes(load: Callable[[int], object], count: int) -> list[str]:
+    """One message per episode index in ``range(count)`` that ``load`` rejects as corrupt."""
+    bad = []
+    for i in range(count):
+        try:
+            load(i)
+        except CorruptEpisodeError as exc:
+            bad.append(str(exc))
+    return bad
 
 
 def open_dataset(root: str | os.PathLike) -> Dataset:

@@ -12,7 +12,7 @@ import argparse
 from typing import Any
 
 from tacforcing.client.progress import Progress
-from tacforcing.sim.collect import record_episode
+from tacforcing.sim.collect import record_jobs
 from tacforcing.sim.dataset import open_dataset
 from tacforcing.sim.lerobot_writer import LeRobotWriter
 from tacforcing.sim.spec import SPEC
@@ -27,24 +27,11 @@ def collect_lerobot(
     progress: bool = True,
 ) -> list[dict[str, Any]]:
     """Record ``episodes`` per task into the LeRobot folder ``out``; returns its episodes table."""
-    from tacforcing.sim import make_env, make_expert
-
     writer = LeRobotWriter(out, image_size)
     done = writer.recorded()
     jobs = [(t, seed + i) for t in tasks for i in range(episodes) if (t, seed + i) not in done]
-    bar = Progress(len(jobs), enabled=progress, unit="episodes", every=1)  # a line per episode, with ETA
-    envs: dict[str, Any] = {}
-    for task, ep_seed in jobs:
-        if task not in envs:
-            env = make_env(task, image_size=image_size)
-            envs[task] = (env, make_expert(task, env))
-        arrays, info = record_episode(*envs[task], seed=ep_seed)
+    for task, ep_seed, arrays, info in record_jobs(jobs, image_size, progress):
         writer.add(arrays, task, ep_seed, info)
-        outcome = "success" if info["success"] else f"failed ({info['failure']})"
-        bar.update(1, f"{task} seed {ep_seed}: {outcome}")
-    bar.close()
-    for env, _ in envs.values():
-        env.close()
     return writer.episodes
 
 

@@ -19,7 +19,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from tacforcing.sim import lerobot_format as fmt
-from tacforcing.sim.dataset import CorruptEpisodeError, sha256
+from tacforcing.sim.dataset import CorruptEpisodeError, sha256, unreadable_episodes
 from tacforcing.sim.spec import CAMERAS, FINGERTIPS
 
 
@@ -108,13 +108,7 @@ class LeRobotDemos:
 
     def verify(self) -> list[str]:
         """Check every episode; one message per bad one (empty when all are sound)."""
-        bad = []
-        for i in range(len(self)):
-            try:
-                self.load(i)
-            except CorruptEpisodeError as exc:
-                bad.append(str(exc))
-        return bad
+        return unreadable_episodes(self.load, len(self))
 
 
 def open_lerobot(root: str | os.PathLike) -> LeRobotDemos:

@@ -33,10 +33,12 @@ def _session(core, obs, frames, seed, out, index, barrier):
     out[index] = replies
 
 
-def test_batched_equals_serial(policy):
-    # A long wait makes batching certain on a loaded machine; the results must not depend on it.
+def _run_batched(policy, first_seed: int) -> tuple[list, list]:
+    """SESSIONS sessions streamed side by side through one core (pushes released together, so the
+    batcher has company); returns their inputs and replies. A long wait makes batching certain on a
+    loaded machine; the results must not depend on it."""
     core = new_core(policy, SessionStore(max_sessions=SESSIONS), max_batch=SESSIONS, max_wait_s=0.2)
-    inputs = [episode_inputs(policy.config, seed=100 + i) for i in range(SESSIONS)]
+    inputs = [episode_inputs(policy.config, seed=first_seed + i) for i in range(SESSIONS)]
     out: list = [None] * SESSIONS
     barrier = threading.Barrier(SESSIONS)
     threads = [
@@ -49,6 +51,11 @@ def test_batched_equals_serial(policy):
         t.join(timeout=60)
     core.batcher.stop()
     assert max(r.timing.batch_size for replies in out for r in replies) > 1
+    return inputs, out
+
+
+def test_batched_equals_serial(policy):
+    inputs, out = _run_batched(policy, 100)
     for i, replies in enumerate(out):
         assert [r.block_index for r in replies] == list(range(1, policy.config.num_blocks + 1))
         streamed = np.stack([r.actions for r in replies])
@@ -136,19 +143,6 @@ def test_leader_waits_only_for_requests_already_received(policy):
 def test_batched_blocks_are_bit_identical_to_serving_alone(policy):
     # Defect 2 of the audit: with batching on, blocks differed by a few ulp from the session alone.
     policy.model.batch_invariant = True  # what ServingApp sets (AppOptions.batch_invariant)
-    core = new_core(policy, SessionStore(max_sessions=SESSIONS), max_batch=SESSIONS, max_wait_s=0.2)
-    inputs = [episode_inputs(policy.config, seed=200 + i) for i in range(SESSIONS)]
-    out: list = [None] * SESSIONS
-    barrier = threading.Barrier(SESSIONS)
-    threads = [
-        threading.Thread(target=_session, args=(core, *inputs[i], i, out, i, barrier))
-        for i in range(SESSIONS)
-    ]
-    for t in threads:
-        t.start()
-    for t in threads:
-        t.join(timeout=60)
-    core.batcher.stop()
-    assert max(r.timing.batch_size for replies in out for r in replies) > 1
+    inputs, out = _run_batched(policy, 200)
     for i, replies in enumerate(out):
         np.testing.assert_array_equal(np.stack([r.actions for r in replies]), _serial(policy, *inputs[i], i))
