@@ -14,6 +14,7 @@ import time
 from typing import Any
 
 from tacforcing.client.protocol import policy_pb2 as pb
+from tacforcing.client.protocol.routing import session_header
 
 _END = None  # put on the request queue: the client half-closes the stream
 
@@ -60,12 +61,16 @@ class _Watchdog:
 
 
 class StreamCall:
-    """A started ``Stream`` call on ``stub``; :meth:`ask` sends one request and returns its reply
-    (raising ``grpc.RpcError`` when the stream broke or was cancelled at the deadline)."""
+    """A started ``Stream`` call on ``stub`` for the session ``session_id`` (sent as the stream's
+    ``x-session-id`` metadata, which a proxy routes the whole stream by; "" = none); :meth:`ask`
+    sends one request and returns its reply (raising ``grpc.RpcError`` when the stream broke or was
+    cancelled at the deadline)."""
 
-    def __init__(self, stub: Any, metadata: tuple | None) -> None:
+    def __init__(self, stub: Any, metadata: tuple = (), session_id: str = "") -> None:
+        self.session_id = session_id
         self._requests: queue.SimpleQueue[pb.StreamRequest | None] = queue.SimpleQueue()
-        self._call = stub.Stream(iter(self._requests.get, _END), metadata=metadata)
+        headers = tuple(metadata or ()) + session_header(session_id)
+        self._call = stub.Stream(iter(self._requests.get, _END), metadata=headers or None)
         self._watchdog = _Watchdog(self._call)
 
     @property

@@ -3,6 +3,11 @@
 StartChunk and PushTactile go over one bidirectional ``Stream`` call by default (opened on first
 use, reopened after it breaks); a server without that method (UNIMPLEMENTED) is then spoken to with
 the unary methods for the rest of the transport's life. GetServerInfo and EndSession are unary.
+
+Every call that concerns a session carries its id as the ``x-session-id`` metadata (an opening: the
+``open_session_id`` it asks for), so a proxy can route it to the replica that holds the session. A
+proxy routes a whole HTTP/2 stream by its opening headers, so a ``Stream`` call serves one session:
+a request of another session (a new session after the old one was lost) opens a new ``Stream``.
 """
 
 from __future__ import annotations
@@ -23,6 +28,7 @@ from tacforcing.client.protocol import policy_pb2_grpc as pb_grpc
 from tacforcing.client.protocol import proto_codec as codec
 from tacforcing.client.protocol.errors import Code
 from tacforcing.client.protocol.messages import EndSession, PushTactile, StartChunk
+from tacforcing.client.protocol.routing import routing_id, session_header
 
 T = TypeVar("T")
 
@@ -98,25 +104,31 @@ class GrpcTransport:
         sec = security or GrpcSecurity()
         self._channel = _channel(address, sec, max_message_bytes)
         self._stub = pb_grpc.PolicyServiceStub(self._channel)
-        self._metadata = (("authorization", f"Bearer {sec.token}"),) if sec.token else None
+        self._metadata = (("authorization", f"Bearer {sec.token}"),) if sec.token else ()
         self.use_stream = stream  # turned off for good when the server lacks the method
         self._stream: StreamCall | None = None
 
-    def _call(self, method: str, request: object, timeout_s: float, decode: Callable[[Any], T]) -> T:
+    def _call(
+        self, method: str, request: object, timeout_s: float, decode: Callable[[Any], T], session_id: str = ""
+    ) -> T:
+        metadata = self._metadata + session_header(session_id)
         try:
-            reply = getattr(self._stub, method)(request, timeout=timeout_s, metadata=self._metadata)
+            reply = getattr(self._stub, method)(request, timeout=timeout_s, metadata=metadata or None)
         except grpc.RpcError as exc:
             raise _rpc_error(exc) from None
         return _decoded(decode, reply)
 
     def _block(self, request: StartChunk | PushTactile, timeout_s: float) -> Block:
+        session = routing_id(request)
         if not self.use_stream:
             if isinstance(request, StartChunk):
-                return self._call(
-                    "StartChunk", codec.start_to_proto(request), timeout_s, codec.block_from_proto
-                )
-            return self._call("PushTactile", codec.push_to_proto(request), timeout_s, codec.block_from_proto)
-        stream = self._stream or StreamCall(self._stub, self._metadata)
+                msg = codec.start_to_proto(request)
+                return self._call("StartChunk", msg, timeout_s, codec.block_from_proto, session)
+            msg = codec.push_to_proto(request)
+            return self._call("PushTactile", msg, timeout_s, codec.block_from_proto, session)
+        if self._stream is not None and self._stream.session_id != session:
+            self._drop_stream()  # a proxy routed that stream by its opening header: not this session's
+        stream = self._stream or StreamCall(self._stub, self._metadata, session)
         self._stream = stream
         try:
             reply = stream.ask(stream_codec.request_to_proto(request, timeout_s), timeout_s)
@@ -156,7 +168,7 @@ class GrpcTransport:
 
     def end_session(self, session_id: str, timeout_s: float) -> int:
         msg = codec.end_to_proto(EndSession(session_id))
-        return self._call("EndSession", msg, timeout_s, codec.end_reply_from_proto).freed_bytes
+        return self._call("EndSession", msg, timeout_s, codec.end_reply_from_proto, session_id).freed_bytes
 
     def close(self) -> None:
         self._drop_stream()

@@ -5,7 +5,10 @@ sequence number; a retry (on UNAVAILABLE, with exponential backoff, inside the r
 sends the same number again, so a server that already computed the block answers from its cache
 and the schedule never advances twice. An opening StartChunk carries a ``request_id`` that the
 client keeps until the opening's reply arrives: a reply lost on the way back and the next start
-then land on the session the server already opened, never on a second one.
+then land on the session the server already opened, never on a second one. The same random string
+is the ``open_session_id`` the session is asked to take, so the gRPC transport can send the session
+id in the ``x-session-id`` header from the opening on and a proxy routes every call, the opening
+included, to the replica that holds the session.
 """
 
 from __future__ import annotations
@@ -109,8 +112,10 @@ class PolicyClient:
 
     def _start(self, request: StartRequest) -> Block:
         if not request.session_id:  # an opening: named, so that its retry finds the same session
+            # The name is also the session's id (a proxy routes the opening by it, x-session-id);
+            # servers before open_session_id ignore it and still find the retry by request_id.
             self._opening = self._opening or secrets.token_hex(16)
-            request = replace(request, request_id=self._opening)
+            request = replace(request, request_id=self._opening, open_session_id=self._opening)
         request = replace(request, sequence=self._next_sequence())
         block = self._retrying(lambda t: self.transport.start_chunk(request, t))
         return self._accept(block, request.sequence, 1)

@@ -45,6 +45,7 @@ class ServerInfo:
     active_sessions: int = 0
     schedule_window: int = 0  # w; 0 = not reported (an older server: the paper schedule, w = K)
     context_encoder: str = ""  # "scratch" or "hf:FOLDER" (a pretrained VLM); "" = not reported
+    replica_id: str = ""  # this server process's name (tells replicas behind a proxy apart); "" = older
 
 
 class ServedModel(Protocol):
@@ -97,6 +98,7 @@ def describe_server(
     device: str,
     max_message_bytes: int,
     encodings: tuple[str, ...],
+    replica_id: str = "",
 ) -> ServerInfo:
     """The handshake reply of a server: the one place a :class:`ServerInfo` is assembled."""
     return ServerInfo(
@@ -124,6 +126,7 @@ def describe_server(
         active_sessions=len(store),
         schedule_window=model.effective_window,
         context_encoder=model.context_name,
+        replica_id=replica_id,
     )
 
 
@@ -181,6 +184,14 @@ class StartChunk:
     # Names an opening (empty session_id): a retry with the same id gets the same session, and with
     # the same sequence the same block, instead of a second session (at most 64 bytes).
     request_id: str = ""
+    # The id the opened session shall have (client-chosen, so a proxy can route the opening by it);
+    # "" = the server draws one. Ignored when session_id is set.
+    open_session_id: str = ""
+
+    @property
+    def routing_id(self) -> str:
+        """The session this request concerns: its session_id, or the id an opening asks for."""
+        return self.session_id or self.open_session_id
 
 
 @dataclass(frozen=True)

@@ -59,7 +59,17 @@ FIELDS: dict[str, frozenset[str]] = {  # and these per op; any other key is refu
     "ping": frozenset(),
     "get_server_info": frozenset(),
     "start_chunk": frozenset(
-        {"session_id", "sequence", "images", "proprio", "instruction", "tactile", "seed", "request_id"}
+        {
+            "session_id",
+            "sequence",
+            "images",
+            "proprio",
+            "instruction",
+            "tactile",
+            "seed",
+            "request_id",
+            "open_session_id",
+        }
     ),
     "push_tactile": frozenset({"session_id", "sequence", "chunk_id", "tactile"}),
     "end_session": frozenset({"session_id"}),
@@ -224,6 +234,7 @@ def request_from_map(op: str, msg: dict) -> Request:
             _tensor(msg, "tactile"),
             _field(msg, "seed", int, None),
             _field(msg, "request_id", str, ""),
+            _field(msg, "open_session_id", str, ""),
         )
     if op == "push_tactile":
         return PushTactile(
@@ -314,6 +325,7 @@ def info_from_map(r: dict) -> ServerInfo:
             active_sessions=r.get("active_sessions", 0),
             schedule_window=r.get("schedule_window", 0),
             context_encoder=r.get("context_encoder", ""),
+            replica_id=r.get("replica_id", ""),
         )
     except (KeyError, TypeError) as exc:
         raise invalid(f"malformed server info: {exc!r}") from None

@@ -57,6 +57,7 @@ def start_to_proto(req: StartChunk) -> pb.StartChunkRequest:
         instruction=req.instruction,
         seed=req.seed,
         request_id=req.request_id,
+        open_session_id=req.open_session_id,
     )
     for cam, image in req.images.items():
         _put(image, msg.images[cam])
@@ -77,6 +78,7 @@ def start_from_proto(msg: pb.StartChunkRequest) -> StartChunk:
         tactile=_tensor(msg.tactile, "tactile", msg.HasField("tactile")),
         seed=msg.seed if msg.HasField("seed") else None,
         request_id=msg.request_id,
+        open_session_id=msg.open_session_id,
     )
 
 
@@ -188,6 +190,7 @@ def info_to_proto(info: ServerInfo) -> pb.ServerInfo:
         active_sessions=info.active_sessions,
         schedule_window=info.schedule_window,
         context_encoder=info.context_encoder,
+        replica_id=info.replica_id,
     )
 
 
@@ -218,4 +221,5 @@ def info_from_proto(m: pb.ServerInfo) -> ServerInfo:
         active_sessions=m.active_sessions,
         schedule_window=m.schedule_window,
         context_encoder=m.context_encoder,
+        replica_id=m.replica_id,
     )

@@ -54,7 +54,13 @@ class ServingApp:
             session_bytes=policy.session_bytes(),
         )
         self.core: PolicyCore = new_core(
-            policy, self.store, opt.batching, opt.max_batch, opt.max_wait_s, CoreLimits(opt.max_message_bytes)
+            policy,
+            self.store,
+            opt.batching,
+            opt.max_batch,
+            opt.max_wait_s,
+            CoreLimits(opt.max_message_bytes),
+            opt.replica_id,
         )
         self.metrics: MetricsEndpoint | None = None
         self.core.observer = SessionLog()

@@ -11,6 +11,7 @@ session exactly as it was.
 from __future__ import annotations
 
 import secrets
+import socket
 import threading
 import time
 from dataclasses import dataclass, replace
@@ -48,6 +49,12 @@ class CoreLimits:
     max_message_bytes: int = MAX_MESSAGE_BYTES
 
 
+def default_replica_id() -> str:
+    """This process's name when none is given: the host name (a pod's name in Kubernetes) plus a
+    random suffix, so two servers on one host differ too."""
+    return f"{socket.gethostname()}-{secrets.token_hex(3)}"
+
+
 class PolicyCore:
     def __init__(
         self,
@@ -56,8 +63,10 @@ class PolicyCore:
         batcher: MicroBatcher,
         limits: CoreLimits | None = None,
         observer: Observer = NO_OBSERVER,
+        replica_id: str = "",
     ) -> None:
         self.policy, self.store, self.batcher = policy, store, batcher
+        self.replica_id = replica_id or default_replica_id()  # ServerInfo.replica_id
         self.limits = limits or CoreLimits()
         self.observer = observer  # told of every reply and refusal (metrics, session logs)
         self.config = policy.config
@@ -103,13 +112,15 @@ class PolicyCore:
             obs, tactile = validation.validate_start(self.config, req)
             if req.session_id:
                 known = self.store.get(req.session_id, ctx.principal)
+            elif req.open_session_id:  # the client named the session: a retry finds it by that name
+                known = self.store.lookup(req.open_session_id, ctx.principal)
             else:
                 known = self.store.find(ctx.principal, req.request_id)
         if known is not None:
             return self._start_on(known, req, obs, tactile, ctx, received)
         if self.draining:
             raise PolicyError(Code.UNAVAILABLE, "server is draining: open the session elsewhere")
-        session, new = self.store.open(ctx.principal, req.request_id)
+        session, new = self.store.open(ctx.principal, req.request_id, req.open_session_id)
         if not new:  # a retry of this opening arrived while the first was being opened
             return self._start_on(session, req, obs, tactile, ctx, received)
         try:
@@ -230,6 +241,7 @@ class PolicyCore:
             str(self.policy.device),
             self.limits.max_message_bytes,
             encodings,
+            self.replica_id,
         )
 
 
@@ -244,7 +256,8 @@ def new_core(
     max_batch: int = AppOptions.max_batch,
     max_wait_s: float = AppOptions.max_wait_s,
     limits: CoreLimits | None = None,
+    replica_id: str = "",
 ) -> PolicyCore:
     """A core with its leader/follower batcher (serial when ``batching`` is off)."""
     batcher = MicroBatcher(policy, max_batch if batching else 1, max_wait_s if batching else 0.0)
-    return PolicyCore(policy, store, batcher, limits)
+    return PolicyCore(policy, store, batcher, limits, replica_id=replica_id)

@@ -22,6 +22,7 @@ from tacforcing.client.protocol import policy_pb2_grpc as pb_grpc
 from tacforcing.client.protocol import proto_codec as conv
 from tacforcing.client.protocol.errors import Code, PolicyError
 from tacforcing.client.protocol.messages import GetServerInfo, Request
+from tacforcing.client.protocol.routing import header_value, merge_header
 from tacforcing.server.serving.auth import TokenAuthInterceptor, TokenTable, grpc_principal, tokens
 from tacforcing.server.serving.core import PolicyCore
 from tacforcing.server.serving.grpc_stream import serve_stream
@@ -42,7 +43,8 @@ class PolicyServicer(pb_grpc.PolicyServiceServicer):
 
     def _call(self, context: grpc.ServicerContext, build: Callable[[], Request], out: Callable):  # noqa: ANN202
         try:
-            return out(self.core.handle(build(), self._context(context)))
+            request = merge_header(build(), header_value(context.invocation_metadata()))
+            return out(self.core.handle(request, self._context(context)))
         except PolicyError as exc:
             context.abort(grpc.StatusCode[exc.code.value], exc.message)
         except Exception:  # a bug: log it here, tell the client nothing but the code
@@ -64,7 +66,8 @@ class PolicyServicer(pb_grpc.PolicyServiceServicer):
     def Stream(self, requests: Iterator[object], context: grpc.ServicerContext) -> Iterator[pb.StreamReply]:
         parsed = (None if isinstance(m, _Undecodable) else m for m in requests)
         principal = grpc_principal(self.tokens, context)
-        return serve_stream(self.core, parsed, context, principal)  # type: ignore[arg-type]
+        header = header_value(context.invocation_metadata())  # the stream's session, if it names one
+        return serve_stream(self.core, parsed, context, principal, header)  # type: ignore[arg-type]
 
 
 class _Undecodable:

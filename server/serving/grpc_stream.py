@@ -17,6 +17,7 @@ import grpc
 from tacforcing.client.protocol import policy_pb2 as pb
 from tacforcing.client.protocol import stream_codec
 from tacforcing.client.protocol.errors import Code, PolicyError
+from tacforcing.client.protocol.routing import merge_header
 from tacforcing.server.serving.core import PolicyCore
 from tacforcing.server.serving.messages import CallContext
 
@@ -31,15 +32,21 @@ def _deadline(timeout_s: float | None, context: grpc.ServicerContext) -> float |
 
 
 def answer(
-    core: PolicyCore, msg: pb.StreamRequest | None, context: grpc.ServicerContext, principal: str = ""
+    core: PolicyCore,
+    msg: pb.StreamRequest | None,
+    context: grpc.ServicerContext,
+    principal: str = "",
+    header: str = "",
 ) -> pb.StreamReply:
-    """The reply to one stream request (``None``: bytes that were not a StreamRequest)."""
+    """The reply to one stream request (``None``: bytes that were not a StreamRequest); ``header``:
+    the stream's ``x-session-id``, which every request on it must agree with."""
     if msg is None:
         return stream_codec.error_reply(
             Code.INVALID_ARGUMENT, "request bytes are not a valid protobuf message"
         )
     try:
         request, timeout_s = stream_codec.request_from_proto(msg)
+        request = merge_header(request, header)
         return stream_codec.block_reply(
             core.handle(request, CallContext(_deadline(timeout_s, context), "grpc", principal))
         )
@@ -55,7 +62,9 @@ def serve_stream(
     requests: Iterable[pb.StreamRequest | None],
     context: grpc.ServicerContext,
     principal: str = "",
+    header: str = "",
 ) -> Iterator[pb.StreamReply]:
-    """The replies of one stream; ``principal``: the caller, established when the stream opened."""
+    """The replies of one stream; ``principal``: the caller, established when the stream opened;
+    ``header``: the session the stream's metadata names ("" = none)."""
     for msg in requests:
-        yield answer(core, msg, context, principal)
+        yield answer(core, msg, context, principal, header)

@@ -106,6 +106,10 @@ class AppOptions:
         default=True,
         metadata={"help": "a block's numbers do not depend on its batch (off: plain batched GEMMs)"},
     )
+    replica_id: str = field(
+        default="",
+        metadata={"help": "this server's name in ServerInfo.replica_id (default: host name + random suffix)"},
+    )
     allow_unauthenticated: str = field(
         default="",
         metadata={"help": "comma list of transports that may stay open while another requires credentials"},

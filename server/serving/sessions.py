@@ -80,13 +80,20 @@ class SessionStore:
     def __len__(self) -> int:
         return len(self._sessions)
 
-    def open(self, owner: str = "", request_id: str = "") -> tuple[Session, bool]:
-        """The session named (owner, ``request_id``) if it is live, else a new, empty one; the flag
-        says whether it is new (RESOURCE_EXHAUSTED when the store is full of live sessions)."""
+    def open(self, owner: str = "", request_id: str = "", session_id: str = "") -> tuple[Session, bool]:
+        """The session named (owner, ``request_id``) or ``session_id`` if it is live, else a new,
+        empty one (with ``session_id`` as its id when given, else a random one); the flag says
+        whether it is new (RESOURCE_EXHAUSTED when the store is full of live sessions;
+        PERMISSION_DENIED when ``session_id`` is another owner's live session)."""
         self.sweep()
         now = self.clock()
         with self._lock:
             named = self._named.get((owner, request_id)) if request_id else None
+            named = self._sessions.get(session_id) if session_id else named
+            if named is not None and named.owner != owner:
+                raise PolicyError(
+                    Code.PERMISSION_DENIED, f"session {session_id[:64]!r} belongs to another principal"
+                )
             if named is not None:
                 named.last_used = now
                 return named, False
@@ -96,7 +103,7 @@ class SessionStore:
                     f"server is at its limit of {self.max_sessions} sessions; retry later",
                 )
             self._check_memory()
-            session = Session(secrets.token_hex(16), now, now, owner, request_id)
+            session = Session(session_id or secrets.token_hex(16), now, now, owner, request_id)
             self._sessions[session.id] = session
             if request_id:
                 self._named[(owner, request_id)] = session
@@ -107,6 +114,15 @@ class SessionStore:
         """The live session that ``owner`` opened under ``request_id`` (no side effects)."""
         with self._lock:
             return self._named.get((owner, request_id)) if request_id else None
+
+    def lookup(self, session_id: str, principal: str = "") -> Session | None:
+        """:meth:`get`, but None where it would say NOT_FOUND."""
+        try:
+            return self.get(session_id, principal)
+        except PolicyError as exc:
+            if exc.code is Code.NOT_FOUND:
+                return None
+            raise
 
     def get(self, session_id: str, principal: str = "") -> Session:
         """The live session (NOT_FOUND when unknown, ended or expired; PERMISSION_DENIED when another

@@ -6,6 +6,8 @@ message that names the field.
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 
 from tacforcing.client.protocol.errors import invalid
@@ -15,6 +17,8 @@ from tacforcing.server.model import ModelConfig
 from tacforcing.server.serving.images import decode_jpeg
 
 MAX_REQUEST_ID_BYTES = 64
+# A client-chosen session id travels in an HTTP/2 header too: keep it to header-safe characters.
+SESSION_ID_PATTERN = re.compile(r"[A-Za-z0-9._-]{1,64}")
 
 
 def check_array(name: str, value: object, dtype: np.dtype, shape: tuple[int, ...]) -> np.ndarray:
@@ -69,6 +73,8 @@ def validate_start(config: ModelConfig, req: StartChunk) -> tuple[dict, np.ndarr
         raise invalid("seed: must be in [0, 2**63)")
     if len(req.request_id.encode("utf-8")) > MAX_REQUEST_ID_BYTES:
         raise invalid(f"request_id: longer than {MAX_REQUEST_ID_BYTES} UTF-8 bytes")
+    if req.open_session_id and not SESSION_ID_PATTERN.fullmatch(req.open_session_id):
+        raise invalid("open_session_id: 1-64 characters of [A-Za-z0-9._-]")
     tactile = _tactile(config, req.tactile, required=config.uses_tactile)
     return {"images": images, "proprio": proprio, "instruction": req.instruction}, tactile
 
