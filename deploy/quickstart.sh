@@ -15,11 +15,19 @@ need_system_packages() {
   return 0
 }
 
+sudo_cmd=""; [ "$(id -u)" = 0 ] || sudo_cmd="sudo"
 if need_system_packages && command -v apt-get >/dev/null; then
-  sudo_cmd=""; [ "$(id -u)" = 0 ] || sudo_cmd="sudo"
   echo "[quickstart] installing EGL/OSMesa system libraries"
   $sudo_cmd apt-get update -qq && $sudo_cmd env DEBIAN_FRONTEND=noninteractive apt-get install -y -qq \
     libegl1 libgl1 libgles2 libosmesa6 >/dev/null
+fi
+
+# The session-affine routing test runs a real nginx in front of two replicas (deploy/nginx/).
+# RUNLEVEL=1: the package's own service is not started (the test runs its own nginx on loopback).
+if [ "$job" = test ] && ! command -v nginx >/dev/null && [ ! -x /usr/sbin/nginx ] && command -v apt-get >/dev/null; then
+  echo "[quickstart] installing nginx (the proxy of tests/serving/test_affinity_proxy.py)"
+  $sudo_cmd apt-get update -qq && $sudo_cmd env DEBIAN_FRONTEND=noninteractive RUNLEVEL=1 apt-get install -y -qq \
+    nginx >/dev/null
 fi
 
 if [ ! -x "$venv/bin/python" ]; then

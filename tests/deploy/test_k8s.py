@@ -1,13 +1,19 @@
 """deploy/k8s/: every manifest parses and validates against the Kubernetes schemas; the server's
-probes, ports, user, GPU request and shutdown timing agree with what the server does."""
+probes, ports, user, GPU request and shutdown timing agree with what the server does; the proxy's
+nginx.conf routes like the shipped deploy/nginx/ file and passes ``nginx -t``."""
 
 from __future__ import annotations
+
+import re
+import subprocess
+from collections import Counter
 
 import pytest
 
 from tacforcing.client.options import default_of
 from tacforcing.server.serving.options import AppOptions, GrpcOptions
 from tests.deploy.helpers import DEPLOY, runs_help
+from tests.serving.nginx_proxy import CONF, INSTALL_HINT, nginx_binary
 
 yaml = pytest.importorskip("yaml")
 MANIFESTS = sorted((DEPLOY / "k8s").glob("*.yaml"))
@@ -17,8 +23,8 @@ def documents() -> list[dict]:
     return [d for path in MANIFESTS for d in yaml.safe_load_all(path.read_text()) if d]
 
 
-def of_kind(kind: str) -> dict:
-    (found,) = [d for d in documents() if d["kind"] == kind]
+def of_kind(kind: str, name: str = "tacforcing-server") -> dict:
+    (found,) = [d for d in documents() if d["kind"] == kind and d["metadata"]["name"] == name]
     return found
 
 
@@ -28,7 +34,9 @@ def flag_value(args: list[str], flag: str, default: float) -> float:
 
 def test_manifests_are_yaml_with_the_expected_objects():
     assert MANIFESTS
-    assert {d["kind"] for d in documents()} == {"Deployment", "Service", "PodDisruptionBudget"}
+    kinds = Counter(d["kind"] for d in documents())
+    # server + proxy Deployments; the server's Service, its headless one and the proxy's; one of each else
+    assert kinds == {"Deployment": 2, "Service": 3, "PodDisruptionBudget": 1, "ConfigMap": 1}
 
 
 @pytest.mark.parametrize("path", MANIFESTS, ids=lambda p: p.name)
@@ -93,3 +101,49 @@ def test_service_and_budget_select_the_server_pods():
 def test_server_args_are_serve_flags():
     shown = runs_help(["tacforcing", "serve"])
     assert all(f in shown for f in server_container()["args"] if f.startswith("--"))
+
+
+def proxy_conf() -> str:
+    return of_kind("ConfigMap", "tacforcing-proxy")["data"]["nginx.conf"]
+
+
+def _directives(text: str) -> set[str]:
+    """The conf's directive lines, whitespace normalised, without the upstream's server lines."""
+    lines = {" ".join(line.split()) for line in text.splitlines()}
+    return {x for x in lines if x and not x.startswith("#") and not re.match(r"server \S+:\d+", x)}
+
+
+def test_the_proxy_routes_like_the_shipped_nginx_config():
+    shipped, deployed = _directives(CONF.read_text()), _directives(proxy_conf())
+    routing = {x for x in shipped if x.startswith(("hash ", "grpc_", "client_", "keepalive", "listen"))}
+    assert "hash $http_x_session_id consistent;" in routing and routing <= deployed
+    assert "server tacforcing-server-pods:50051 max_fails=1 fail_timeout=5s;" in proxy_conf()
+    pods = of_kind("Service", "tacforcing-server-pods")["spec"]
+    assert pods["clusterIP"] == "None"  # one address per pod: the hash must see the pods
+    assert pods["selector"].items() <= of_kind("Deployment")["spec"]["template"]["metadata"]["labels"].items()
+
+
+def test_the_proxy_pod_mounts_its_config_and_the_service_selects_it():
+    pod = of_kind("Deployment", "tacforcing-proxy")["spec"]["template"]
+    (c,) = pod["spec"]["containers"]
+    (volume,) = [v for v in pod["spec"]["volumes"] if "configMap" in v]
+    assert volume["configMap"]["name"] == "tacforcing-proxy"
+    (mount,) = [m for m in c["volumeMounts"] if m["name"] == volume["name"]]
+    assert f"{mount['mountPath']}/nginx.conf" in c["args"]
+    assert pod["spec"]["securityContext"]["runAsUser"] > 0
+    service = of_kind("Service", "tacforcing-proxy")["spec"]
+    assert service["selector"].items() <= pod["metadata"]["labels"].items()
+
+
+def test_the_proxy_config_passes_nginx_t(tmp_path):
+    binary = nginx_binary()
+    if binary is None:
+        pytest.skip(INSTALL_HINT)
+    # The pods' Service name resolves only in the cluster: loopback stands in for it here.
+    text = proxy_conf().replace("tacforcing-server-pods:", "127.0.0.1:").replace("/tmp/", f"{tmp_path}/")
+    conf = tmp_path / "nginx.conf"
+    conf.write_text(text)
+    done = subprocess.run(
+        [binary, "-t", "-p", str(tmp_path), "-c", str(conf)], capture_output=True, text=True, timeout=60
+    )
+    assert done.returncode == 0, done.stderr
