@@ -117,7 +117,14 @@ class PolicyClient:
             self._opening = self._opening or secrets.token_hex(16)
             request = replace(request, request_id=self._opening, open_session_id=self._opening)
         request = replace(request, sequence=self._next_sequence())
-        block = self._retrying(lambda t: self.transport.start_chunk(request, t))
+        try:
+            block = self._retrying(lambda t: self.transport.start_chunk(request, t))
+        except PolicyError as exc:
+            if exc.code is Code.RESOURCE_EXHAUSTED and not request.session_id:
+                # Refused, so nothing was opened: the next try draws a new id, which a proxy may
+                # route to another replica (the same id would always meet the same full one).
+                self._opening = ""
+            raise
         return self._accept(block, request.sequence, 1)
 
     def push_tactile(self, tactile: np.ndarray | None) -> Block:

@@ -7,12 +7,14 @@ from __future__ import annotations
 import grpc
 import pytest
 
+from tacforcing.client.policy_client import PolicyClient
 from tacforcing.client.protocol import policy_pb2 as pb
 from tacforcing.client.protocol import policy_pb2_grpc as pb_grpc
 from tacforcing.client.protocol import proto_codec
 from tacforcing.client.protocol.errors import Code, PolicyError
 from tacforcing.client.protocol.messages import PushTactile, StartChunk
 from tacforcing.client.protocol.routing import SESSION_HEADER
+from tacforcing.client.robots.base import Observation
 from tacforcing.client.transports import TRANSPORTS, open_transport
 from tests.serving.helpers import TIMEOUT_S, episode_inputs
 
@@ -93,3 +95,38 @@ def test_every_server_reports_its_own_replica_id(make_app, transport):
         ids.append(wire.server_info(TIMEOUT_S).replica_id)
         wire.close()
     assert ids[0] == "replica-7" and ids[1] and ids[1] != ids[0]
+
+
+class Recording:
+    """A transport that remembers the open_session_id of every StartChunk it sends."""
+
+    def __init__(self, inner) -> None:
+        self.inner, self.opened = inner, []
+
+    def __getattr__(self, name: str):
+        return getattr(self.inner, name)
+
+    def start_chunk(self, request, timeout_s):
+        self.opened.append(request.open_session_id)
+        return self.inner.start_chunk(request, timeout_s)
+
+
+def test_a_refused_opening_is_retried_under_a_new_id(make_app, policy):
+    """A full replica answers RESOURCE_EXHAUSTED; behind a proxy the same id would meet it again."""
+    app = make_app(max_sessions=1)
+    obs, frames = episode_inputs(policy.config, 0)
+    robot_obs = Observation(obs["images"], obs["proprio"], obs["instruction"])
+    first = PolicyClient(lambda: open_transport("grpc", app.address("grpc")))
+    second = PolicyClient(lambda: Recording(open_transport("grpc", app.address("grpc"))))
+    try:
+        first.start_chunk(robot_obs, frames[0])
+        with pytest.raises(PolicyError) as full:
+            second.start_chunk(robot_obs, frames[0])
+        assert full.value.code is Code.RESOURCE_EXHAUSTED
+        first.end_session()
+        block = second.start_chunk(robot_obs, frames[0])
+        refused, opened = second.transport.opened
+        assert refused != opened == block.session_id
+    finally:
+        first.close()
+        second.close()
