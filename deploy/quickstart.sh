@@ -26,8 +26,8 @@ fi
 # RUNLEVEL=1: the package's own service is not started (the test runs its own nginx on loopback).
 if [ "$job" = test ] && ! command -v nginx >/dev/null && [ ! -x /usr/sbin/nginx ] && command -v apt-get >/dev/null; then
   echo "[quickstart] installing nginx (the proxy of tests/serving/test_affinity_proxy.py)"
-  $sudo_cmd apt-get update -qq && $sudo_cmd env DEBIAN_FRONTEND=noninteractive RUNLEVEL=1 apt-get install -y -qq \
-    nginx >/dev/null
+  { $sudo_cmd apt-get update -qq && $sudo_cmd env DEBIAN_FRONTEND=noninteractive RUNLEVEL=1 apt-get install -y -qq \
+    nginx >/dev/null; } || echo "[quickstart] nginx could not be installed: that test will be skipped, saying so"
 fi
 
 if [ ! -x "$venv/bin/python" ]; then
