@@ -46,6 +46,17 @@ def chunk_flow_times(block: Block, num_blocks: int) -> np.ndarray | None:
     return np.concatenate([np.ones(block.block_index), np.asarray(block.flow_times, np.float64)])
 
 
+def log_touch(rr: Any, rec: Any, root: str, fingertips: tuple[str, ...], tactile: np.ndarray) -> None:
+    """``root/<fingertip>/{normal, shear, slip}`` of one (M, C, h, w) reading, as depth images
+    (shear and slip as the magnitudes of their x/y channels when C >= 5)."""
+    for tip, pads in zip(fingertips, np.asarray(tactile, np.float32), strict=False):
+        rec.log(f"{root}/{tip}/normal", rr.DepthImage(pads[0], meter=1.0, colormap="turbo"))
+        if pads.shape[0] >= 5:
+            shear, slip = np.hypot(pads[1], pads[2]), np.hypot(pads[3], pads[4])
+            rec.log(f"{root}/{tip}/shear", rr.DepthImage(shear, meter=1.0, colormap="viridis"))
+            rec.log(f"{root}/{tip}/slip", rr.DepthImage(slip, meter=1.0, colormap="magma"))
+
+
 @dataclass(frozen=True)
 class Episode:
     index: int  # in the session, from 0
@@ -213,15 +224,7 @@ class SessionViz:
         self._log_tactile(robot.read_tactile())
 
     def _log_tactile(self, tactile: np.ndarray) -> None:
-        rr, root = self.rr, self.root
-        for tip, pads in zip(self.fingertips, np.asarray(tactile, np.float32), strict=False):
-            self.rec.log(f"{root}/tactile/{tip}/normal", rr.DepthImage(pads[0], meter=1.0, colormap="turbo"))
-            if pads.shape[0] >= 5:  # shear x/y and slip x/y: show their magnitudes
-                shear, slip = np.hypot(pads[1], pads[2]), np.hypot(pads[3], pads[4])
-                self.rec.log(
-                    f"{root}/tactile/{tip}/shear", rr.DepthImage(shear, meter=1.0, colormap="viridis")
-                )
-                self.rec.log(f"{root}/tactile/{tip}/slip", rr.DepthImage(slip, meter=1.0, colormap="magma"))
+        log_touch(self.rr, self.rec, f"{self.root}/tactile", self.fingertips, tactile)
 
     def on_block(self, step: int, block: Block, stall_s: float) -> None:
         rr, root = self.rr, self.root

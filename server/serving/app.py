@@ -20,12 +20,13 @@ from tacforcing.server.model import TacForcingPolicy
 from tacforcing.server.serving.core import CoreLimits, PolicyCore, new_core
 from tacforcing.server.serving.listeners import Listener, start_listeners
 from tacforcing.server.serving.memory import session_budget
-from tacforcing.server.serving.observe import Observers, SessionLog
+from tacforcing.server.serving.observe import Observer, Observers, SessionLog
 from tacforcing.server.serving.options import AppOptions
 from tacforcing.server.serving.sessions import SessionStore
 
 if TYPE_CHECKING:
     from tacforcing.server.serving.metrics import MetricsEndpoint
+    from tacforcing.server.serving.rerun_log import RerunObserver
 
 log = logging.getLogger("tacforcing.serve")
 
@@ -57,14 +58,25 @@ class ServingApp:
             policy, self.store, opt.batching, opt.max_batch, opt.max_wait_s, CoreLimits(opt.max_message_bytes)
         )
         self.metrics: MetricsEndpoint | None = None
-        self.core.observer = SessionLog()
+        self.rerun: RerunObserver | None = None
+        observers: list[Observer] = [SessionLog()]
+        if opt.rerun is not None:  # rerun is imported only when a recording is asked for
+            from tacforcing.server.serving.rerun_log import RerunObserver
+
+            self.rerun = RerunObserver(opt.rerun, policy.config)
+            observers.append(self.rerun)
         if opt.metrics is not None:  # prometheus_client is imported only when metrics are on
             from tacforcing.server.serving.metrics import ServingMetrics
 
-            counting = ServingMetrics(self.core)
-            self.core.observer = Observers(counting, self.core.observer)
+            counting = ServingMetrics(self.core, rerun=self.rerun)
+            observers.insert(0, counting)
             self.metrics = counting.serve(opt.metrics)
-        self.listeners: dict[str, Listener] = start_listeners(self.core, opt)
+        self.core.observer = Observers(*observers)
+        try:
+            self.listeners: dict[str, Listener] = start_listeners(self.core, opt)
+        except BaseException:  # a port taken: nothing of ours keeps running
+            self._close_observers()
+            raise
         self._stopped = threading.Event()
         self._sweeper = threading.Thread(target=self._sweep, name="session-sweeper", daemon=True)
         self._sweeper.start()
@@ -92,6 +104,8 @@ class ServingApp:
             log.info("%s", listener.describe())
         if self.metrics is not None:
             log.info("%s", self.metrics.describe())
+        if self.rerun is not None:
+            log.info("%s", self.rerun.describe())
         log.info(
             "sessions: max %d, idle TTL %g s, age cap %g s; batching %s",
             self.opt.max_sessions,
@@ -120,10 +134,15 @@ class ServingApp:
         for listener in self.listeners.values():
             listener.stop(self.opt.grace_s)
         self.core.batcher.stop()
-        if self.metrics is not None:
-            self.metrics.stop()
+        self._close_observers()
         self._stopped.set()
         log.info("stopped")
+
+    def _close_observers(self) -> None:
+        if self.rerun is not None:  # after the last reply: the recording holds every block served
+            self.rerun.close()
+        if self.metrics is not None:
+            self.metrics.stop()
 
     def wait(self) -> None:
         """Block until SIGTERM/SIGINT (main thread only), then drain."""

@@ -12,7 +12,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser("serve", help="run the policy server (gRPC + ZeroMQ)")
     add_options(p.add_mutually_exclusive_group(), ModelSource)
     add_options(p, ServeOptions)
-    add_options(p, AppOptions, skip=("grpc", "zmq", "openpi", "metrics", "max_wait_s", "max_message_bytes"))
+    add_options(
+        p, AppOptions, skip=("grpc", "zmq", "openpi", "metrics", "rerun", "max_wait_s", "max_message_bytes")
+    )
     p.set_defaults(func=_serve)
 
 

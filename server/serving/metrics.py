@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 from importlib import metadata
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Protocol
 
 from prometheus_client import CollectorRegistry, Counter, Histogram, Info, start_http_server
 from prometheus_client.core import CounterMetricFamily, GaugeMetricFamily
@@ -29,10 +29,18 @@ BATCH_BUCKETS = (1, 2, 4, 8, 16, 32, 64, 128)
 STAGES = ("queue", "compute", "total")
 
 
+class Dropping(Protocol):
+    """What the metrics read of the Rerun recorder (``RerunObserver``)."""
+
+    dropped: int
+
+
 class ServingMetrics:
     """The :class:`~tacforcing.server.serving.observe.Observer` that counts for Prometheus."""
 
-    def __init__(self, core: PolicyCore, registry: CollectorRegistry | None = None) -> None:
+    def __init__(
+        self, core: PolicyCore, registry: CollectorRegistry | None = None, rerun: Dropping | None = None
+    ) -> None:
         self.registry = registry or CollectorRegistry()
         r = self.registry
         self.chunks = Counter("tacforcing_chunks", "chunks started", ["transport"], registry=r)
@@ -55,7 +63,7 @@ class ServingMetrics:
             registry=r,
         )
         self._stage = {stage: self.block_seconds.labels(stage) for stage in STAGES}
-        r.register(_LiveCollector(core))
+        r.register(_LiveCollector(core, rerun))
         info = Info("tacforcing_build", "package version and the model served", registry=r)
         info.info(build_info(core))
 
@@ -103,8 +111,8 @@ class MetricsEndpoint:
 class _LiveCollector(Collector):
     """Read at scrape time: live sessions, retained bytes, evictions, the batcher's counters."""
 
-    def __init__(self, core: PolicyCore) -> None:
-        self.core = core
+    def __init__(self, core: PolicyCore, rerun: Dropping | None = None) -> None:
+        self.core, self.rerun = core, rerun
 
     def collect(self) -> Iterator[GaugeMetricFamily | CounterMetricFamily]:
         store, stats = self.core.store, self.core.batcher.stats
@@ -119,6 +127,12 @@ class _LiveCollector(Collector):
         yield GaugeMetricFamily(
             "tacforcing_draining", "1 while the server drains", value=float(self.core.draining)
         )
+        if self.rerun is not None:
+            yield CounterMetricFamily(
+                "tacforcing_rerun_dropped",
+                "Rerun events dropped because the recording queue was full (--rerun-save/--rerun-connect)",
+                value=self.rerun.dropped,
+            )
 
 
 def build_info(core: PolicyCore) -> dict[str, str]:

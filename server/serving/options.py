@@ -66,6 +66,15 @@ class MetricsOptions:
     port: int = 9464  # 0 = any free port
 
 
+@dataclass(frozen=True)
+class RerunOptions:
+    """The server-side Rerun recording of every session (``--rerun-save`` / ``--rerun-connect``)."""
+
+    save: Path | None = None  # an .rrd file
+    connect: str | None = None  # a running viewer, e.g. rerun+http://127.0.0.1:9876/proxy
+    queue_size: int = 1024  # events waiting for the recording thread; more are dropped (counted)
+
+
 LOG_FORMATS = ("text", "json")
 
 
@@ -76,6 +85,7 @@ class AppOptions:
     zmq: ZmqOptions | None = ZmqOptions()
     openpi: OpenpiOptions | None = None  # a foreign protocol: off unless asked for (--openpi-port)
     metrics: MetricsOptions | None = None  # None = no /metrics endpoint
+    rerun: RerunOptions | None = None  # None = no Rerun recording
     max_sessions: int = field(default=64, metadata={"help": "open sessions at most (more are refused)"})
     session_memory_mb: float = field(
         default=0.0,
@@ -172,6 +182,16 @@ class ServeOptions:
     metrics_port: int = field(
         default=-1,
         metadata={"help": "serve Prometheus /metrics on this port, on --host (0 = any free; -1 = off)"},
+    )
+    rerun_save: Path | None = _path(
+        "record every session to this Rerun .rrd file (off by default; needs the viz extra)"
+    )
+    rerun_connect: str | None = field(
+        default=None,
+        metadata={
+            "help": "stream every session to a running Rerun viewer at this URL (e.g. "
+            "rerun+http://127.0.0.1:9876/proxy)"
+        },
     )
     log_level: str = "INFO"
     log_format: str = field(

@@ -18,6 +18,7 @@ from tacforcing.server.serving.options import (
     MetricsOptions,
     ModelSource,
     OpenpiOptions,
+    RerunOptions,
     ServeOptions,
     ZmqOptions,
 )
@@ -89,9 +90,16 @@ def app_options(opts: ServeOptions, app: AppOptions | None = None) -> AppOptions
         zmq=zmq,
         openpi=openpi,
         metrics=None if opts.metrics_port < 0 else MetricsOptions(opts.host, opts.metrics_port),
+        rerun=rerun_options(opts),
         max_wait_s=opts.max_wait_ms / 1000,
         max_message_bytes=max_bytes,
     )
+
+
+def rerun_options(opts: ServeOptions) -> RerunOptions | None:
+    if opts.rerun_save is None and opts.rerun_connect is None:
+        return None
+    return RerunOptions(save=opts.rerun_save, connect=opts.rerun_connect)
 
 
 def start_app(policy: object, options: AppOptions) -> ServingApp:
