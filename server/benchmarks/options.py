@@ -57,6 +57,13 @@ class BenchServeOptions:
     max_level: int = field(default=64, metadata={"help": "largest number of sessions tried"})
     repeats: int = field(default=3, metadata={"help": "runs of each capacity level (the median is reported)"})
     stall_robots: int = field(default=16, metadata={"help": "robots of the stall-budget run (0 = skip it)"})
+    rerun_cost: bool = field(
+        default=True,
+        metadata={
+            "help": "also time our paths (no-op model) with the server's Rerun recording saving to a "
+            "temporary file (skipped without the viz extra)"
+        },
+    )
     quick: bool = field(default=False, metadata={"help": "tiny model, few rounds, short levels (tests)"})
 
     @property

@@ -146,14 +146,15 @@ class RerunObserver:
                     log.exception("rerun: an event could not be recorded (later failures are only counted)")
 
     def close(self, timeout_s: float = 10.0) -> None:
-        """Record what is queued (up to ``timeout_s``), flush and close the recording (idempotent)."""
+        """Record what is queued (waiting up to ``timeout_s``), flush and close the recording (idempotent)."""
         if self._closed:
             return
         self._closed = True
+        deadline = time.monotonic() + timeout_s
         if self._thread.is_alive():
-            with contextlib.suppress(queue.Full):  # a stalled thread: give up after the timeout
+            with contextlib.suppress(queue.Full):  # a stalled thread: give up at the deadline
                 self.queue.put(_STOP, timeout=timeout_s)
-            self._thread.join(timeout_s)
+            self._thread.join(max(0.0, deadline - time.monotonic()))
         if self._thread.is_alive():
             log.warning("rerun: the recording thread did not finish in %g s; closing anyway", timeout_s)
         self.writer.close()

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import json
 
 from tacforcing.server.commands import register_bench_serve
@@ -22,6 +23,7 @@ KEYS = (
     "grpc_unary_to_echo",
     "stall_p99_ms",
 )
+RERUN_KEYS = ("zmq_rerun_p50_us", "grpc_rerun_p50_us", "zmq_rerun_to_off")  # with the viz extra
 
 
 def test_quick_bench_writes_every_key(tmp_path):
@@ -33,7 +35,8 @@ def test_quick_bench_writes_every_key(tmp_path):
     )
     assert args.func(args) == 0
     result = json.loads(out.read_text())
-    missing = [k for k in KEYS if k not in result]
+    keys = KEYS + (RERUN_KEYS if importlib.util.find_spec("rerun") else ())
+    missing = [k for k in keys if k not in result]
     assert not missing
-    assert all(result[k] > 0 for k in KEYS if k != "capacity_ratio")
+    assert all(result[k] > 0 for k in keys if k != "capacity_ratio")
     assert result["batching_on"]["levels"][0]["repeats"] >= 3

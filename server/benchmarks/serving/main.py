@@ -3,15 +3,19 @@
 For one payload (the benchmark's PushTactile): bare echo servers of each transport (raw TCP, pyzmq
 ROUTER + msgpack, grpcio unary and bidirectional stream); our ZeroMQ and gRPC paths with a no-op
 model (the serving cost itself), alone and with 1, 8 and 32 idle sessions open; the same paths with
-the real model (round trip − the server's model time); sustained sessions at 6 Hz under a p99
-budget with batching on and off (each level repeated, medians); the stall of 16 robots at once.
+the real model (round trip − the server's model time); the no-op paths again with the server's
+Rerun recording on (``--rerun-save`` to a temporary file; ``--no-rerun-cost`` skips it); sustained
+sessions at 6 Hz under a p99 budget with batching on and off (each level repeated, medians); the
+stall of 16 robots at once.
 """
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import platform
 import sys
+import tempfile
 import time
 
 import numpy as np
@@ -100,6 +104,34 @@ def _noop_paths(opt: BenchServeOptions, obs: dict, tactile: np.ndarray) -> dict:
     return out
 
 
+def _rerun_paths(opt: BenchServeOptions, obs: dict, tactile: np.ndarray) -> dict:
+    """Our paths with the no-op model again, the server recording every session to a temporary
+    .rrd file (``serve --rerun-save``): the recorder's cost beside ``<path>_p50_us`` of this run."""
+    if importlib.util.find_spec("rerun") is None:
+        _log("  rerun-sdk not installed (the viz extra): no recording cost measured")
+        return {}
+    out: dict = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        server = procs.start_server(opt.size, batching=True, noop=True, rerun_save=f"{tmp}/bench.rrd")
+        try:
+            for name, make in _clients(server.hello).items():  # type: ignore[arg-type]
+                client = make()
+                out[f"{name}_rerun_p50_us"] = _p50(
+                    latency.push_round_trips(client, obs, tactile, opt.rounds)[0]
+                )
+                client.close()
+            recorder: dict = server.ask("rerun")  # type: ignore[assignment]
+        finally:
+            server.close()
+    out["rerun_events_written"], out["rerun_events_dropped"] = recorder["written"], recorder["dropped"]
+    _log(
+        "  with the Rerun recording on: "
+        + ", ".join(f"{n} p50 {out[f'{n}_rerun_p50_us']:.0f} us" for n in ("zmq", "grpc", "grpc_unary"))
+        + f"; events written {recorder['written']}, dropped {recorder['dropped']}"
+    )
+    return out
+
+
 def _model_paths(server: procs.Child, opt: BenchServeOptions, obs: dict, tactile: np.ndarray) -> dict:
     out: dict = {}
     for name, make in _clients(server.hello).items():  # type: ignore[arg-type]
@@ -173,6 +205,7 @@ def _ratios(r: dict) -> dict:
     }
     for name in ("zmq", "grpc"):
         out[f"{name}_idle32_to_alone"] = ratio(f"{name}_idle32_p50_us", f"{name}_p50_us")
+        out[f"{name}_rerun_to_off"] = ratio(f"{name}_rerun_p50_us", f"{name}_p50_us")
     return out
 
 
@@ -190,12 +223,16 @@ def run_bench(args: BenchServeOptions) -> int:
         "(TCP raw bytes; ZeroMQ ROUTER/DEALER + our msgpack codec; grpcio unary / bidi stream + protobuf). "
         "<path>_p50_us: our path with a no-op model (zmq; grpc = the client's default method, the Stream; "
         "grpc_unary); <path>_idle<N>_p50_us: the same with N idle sessions open; <path>_model_*: the real "
-        "model, overhead = round trip - server model time. Capacity levels: median of `repeats` runs.",
+        "model, overhead = round trip - server model time; <path>_rerun_p50_us: the no-op paths again with the "
+        "server recording every session to a temporary .rrd (--rerun-save). Capacity levels: median of `repeats` runs.",
     }
     _log("floors (echo servers) ...")
     result.update(_floors(opt, tactile))
     _log("our paths, no-op model ...")
     result.update(_noop_paths(opt, obs, tactile))
+    if opt.rerun_cost:
+        _log("our paths, no-op model, Rerun recording on ...")
+        result.update(_rerun_paths(opt, obs, tactile))
     _log("our paths, real model ...")
     server = procs.start_server(opt.size, batching=True)
     try:

@@ -6,6 +6,7 @@ import contextlib
 import multiprocessing as mp
 from dataclasses import dataclass
 from multiprocessing.connection import Connection
+from pathlib import Path
 
 from tacforcing.server.benchmarks.serving.echo import echo_main
 
@@ -19,7 +20,13 @@ def _rss_bytes() -> int:
 
 
 def _server_main(
-    conn: Connection, config_name: str, batching: bool, torch_threads: int, max_sessions: int, noop: bool
+    conn: Connection,
+    config_name: str,
+    batching: bool,
+    torch_threads: int,
+    max_sessions: int,
+    noop: bool,
+    rerun_save: str | None,
 ) -> None:
     import logging
 
@@ -29,6 +36,7 @@ def _server_main(
     from tacforcing.server.model import ModelConfig, random_policy, tiny_config
     from tacforcing.server.serving.app import AppOptions, ServingApp
     from tacforcing.server.serving.grpc_service import GrpcOptions
+    from tacforcing.server.serving.options import RerunOptions
     from tacforcing.server.serving.zmq_service import ZmqOptions
 
     logging.basicConfig(level=logging.WARNING)
@@ -42,6 +50,7 @@ def _server_main(
         max_sessions=max_sessions,
         drain_s=0.0,
         grace_s=2.0,
+        rerun=None if rerun_save is None else RerunOptions(save=Path(rerun_save)),
     )
     app = ServingApp(policy, opts)  # type: ignore[arg-type]
     conn.send({name: app.address(name) for name in app.listeners})
@@ -49,6 +58,9 @@ def _server_main(
         cmd = conn.recv()
         if cmd == "rss":
             conn.send(_rss_bytes())
+        elif cmd == "rerun":  # what the recorder did so far: events written, dropped
+            rec = app.rerun
+            conn.send({"written": rec.written, "dropped": rec.dropped} if rec else None)
         elif cmd == "stop":
             app.drain()
             conn.send("stopped")
@@ -83,10 +95,16 @@ def spawn(target, *args) -> Child:  # noqa: ANN001 - a module-level function
 
 
 def start_server(
-    config_name: str, batching: bool, torch_threads: int = 1, max_sessions: int = 512, noop: bool = False
+    config_name: str,
+    batching: bool,
+    torch_threads: int = 1,
+    max_sessions: int = 512,
+    noop: bool = False,
+    rerun_save: str | None = None,
 ) -> Child:
-    """A serving app over the real (random-weight) model, or a :class:`NoopPolicy` of its shapes."""
-    return spawn(_server_main, config_name, batching, torch_threads, max_sessions, noop)
+    """A serving app over the real (random-weight) model, or a :class:`NoopPolicy` of its shapes;
+    with ``rerun_save``, recording every session to that .rrd file."""
+    return spawn(_server_main, config_name, batching, torch_threads, max_sessions, noop, rerun_save)
 
 
 def start_echo() -> Child:
