@@ -100,7 +100,8 @@ STABLE = {
     "serve": "--checkpoint --random-init --size --mode --device --host --grpc-port --zmq-port "
     "--max-message-mb --max-wait-ms --token --tls-cert --tls-key --tls-client-ca --zmq-curve-key "
     "--zmq-curve-clients --no-reflection --torch-threads --log-level --max-sessions --session-ttl "
-    "--max-session-age --no-batching --max-batch --drain-seconds --grace-s --metrics-port --log-format",
+    "--max-session-age --no-batching --max-batch --drain-seconds --grace-s --metrics-port --log-format "
+    "--rerun-save --rerun-connect",
     "bench model": "--json --device --mode --repeats",
     "bench train": "--json --steps --batch-size --image-size --preset --checkpoint --eval-episodes",
     "bench serve": "--json --size --rounds --budget-ms --level-seconds --max-level",
