@@ -157,7 +157,10 @@ class RerunObserver:
             self._thread.join(max(0.0, deadline - time.monotonic()))
         if self._thread.is_alive():
             log.warning("rerun: the recording thread did not finish in %g s; closing anyway", timeout_s)
-        self.writer.close()
+        try:
+            self.writer.close()
+        except Exception as exc:  # e.g. no viewer at --rerun-connect: the server still stops
+            log.warning("rerun: the recording could not be flushed: %s", exc)
         level = logging.WARNING if self.dropped or self.failures else logging.INFO
         log.log(
             level,
