@@ -46,6 +46,16 @@ def chunk_flow_times(block: Block, num_blocks: int) -> np.ndarray | None:
     return np.concatenate([np.ones(block.block_index), np.asarray(block.flow_times, np.float64)])
 
 
+def touch_views(rrb: Any, root: str, fingertips: tuple[str, ...]) -> list[Any]:
+    """One 2-D view per fingertip and touch channel of what :func:`log_touch` writes under ``root``,
+    channel by channel (a grid of ``len(fingertips)`` columns puts each channel on a row)."""
+    return [
+        rrb.Spatial2DView(origin=f"{root}/{tip}/{channel}", name=f"{tip} {channel}")
+        for channel in TOUCH_CHANNELS
+        for tip in fingertips
+    ]
+
+
 def log_touch(rr: Any, rec: Any, root: str, fingertips: tuple[str, ...], tactile: np.ndarray) -> None:
     """``root/<fingertip>/{normal, shear, slip}`` of one (M, C, h, w) reading, as depth images
     (shear and slip as the magnitudes of their x/y channels when C >= 5)."""
@@ -148,11 +158,7 @@ class SessionViz:
     def _episode_tab(self, ep: Episode, spec: RobotSpec) -> Any:
         rrb, root = self.rr.blueprint, ep.root
         cams = [rrb.Spatial2DView(origin=f"{root}/cameras/{c}", name=c) for c in spec.cameras]
-        touch = [
-            rrb.Spatial2DView(origin=f"{root}/tactile/{tip}/{channel}", name=f"{tip} {channel}")
-            for channel in TOUCH_CHANNELS
-            for tip in self.fingertips
-        ]
+        touch = touch_views(rrb, f"{root}/tactile", self.fingertips)
         series = rrb.TimeSeriesView
         return rrb.Vertical(
             rrb.Horizontal(*cams, name="cameras"),

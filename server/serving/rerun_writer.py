@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from tacforcing.client.viz import DEFAULT_FINGERTIPS, TOUCH_CHANNELS, chunk_flow_times, log_touch
+from tacforcing.client.viz import DEFAULT_FINGERTIPS, chunk_flow_times, log_touch, touch_views
 from tacforcing.server.serving.options import RerunOptions
 from tacforcing.server.serving.rerun_log import Ended, Event, Refused, Served, ServedConfig
 
@@ -158,11 +158,7 @@ class RerunWriter:
 
     def _session_tab(self, sid: str) -> Any:
         rrb, root = self.rr.blueprint, f"sessions/{sid}"
-        touch = [
-            rrb.Spatial2DView(origin=f"{root}/tactile/{tip}/{channel}", name=f"{tip} {channel}")
-            for channel in TOUCH_CHANNELS
-            for tip in self.fingertips
-        ]
+        touch = touch_views(rrb, f"{root}/tactile", self.fingertips)
         series = rrb.TimeSeriesView
         return rrb.Vertical(
             rrb.Grid(*touch, grid_columns=len(self.fingertips), name="touch as received"),
