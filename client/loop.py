@@ -150,7 +150,9 @@ class ControlLoop:
         obs, tactile = self.robot.observe(), self.robot.read_tactile()
         seed = None if self.opt.seed is None else self.opt.seed + self.stats.chunks_started
         self.stats.chunks_started += 1
-        return lambda: self.client.start_chunk(obs, tactile, seed)
+        # what the robot commands now (played or held); nothing yet at the episode's first tick
+        held = self.robot.last_target() if self.stats.steps else None
+        return lambda: self.client.start_chunk(obs, tactile, seed, held)
 
     def _push_call(self):  # noqa: ANN202
         tactile = self.robot.read_tactile()

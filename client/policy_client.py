@@ -88,14 +88,26 @@ class PolicyClient:
         self.transport.close()
 
     # ---------------------------------------------------------------- session
-    def start_chunk(self, obs: Observation, tactile: np.ndarray | None, seed: int | None = None) -> Block:
-        """Start a new chunk (opening a session when there is none, or when the server lost ours)."""
+    def start_chunk(
+        self,
+        obs: Observation,
+        tactile: np.ndarray | None,
+        seed: int | None = None,
+        last_action: np.ndarray | None = None,
+    ) -> Block:
+        """Start a new chunk (opening a session when there is none, or when the server lost ours).
+        ``last_action``: the target the robot commands now (None at an episode's start); sent to a
+        server whose model reads it (``ServerInfo.reads_last_action``), so a reopened session starts
+        from the grip the robot holds, not from nothing."""
         info = self._info()
         images = encode_images(obs.images, self.options.image_encoding, self.options.jpeg_quality)
         tactile = _float32(tactile) if info.tactile_on_start else None
         proprio = _float32(obs.proprio)
         instruction = self._instruction(obs.instruction, info.max_instruction_bytes)
-        request = StartRequest(self.session_id, 0, images, proprio, instruction, tactile, seed)
+        held = _float32(last_action) if last_action is not None and info.reads_last_action else None
+        request = StartRequest(
+            self.session_id, 0, images, proprio, instruction, tactile, seed, last_action=held
+        )
         try:
             block = self._start(request)
         except PolicyError as exc:

@@ -46,6 +46,7 @@ class ServerInfo:
     schedule_window: int = 0  # w; 0 = not reported (an older server: the paper schedule, w = K)
     context_encoder: str = ""  # "scratch" or "hf:FOLDER" (a pretrained VLM); "" = not reported
     replica_id: str = ""  # this server process's name (tells replicas behind a proxy apart); "" = older
+    reads_last_action: bool = False  # the model starts each chunk from StartChunk.last_action
 
 
 class ServedModel(Protocol):
@@ -58,6 +59,7 @@ class ServedModel(Protocol):
     action_dim: int
     control_hz: float
     max_instruction_bytes: int
+    last_action_input: bool
 
     @property
     def horizon(self) -> int: ...
@@ -127,6 +129,7 @@ def describe_server(
         schedule_window=model.effective_window,
         context_encoder=model.context_name,
         replica_id=replica_id,
+        reads_last_action=model.last_action_input,
     )
 
 
@@ -187,6 +190,10 @@ class StartChunk:
     # The id the opened session shall have (client-chosen, so a proxy can route the opening by it);
     # "" = the server draws one. Ignored when session_id is set.
     open_session_id: str = ""
+    # The target the robot commands now, float32 (action_dim,): a model that reads it
+    # (ServerInfo.reads_last_action) starts the chunk from it. None = the last action the session was
+    # sent (none on its first chunk).
+    last_action: np.ndarray | None = None
 
     @property
     def routing_id(self) -> str:

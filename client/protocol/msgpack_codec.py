@@ -69,6 +69,7 @@ FIELDS: dict[str, frozenset[str]] = {  # and these per op; any other key is refu
             "seed",
             "request_id",
             "open_session_id",
+            "last_action",
         }
     ),
     "push_tactile": frozenset({"session_id", "sequence", "chunk_id", "tactile"}),
@@ -209,6 +210,8 @@ def request_to_map(request: Request) -> tuple[str, dict]:
             "proprio": _tensor_to_map(request.proprio),
             "tactile": _tensor_to_map(request.tactile),
         }
+        if request.last_action is not None:  # left out when unset: servers before it refuse the key
+            out["last_action"] = _tensor_to_map(request.last_action)
     elif isinstance(request, PushTactile):
         out = {
             "session_id": request.session_id,
@@ -235,6 +238,7 @@ def request_from_map(op: str, msg: dict) -> Request:
             _field(msg, "seed", int, None),
             _field(msg, "request_id", str, ""),
             _field(msg, "open_session_id", str, ""),
+            _tensor(msg, "last_action"),
         )
     if op == "push_tactile":
         return PushTactile(
@@ -326,6 +330,7 @@ def info_from_map(r: dict) -> ServerInfo:
             schedule_window=r.get("schedule_window", 0),
             context_encoder=r.get("context_encoder", ""),
             replica_id=r.get("replica_id", ""),
+            reads_last_action=bool(r.get("reads_last_action", False)),
         )
     except (KeyError, TypeError) as exc:
         raise invalid(f"malformed server info: {exc!r}") from None

@@ -24,7 +24,7 @@ _sym_db = _symbol_database.Default()
 
 
 
-DESCRIPTOR = _descriptor_pool.Default().AddSerializedFile(b'\n\x1atacforcing/v1/policy.proto\x12\rtacforcing.v1\"u\n\x06Tensor\x12#\n\x05\x64type\x18\x01 \x01(\x0e\x32\x14.tacforcing.v1.DType\x12\r\n\x05shape\x18\x02 \x03(\x03\x12\x0c\n\x04\x64\x61ta\x18\x03 \x01(\x0c\x12)\n\x08\x65ncoding\x18\x04 \x01(\x0e\x32\x17.tacforcing.v1.Encoding\"T\n\x06Timing\x12\x10\n\x08queue_us\x18\x01 \x01(\x04\x12\x12\n\ncompute_us\x18\x02 \x01(\x04\x12\x10\n\x08total_us\x18\x03 \x01(\x04\x12\x12\n\nbatch_size\x18\x04 \x01(\r\"\x16\n\x14GetServerInfoRequest\"@\n\nTensorSpec\x12#\n\x05\x64type\x18\x01 \x01(\x0e\x32\x14.tacforcing.v1.DType\x12\r\n\x05shape\x18\x02 \x03(\x03\"D\n\nCameraSpec\x12\x0c\n\x04name\x18\x01 \x01(\t\x12(\n\x05image\x18\x02 \x01(\x0b\x32\x19.tacforcing.v1.TensorSpec\"\x8a\x01\n\x06Limits\x12\x19\n\x11max_message_bytes\x18\x01 \x01(\x04\x12\x14\n\x0cmax_sessions\x18\x02 \x01(\r\x12\x15\n\rsession_ttl_s\x18\x03 \x01(\x01\x12\x19\n\x11max_session_age_s\x18\x04 \x01(\x01\x12\x1d\n\x15max_instruction_bytes\x18\x05 \x01(\r\"\xbf\x04\n\nServerInfo\x12\x18\n\x10protocol_version\x18\x01 \x01(\t\x12\x10\n\x08model_id\x18\x02 \x01(\t\x12\x0c\n\x04mode\x18\x03 \x01(\t\x12\x0f\n\x07horizon\x18\x04 \x01(\r\x12\x12\n\nnum_blocks\x18\x05 \x01(\r\x12\x12\n\nblock_size\x18\x06 \x01(\r\x12\x17\n\x0fsteps_per_block\x18\x07 \x01(\r\x12\x12\n\naction_dim\x18\x08 \x01(\r\x12\x12\n\ncontrol_hz\x18\t \x01(\x01\x12*\n\x07\x63\x61meras\x18\n \x03(\x0b\x32\x19.tacforcing.v1.CameraSpec\x12*\n\x07proprio\x18\x0b \x01(\x0b\x32\x19.tacforcing.v1.TensorSpec\x12*\n\x07tactile\x18\x0c \x01(\x0b\x32\x19.tacforcing.v1.TensorSpec\x12\x18\n\x10tactile_on_start\x18\r \x01(\x08\x12\x17\n\x0ftactile_on_push\x18\x0e \x01(\x08\x12\x30\n\x0fimage_encodings\x18\x0f \x03(\x0e\x32\x17.tacforcing.v1.Encoding\x12%\n\x06limits\x18\x10 \x01(\x0b\x32\x15.tacforcing.v1.Limits\x12\x0e\n\x06\x64\x65vice\x18\x11 \x01(\t\x12\x17\n\x0f\x61\x63tive_sessions\x18\x12 \x01(\r\x12\x17\n\x0fschedule_window\x18\x13 \x01(\r\x12\x17\n\x0f\x63ontext_encoder\x18\x14 \x01(\t\x12\x12\n\nreplica_id\x18\x15 \x01(\t\"\xeb\x02\n\x11StartChunkRequest\x12\x12\n\nsession_id\x18\x01 \x01(\t\x12\x10\n\x08sequence\x18\x02 \x01(\x04\x12<\n\x06images\x18\x03 \x03(\x0b\x32,.tacforcing.v1.StartChunkRequest.ImagesEntry\x12&\n\x07proprio\x18\x04 \x01(\x0b\x32\x15.tacforcing.v1.Tensor\x12\x13\n\x0binstruction\x18\x05 \x01(\t\x12&\n\x07tactile\x18\x06 \x01(\x0b\x32\x15.tacforcing.v1.Tensor\x12\x11\n\x04seed\x18\x07 \x01(\x04H\x00\x88\x01\x01\x12\x12\n\nrequest_id\x18\x08 \x01(\t\x12\x17\n\x0fopen_session_id\x18\t \x01(\t\x1a\x44\n\x0bImagesEntry\x12\x0b\n\x03key\x18\x01 \x01(\t\x12$\n\x05value\x18\x02 \x01(\x0b\x32\x15.tacforcing.v1.Tensor:\x02\x38\x01\x42\x07\n\x05_seed\"t\n\x12PushTactileRequest\x12\x12\n\nsession_id\x18\x01 \x01(\t\x12\x10\n\x08sequence\x18\x02 \x01(\x04\x12\x10\n\x08\x63hunk_id\x18\x03 \x01(\x04\x12&\n\x07tactile\x18\x04 \x01(\x0b\x32\x15.tacforcing.v1.Tensor\"\x84\x02\n\nBlockReply\x12\x12\n\nsession_id\x18\x01 \x01(\t\x12\x10\n\x08sequence\x18\x02 \x01(\x04\x12\x10\n\x08\x63hunk_id\x18\x03 \x01(\x04\x12\x13\n\x0b\x62lock_index\x18\x04 \x01(\r\x12\x12\n\nfirst_step\x18\x05 \x01(\r\x12&\n\x07\x61\x63tions\x18\x06 \x01(\x0b\x32\x15.tacforcing.v1.Tensor\x12\x12\n\nlast_block\x18\x07 \x01(\x08\x12\x0c\n\x04seed\x18\x08 \x01(\x04\x12\x10\n\x08replayed\x18\t \x01(\x08\x12%\n\x06timing\x18\n \x01(\x0b\x32\x15.tacforcing.v1.Timing\x12\x12\n\nflow_times\x18\x0b \x03(\x02\"\xa2\x01\n\rStreamRequest\x12\x37\n\x0bstart_chunk\x18\x01 \x01(\x0b\x32 .tacforcing.v1.StartChunkRequestH\x00\x12\x39\n\x0cpush_tactile\x18\x02 \x01(\x0b\x32!.tacforcing.v1.PushTactileRequestH\x00\x12\x12\n\ntimeout_ms\x18\x03 \x01(\rB\t\n\x07request\",\n\x0bStreamError\x12\x0c\n\x04\x63ode\x18\x01 \x01(\t\x12\x0f\n\x07message\x18\x02 \x01(\t\"o\n\x0bStreamReply\x12*\n\x05\x62lock\x18\x01 \x01(\x0b\x32\x19.tacforcing.v1.BlockReplyH\x00\x12+\n\x05\x65rror\x18\x02 \x01(\x0b\x32\x1a.tacforcing.v1.StreamErrorH\x00\x42\x07\n\x05reply\"\'\n\x11\x45ndSessionRequest\x12\x12\n\nsession_id\x18\x01 \x01(\t\":\n\x0f\x45ndSessionReply\x12\x12\n\nsession_id\x18\x01 \x01(\t\x12\x13\n\x0b\x66reed_bytes\x18\x02 \x01(\x04*\x8a\x01\n\x05\x44Type\x12\x15\n\x11\x44TYPE_UNSPECIFIED\x10\x00\x12\x0f\n\x0b\x44TYPE_UINT8\x10\x01\x12\x0f\n\x0b\x44TYPE_INT32\x10\x02\x12\x0f\n\x0b\x44TYPE_INT64\x10\x03\x12\x11\n\rDTYPE_FLOAT16\x10\x04\x12\x11\n\rDTYPE_FLOAT32\x10\x05\x12\x11\n\rDTYPE_FLOAT64\x10\x06*/\n\x08\x45ncoding\x12\x10\n\x0c\x45NCODING_RAW\x10\x00\x12\x11\n\rENCODING_JPEG\x10\x01\x32\x90\x03\n\rPolicyService\x12O\n\rGetServerInfo\x12#.tacforcing.v1.GetServerInfoRequest\x1a\x19.tacforcing.v1.ServerInfo\x12I\n\nStartChunk\x12 .tacforcing.v1.StartChunkRequest\x1a\x19.tacforcing.v1.BlockReply\x12K\n\x0bPushTactile\x12!.tacforcing.v1.PushTactileRequest\x1a\x19.tacforcing.v1.BlockReply\x12N\n\nEndSession\x12 .tacforcing.v1.EndSessionRequest\x1a\x1e.tacforcing.v1.EndSessionReply\x12\x46\n\x06Stream\x12\x1c.tacforcing.v1.StreamRequest\x1a\x1a.tacforcing.v1.StreamReply(\x01\x30\x01\x62\x06proto3')
+DESCRIPTOR = _descriptor_pool.Default().AddSerializedFile(b'\n\x1atacforcing/v1/policy.proto\x12\rtacforcing.v1\"u\n\x06Tensor\x12#\n\x05\x64type\x18\x01 \x01(\x0e\x32\x14.tacforcing.v1.DType\x12\r\n\x05shape\x18\x02 \x03(\x03\x12\x0c\n\x04\x64\x61ta\x18\x03 \x01(\x0c\x12)\n\x08\x65ncoding\x18\x04 \x01(\x0e\x32\x17.tacforcing.v1.Encoding\"T\n\x06Timing\x12\x10\n\x08queue_us\x18\x01 \x01(\x04\x12\x12\n\ncompute_us\x18\x02 \x01(\x04\x12\x10\n\x08total_us\x18\x03 \x01(\x04\x12\x12\n\nbatch_size\x18\x04 \x01(\r\"\x16\n\x14GetServerInfoRequest\"@\n\nTensorSpec\x12#\n\x05\x64type\x18\x01 \x01(\x0e\x32\x14.tacforcing.v1.DType\x12\r\n\x05shape\x18\x02 \x03(\x03\"D\n\nCameraSpec\x12\x0c\n\x04name\x18\x01 \x01(\t\x12(\n\x05image\x18\x02 \x01(\x0b\x32\x19.tacforcing.v1.TensorSpec\"\x8a\x01\n\x06Limits\x12\x19\n\x11max_message_bytes\x18\x01 \x01(\x04\x12\x14\n\x0cmax_sessions\x18\x02 \x01(\r\x12\x15\n\rsession_ttl_s\x18\x03 \x01(\x01\x12\x19\n\x11max_session_age_s\x18\x04 \x01(\x01\x12\x1d\n\x15max_instruction_bytes\x18\x05 \x01(\r\"\xda\x04\n\nServerInfo\x12\x18\n\x10protocol_version\x18\x01 \x01(\t\x12\x10\n\x08model_id\x18\x02 \x01(\t\x12\x0c\n\x04mode\x18\x03 \x01(\t\x12\x0f\n\x07horizon\x18\x04 \x01(\r\x12\x12\n\nnum_blocks\x18\x05 \x01(\r\x12\x12\n\nblock_size\x18\x06 \x01(\r\x12\x17\n\x0fsteps_per_block\x18\x07 \x01(\r\x12\x12\n\naction_dim\x18\x08 \x01(\r\x12\x12\n\ncontrol_hz\x18\t \x01(\x01\x12*\n\x07\x63\x61meras\x18\n \x03(\x0b\x32\x19.tacforcing.v1.CameraSpec\x12*\n\x07proprio\x18\x0b \x01(\x0b\x32\x19.tacforcing.v1.TensorSpec\x12*\n\x07tactile\x18\x0c \x01(\x0b\x32\x19.tacforcing.v1.TensorSpec\x12\x18\n\x10tactile_on_start\x18\r \x01(\x08\x12\x17\n\x0ftactile_on_push\x18\x0e \x01(\x08\x12\x30\n\x0fimage_encodings\x18\x0f \x03(\x0e\x32\x17.tacforcing.v1.Encoding\x12%\n\x06limits\x18\x10 \x01(\x0b\x32\x15.tacforcing.v1.Limits\x12\x0e\n\x06\x64\x65vice\x18\x11 \x01(\t\x12\x17\n\x0f\x61\x63tive_sessions\x18\x12 \x01(\r\x12\x17\n\x0fschedule_window\x18\x13 \x01(\r\x12\x17\n\x0f\x63ontext_encoder\x18\x14 \x01(\t\x12\x12\n\nreplica_id\x18\x15 \x01(\t\x12\x19\n\x11reads_last_action\x18\x16 \x01(\x08\"\x97\x03\n\x11StartChunkRequest\x12\x12\n\nsession_id\x18\x01 \x01(\t\x12\x10\n\x08sequence\x18\x02 \x01(\x04\x12<\n\x06images\x18\x03 \x03(\x0b\x32,.tacforcing.v1.StartChunkRequest.ImagesEntry\x12&\n\x07proprio\x18\x04 \x01(\x0b\x32\x15.tacforcing.v1.Tensor\x12\x13\n\x0binstruction\x18\x05 \x01(\t\x12&\n\x07tactile\x18\x06 \x01(\x0b\x32\x15.tacforcing.v1.Tensor\x12\x11\n\x04seed\x18\x07 \x01(\x04H\x00\x88\x01\x01\x12\x12\n\nrequest_id\x18\x08 \x01(\t\x12\x17\n\x0fopen_session_id\x18\t \x01(\t\x12*\n\x0blast_action\x18\n \x01(\x0b\x32\x15.tacforcing.v1.Tensor\x1a\x44\n\x0bImagesEntry\x12\x0b\n\x03key\x18\x01 \x01(\t\x12$\n\x05value\x18\x02 \x01(\x0b\x32\x15.tacforcing.v1.Tensor:\x02\x38\x01\x42\x07\n\x05_seed\"t\n\x12PushTactileRequest\x12\x12\n\nsession_id\x18\x01 \x01(\t\x12\x10\n\x08sequence\x18\x02 \x01(\x04\x12\x10\n\x08\x63hunk_id\x18\x03 \x01(\x04\x12&\n\x07tactile\x18\x04 \x01(\x0b\x32\x15.tacforcing.v1.Tensor\"\x84\x02\n\nBlockReply\x12\x12\n\nsession_id\x18\x01 \x01(\t\x12\x10\n\x08sequence\x18\x02 \x01(\x04\x12\x10\n\x08\x63hunk_id\x18\x03 \x01(\x04\x12\x13\n\x0b\x62lock_index\x18\x04 \x01(\r\x12\x12\n\nfirst_step\x18\x05 \x01(\r\x12&\n\x07\x61\x63tions\x18\x06 \x01(\x0b\x32\x15.tacforcing.v1.Tensor\x12\x12\n\nlast_block\x18\x07 \x01(\x08\x12\x0c\n\x04seed\x18\x08 \x01(\x04\x12\x10\n\x08replayed\x18\t \x01(\x08\x12%\n\x06timing\x18\n \x01(\x0b\x32\x15.tacforcing.v1.Timing\x12\x12\n\nflow_times\x18\x0b \x03(\x02\"\xa2\x01\n\rStreamRequest\x12\x37\n\x0bstart_chunk\x18\x01 \x01(\x0b\x32 .tacforcing.v1.StartChunkRequestH\x00\x12\x39\n\x0cpush_tactile\x18\x02 \x01(\x0b\x32!.tacforcing.v1.PushTactileRequestH\x00\x12\x12\n\ntimeout_ms\x18\x03 \x01(\rB\t\n\x07request\",\n\x0bStreamError\x12\x0c\n\x04\x63ode\x18\x01 \x01(\t\x12\x0f\n\x07message\x18\x02 \x01(\t\"o\n\x0bStreamReply\x12*\n\x05\x62lock\x18\x01 \x01(\x0b\x32\x19.tacforcing.v1.BlockReplyH\x00\x12+\n\x05\x65rror\x18\x02 \x01(\x0b\x32\x1a.tacforcing.v1.StreamErrorH\x00\x42\x07\n\x05reply\"\'\n\x11\x45ndSessionRequest\x12\x12\n\nsession_id\x18\x01 \x01(\t\":\n\x0f\x45ndSessionReply\x12\x12\n\nsession_id\x18\x01 \x01(\t\x12\x13\n\x0b\x66reed_bytes\x18\x02 \x01(\x04*\x8a\x01\n\x05\x44Type\x12\x15\n\x11\x44TYPE_UNSPECIFIED\x10\x00\x12\x0f\n\x0b\x44TYPE_UINT8\x10\x01\x12\x0f\n\x0b\x44TYPE_INT32\x10\x02\x12\x0f\n\x0b\x44TYPE_INT64\x10\x03\x12\x11\n\rDTYPE_FLOAT16\x10\x04\x12\x11\n\rDTYPE_FLOAT32\x10\x05\x12\x11\n\rDTYPE_FLOAT64\x10\x06*/\n\x08\x45ncoding\x12\x10\n\x0c\x45NCODING_RAW\x10\x00\x12\x11\n\rENCODING_JPEG\x10\x01\x32\x90\x03\n\rPolicyService\x12O\n\rGetServerInfo\x12#.tacforcing.v1.GetServerInfoRequest\x1a\x19.tacforcing.v1.ServerInfo\x12I\n\nStartChunk\x12 .tacforcing.v1.StartChunkRequest\x1a\x19.tacforcing.v1.BlockReply\x12K\n\x0bPushTactile\x12!.tacforcing.v1.PushTactileRequest\x1a\x19.tacforcing.v1.BlockReply\x12N\n\nEndSession\x12 .tacforcing.v1.EndSessionRequest\x1a\x1e.tacforcing.v1.EndSessionReply\x12\x46\n\x06Stream\x12\x1c.tacforcing.v1.StreamRequest\x1a\x1a.tacforcing.v1.StreamReply(\x01\x30\x01\x62\x06proto3')
 
 _globals = globals()
 _builder.BuildMessageAndEnumDescriptors(DESCRIPTOR, _globals)
@@ -33,10 +33,10 @@ if not _descriptor._USE_C_DESCRIPTORS:
   DESCRIPTOR._loaded_options = None
   _globals['_STARTCHUNKREQUEST_IMAGESENTRY']._loaded_options = None
   _globals['_STARTCHUNKREQUEST_IMAGESENTRY']._serialized_options = b'8\001'
-  _globals['_DTYPE']._serialized_start=2302
-  _globals['_DTYPE']._serialized_end=2440
-  _globals['_ENCODING']._serialized_start=2442
-  _globals['_ENCODING']._serialized_end=2489
+  _globals['_DTYPE']._serialized_start=2373
+  _globals['_DTYPE']._serialized_end=2511
+  _globals['_ENCODING']._serialized_start=2513
+  _globals['_ENCODING']._serialized_end=2560
   _globals['_TENSOR']._serialized_start=45
   _globals['_TENSOR']._serialized_end=162
   _globals['_TIMING']._serialized_start=164
@@ -50,25 +50,25 @@ if not _descriptor._USE_C_DESCRIPTORS:
   _globals['_LIMITS']._serialized_start=411
   _globals['_LIMITS']._serialized_end=549
   _globals['_SERVERINFO']._serialized_start=552
-  _globals['_SERVERINFO']._serialized_end=1127
-  _globals['_STARTCHUNKREQUEST']._serialized_start=1130
-  _globals['_STARTCHUNKREQUEST']._serialized_end=1493
-  _globals['_STARTCHUNKREQUEST_IMAGESENTRY']._serialized_start=1416
-  _globals['_STARTCHUNKREQUEST_IMAGESENTRY']._serialized_end=1484
-  _globals['_PUSHTACTILEREQUEST']._serialized_start=1495
-  _globals['_PUSHTACTILEREQUEST']._serialized_end=1611
-  _globals['_BLOCKREPLY']._serialized_start=1614
-  _globals['_BLOCKREPLY']._serialized_end=1874
-  _globals['_STREAMREQUEST']._serialized_start=1877
-  _globals['_STREAMREQUEST']._serialized_end=2039
-  _globals['_STREAMERROR']._serialized_start=2041
-  _globals['_STREAMERROR']._serialized_end=2085
-  _globals['_STREAMREPLY']._serialized_start=2087
-  _globals['_STREAMREPLY']._serialized_end=2198
-  _globals['_ENDSESSIONREQUEST']._serialized_start=2200
-  _globals['_ENDSESSIONREQUEST']._serialized_end=2239
-  _globals['_ENDSESSIONREPLY']._serialized_start=2241
-  _globals['_ENDSESSIONREPLY']._serialized_end=2299
-  _globals['_POLICYSERVICE']._serialized_start=2492
-  _globals['_POLICYSERVICE']._serialized_end=2892
+  _globals['_SERVERINFO']._serialized_end=1154
+  _globals['_STARTCHUNKREQUEST']._serialized_start=1157
+  _globals['_STARTCHUNKREQUEST']._serialized_end=1564
+  _globals['_STARTCHUNKREQUEST_IMAGESENTRY']._serialized_start=1487
+  _globals['_STARTCHUNKREQUEST_IMAGESENTRY']._serialized_end=1555
+  _globals['_PUSHTACTILEREQUEST']._serialized_start=1566
+  _globals['_PUSHTACTILEREQUEST']._serialized_end=1682
+  _globals['_BLOCKREPLY']._serialized_start=1685
+  _globals['_BLOCKREPLY']._serialized_end=1945
+  _globals['_STREAMREQUEST']._serialized_start=1948
+  _globals['_STREAMREQUEST']._serialized_end=2110
+  _globals['_STREAMERROR']._serialized_start=2112
+  _globals['_STREAMERROR']._serialized_end=2156
+  _globals['_STREAMREPLY']._serialized_start=2158
+  _globals['_STREAMREPLY']._serialized_end=2269
+  _globals['_ENDSESSIONREQUEST']._serialized_start=2271
+  _globals['_ENDSESSIONREQUEST']._serialized_end=2310
+  _globals['_ENDSESSIONREPLY']._serialized_start=2312
+  _globals['_ENDSESSIONREPLY']._serialized_end=2370
+  _globals['_POLICYSERVICE']._serialized_start=2563
+  _globals['_POLICYSERVICE']._serialized_end=2963
 # @@protoc_insertion_point(module_scope)

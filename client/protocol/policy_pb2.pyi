@@ -90,7 +90,7 @@ class Limits(_message.Message):
     def __init__(self, max_message_bytes: _Optional[int] = ..., max_sessions: _Optional[int] = ..., session_ttl_s: _Optional[float] = ..., max_session_age_s: _Optional[float] = ..., max_instruction_bytes: _Optional[int] = ...) -> None: ...
 
 class ServerInfo(_message.Message):
-    __slots__ = ("protocol_version", "model_id", "mode", "horizon", "num_blocks", "block_size", "steps_per_block", "action_dim", "control_hz", "cameras", "proprio", "tactile", "tactile_on_start", "tactile_on_push", "image_encodings", "limits", "device", "active_sessions", "schedule_window", "context_encoder", "replica_id")
+    __slots__ = ("protocol_version", "model_id", "mode", "horizon", "num_blocks", "block_size", "steps_per_block", "action_dim", "control_hz", "cameras", "proprio", "tactile", "tactile_on_start", "tactile_on_push", "image_encodings", "limits", "device", "active_sessions", "schedule_window", "context_encoder", "replica_id", "reads_last_action")
     PROTOCOL_VERSION_FIELD_NUMBER: _ClassVar[int]
     MODEL_ID_FIELD_NUMBER: _ClassVar[int]
     MODE_FIELD_NUMBER: _ClassVar[int]
@@ -112,6 +112,7 @@ class ServerInfo(_message.Message):
     SCHEDULE_WINDOW_FIELD_NUMBER: _ClassVar[int]
     CONTEXT_ENCODER_FIELD_NUMBER: _ClassVar[int]
     REPLICA_ID_FIELD_NUMBER: _ClassVar[int]
+    READS_LAST_ACTION_FIELD_NUMBER: _ClassVar[int]
     protocol_version: str
     model_id: str
     mode: str
@@ -133,10 +134,11 @@ class ServerInfo(_message.Message):
     schedule_window: int
     context_encoder: str
     replica_id: str
-    def __init__(self, protocol_version: _Optional[str] = ..., model_id: _Optional[str] = ..., mode: _Optional[str] = ..., horizon: _Optional[int] = ..., num_blocks: _Optional[int] = ..., block_size: _Optional[int] = ..., steps_per_block: _Optional[int] = ..., action_dim: _Optional[int] = ..., control_hz: _Optional[float] = ..., cameras: _Optional[_Iterable[_Union[CameraSpec, _Mapping]]] = ..., proprio: _Optional[_Union[TensorSpec, _Mapping]] = ..., tactile: _Optional[_Union[TensorSpec, _Mapping]] = ..., tactile_on_start: _Optional[bool] = ..., tactile_on_push: _Optional[bool] = ..., image_encodings: _Optional[_Iterable[_Union[Encoding, str]]] = ..., limits: _Optional[_Union[Limits, _Mapping]] = ..., device: _Optional[str] = ..., active_sessions: _Optional[int] = ..., schedule_window: _Optional[int] = ..., context_encoder: _Optional[str] = ..., replica_id: _Optional[str] = ...) -> None: ...
+    reads_last_action: bool
+    def __init__(self, protocol_version: _Optional[str] = ..., model_id: _Optional[str] = ..., mode: _Optional[str] = ..., horizon: _Optional[int] = ..., num_blocks: _Optional[int] = ..., block_size: _Optional[int] = ..., steps_per_block: _Optional[int] = ..., action_dim: _Optional[int] = ..., control_hz: _Optional[float] = ..., cameras: _Optional[_Iterable[_Union[CameraSpec, _Mapping]]] = ..., proprio: _Optional[_Union[TensorSpec, _Mapping]] = ..., tactile: _Optional[_Union[TensorSpec, _Mapping]] = ..., tactile_on_start: _Optional[bool] = ..., tactile_on_push: _Optional[bool] = ..., image_encodings: _Optional[_Iterable[_Union[Encoding, str]]] = ..., limits: _Optional[_Union[Limits, _Mapping]] = ..., device: _Optional[str] = ..., active_sessions: _Optional[int] = ..., schedule_window: _Optional[int] = ..., context_encoder: _Optional[str] = ..., replica_id: _Optional[str] = ..., reads_last_action: _Optional[bool] = ...) -> None: ...
 
 class StartChunkRequest(_message.Message):
-    __slots__ = ("session_id", "sequence", "images", "proprio", "instruction", "tactile", "seed", "request_id", "open_session_id")
+    __slots__ = ("session_id", "sequence", "images", "proprio", "instruction", "tactile", "seed", "request_id", "open_session_id", "last_action")
     class ImagesEntry(_message.Message):
         __slots__ = ("key", "value")
         KEY_FIELD_NUMBER: _ClassVar[int]
@@ -153,6 +155,7 @@ class StartChunkRequest(_message.Message):
     SEED_FIELD_NUMBER: _ClassVar[int]
     REQUEST_ID_FIELD_NUMBER: _ClassVar[int]
     OPEN_SESSION_ID_FIELD_NUMBER: _ClassVar[int]
+    LAST_ACTION_FIELD_NUMBER: _ClassVar[int]
     session_id: str
     sequence: int
     images: _containers.MessageMap[str, Tensor]
@@ -162,7 +165,8 @@ class StartChunkRequest(_message.Message):
     seed: int
     request_id: str
     open_session_id: str
-    def __init__(self, session_id: _Optional[str] = ..., sequence: _Optional[int] = ..., images: _Optional[_Mapping[str, Tensor]] = ..., proprio: _Optional[_Union[Tensor, _Mapping]] = ..., instruction: _Optional[str] = ..., tactile: _Optional[_Union[Tensor, _Mapping]] = ..., seed: _Optional[int] = ..., request_id: _Optional[str] = ..., open_session_id: _Optional[str] = ...) -> None: ...
+    last_action: Tensor
+    def __init__(self, session_id: _Optional[str] = ..., sequence: _Optional[int] = ..., images: _Optional[_Mapping[str, Tensor]] = ..., proprio: _Optional[_Union[Tensor, _Mapping]] = ..., instruction: _Optional[str] = ..., tactile: _Optional[_Union[Tensor, _Mapping]] = ..., seed: _Optional[int] = ..., request_id: _Optional[str] = ..., open_session_id: _Optional[str] = ..., last_action: _Optional[_Union[Tensor, _Mapping]] = ...) -> None: ...
 
 class PushTactileRequest(_message.Message):
     __slots__ = ("session_id", "sequence", "chunk_id", "tactile")

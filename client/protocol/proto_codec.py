@@ -65,6 +65,8 @@ def start_to_proto(req: StartChunk) -> pb.StartChunkRequest:
         _put(req.proprio, msg.proprio)
     if req.tactile is not None:
         _put(req.tactile, msg.tactile)
+    if req.last_action is not None:
+        _put(req.last_action, msg.last_action)
     return msg
 
 
@@ -79,6 +81,7 @@ def start_from_proto(msg: pb.StartChunkRequest) -> StartChunk:
         seed=msg.seed if msg.HasField("seed") else None,
         request_id=msg.request_id,
         open_session_id=msg.open_session_id,
+        last_action=_tensor(msg.last_action, "last_action", msg.HasField("last_action")),
     )
 
 
@@ -191,6 +194,7 @@ def info_to_proto(info: ServerInfo) -> pb.ServerInfo:
         schedule_window=info.schedule_window,
         context_encoder=info.context_encoder,
         replica_id=info.replica_id,
+        reads_last_action=info.reads_last_action,
     )
 
 
@@ -222,4 +226,5 @@ def info_from_proto(m: pb.ServerInfo) -> ServerInfo:
         schedule_window=m.schedule_window,
         context_encoder=m.context_encoder,
         replica_id=m.replica_id,
+        reads_last_action=m.reads_last_action,
     )

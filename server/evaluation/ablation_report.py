@@ -16,6 +16,8 @@ from pathlib import Path
 from tacforcing.server.evaluation.report import wilson_interval
 
 ORDER = ["base", "fixed_tactile", "no_eata", "tacforcing"]
+# the same four arms whose context also reads the last commanded action (train --last-action-input)
+ORDER += [f"{arm}_la" for arm in ORDER]
 
 
 def load_runs(root: Path) -> dict[str, list[dict]]:
@@ -102,6 +104,12 @@ PAIRS = [
     ("no_eata", "fixed_tactile"),
     ("fixed_tactile", "base"),
     ("tacforcing_strict", "tacforcing"),
+    ("tacforcing_la", "base_la"),
+    ("tacforcing_la", "no_eata_la"),
+    ("tacforcing_la", "fixed_tactile_la"),
+    ("fixed_tactile_la", "base_la"),
+    ("tacforcing_la", "tacforcing"),
+    ("base_la", "base"),
 ]
 
 

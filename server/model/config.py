@@ -42,6 +42,11 @@ class ModelConfig:
     # trained distribution; below 1 trades the sampler's spread for precision. An inference setting
     # (training ignores it), chosen on validation scenes like the window.
     noise_scale: float = 1.0
+    # The context also reads the robot's last commanded action (normalised) and a flag that one exists
+    # (0 at an episode's start). A position-servoed gripper pressing an object holds its target past
+    # the contact, which joint positions cannot show: without it a chunk's first block guesses the
+    # grip. The server supplies it from the session's last block sent. Old configs lack it: off.
+    last_action_input: bool = False
     # observation
     action_dim: int = 16
     proprio_dim: int = 16
@@ -105,6 +110,12 @@ class ModelConfig:
     @property
     def total_steps(self) -> int:
         return self.num_blocks * self.steps_per_block
+
+    @property
+    def state_dim(self) -> int:
+        """Width of the state vector the context encoder reads: proprio, then (``last_action_input``)
+        the last commanded action and its presence flag."""
+        return self.proprio_dim + (self.action_dim + 1 if self.last_action_input else 0)
 
     @property
     def effective_window(self) -> int:

@@ -54,7 +54,7 @@ class ScratchContextEncoder(nn.Module):
         self.image_proj = nn.Linear(config.cnn_channels[-1], d)
         self.camera_embed = nn.Parameter(torch.zeros(len(config.cameras), 1, d))
         self.grid_embed = nn.Parameter(torch.randn(1, grid * grid, d) * 0.02)
-        self.proprio_proj = nn.Sequential(nn.Linear(config.proprio_dim, d), nn.SiLU(), nn.Linear(d, d))
+        self.proprio_proj = nn.Sequential(nn.Linear(config.state_dim, d), nn.SiLU(), nn.Linear(d, d))
         self.byte_embed = nn.Embedding(257, d, padding_idx=0)
         self.byte_pos = nn.Parameter(torch.randn(config.max_instruction_bytes, d) * 0.02)
         layer = nn.TransformerEncoderLayer(

@@ -126,7 +126,7 @@ class HFContextEncoder(nn.Module):
         width = backbone.config.get_text_config().hidden_size
         d = config.d_model
         self.proj = nn.Sequential(nn.LayerNorm(width), nn.Linear(width, d))
-        self.proprio_proj = nn.Sequential(nn.Linear(config.proprio_dim, d), nn.SiLU(), nn.Linear(d, d))
+        self.proprio_proj = nn.Sequential(nn.Linear(config.state_dim, d), nn.SiLU(), nn.Linear(d, d))
         self.lora = attach_lora(backbone, config.context_lora_rank)
         # A fixed prefix length, so sessions stack into one batch: the prompt's image tokens plus one
         # token per instruction byte (no tokenizer makes more tokens than bytes); padded on the right.

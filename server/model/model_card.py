@@ -139,6 +139,15 @@ def _limits(config: dict[str, Any]) -> list[str]:
         f"- Instructions: up to {config['max_instruction_bytes']} UTF-8 bytes, byte-level (no tokenizer); it "
         "knows only the instructions of its training tasks. The server refuses a longer one; the client "
         "truncates it with a warning." + _truncated_tasks(config["max_instruction_bytes"]),
+        *(
+            [
+                "- It starts each chunk from the robot's commanded target (`StartChunk.last_action`; the "
+                "server falls back to the last action it sent the session): a client that refuses a block "
+                "and holds must send the target it holds."
+            ]
+            if config.get("last_action_input")
+            else []
+        ),
         "- A small from-scratch context encoder (no pretrained vision-language model): it does not follow "
         "new instructions or scenes.",
         "- Success rates above are simulator episodes with the hidden physics of each task; they say "

@@ -46,6 +46,21 @@ class NormStats:
     def normalize_proprio(self, proprio: np.ndarray) -> np.ndarray:
         return ((proprio - self.proprio_mean) / self.proprio_std).astype(np.float32)
 
+    def model_state(
+        self, proprio: np.ndarray, last_action: np.ndarray | None, with_last_action: bool
+    ) -> np.ndarray:
+        """The state vector the context encoder reads (``ModelConfig.state_dim``): normalised proprio,
+        then, for a model with ``last_action_input``, the last commanded action normalised like the
+        actions and a flag 1 (zeros and flag 0 where there is none: an episode's first chunk)."""
+        state = self.normalize_proprio(proprio)
+        if not with_last_action:
+            return state
+        if last_action is None:
+            extra = np.zeros(len(self.action_mean) + 1, np.float32)
+        else:
+            extra = np.append(self.normalize_actions(np.asarray(last_action, np.float32)), np.float32(1.0))
+        return np.concatenate([state, extra]).astype(np.float32)
+
     def normalize_actions(self, actions: np.ndarray) -> np.ndarray:
         return ((actions - self.action_mean) / self.action_std).astype(np.float32)
 

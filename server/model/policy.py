@@ -21,7 +21,8 @@ from tacforcing.server.model.normalization import NormStats
 from tacforcing.server.model.state import StreamState
 from tacforcing.server.model.tacforcing import ContextInputs, TacForcingModel
 
-Observation = Mapping[str, Any]  # {"images": {cam: uint8 (h, w, 3)}, "proprio": (d_s,), "instruction": str}
+# {"images": {cam: uint8 (h, w, 3)}, "proprio": (d_s,), "instruction": str, optional "last_action": (d_a,)}
+Observation = Mapping[str, Any]
 
 
 class TacForcingPolicy:
@@ -58,7 +59,12 @@ class TacForcingPolicy:
         images = np.stack([np.stack([obs["images"][cam] for cam in cfg.cameras]) for obs in observations])
         images_t = torch.from_numpy(images).to(self.device).permute(0, 1, 4, 2, 3).float() / 255.0
         proprio = np.stack(
-            [self.norm.normalize_proprio(np.asarray(o["proprio"], np.float32)) for o in observations]
+            [
+                self.norm.model_state(
+                    np.asarray(o["proprio"], np.float32), o.get("last_action"), cfg.last_action_input
+                )
+                for o in observations
+            ]
         )
         text = encode_instructions([str(o["instruction"]) for o in observations], cfg.max_instruction_bytes)
         return ContextInputs(images_t, torch.from_numpy(proprio).to(self.device), text.to(self.device))

@@ -25,8 +25,8 @@ from tacforcing.server.model.state import StreamState
 
 @dataclass
 class ContextInputs:
-    """Model-ready context: images (b, cams, 3, h, w) in [0, 1], proprio (b, d_s) normalised,
-    instruction (b, L) byte tokens; ``features``: a frozen backbone's output for these images and
+    """Model-ready context: images (b, cams, 3, h, w) in [0, 1], proprio (b, state_dim): the
+    normalised state of ``NormStats.model_state``, instruction (b, L) byte tokens; ``features``: a frozen backbone's output for these images and
     instruction, precomputed (training from a feature cache), used instead of running it again."""
 
     images: torch.Tensor

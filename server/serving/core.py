@@ -86,6 +86,12 @@ class PolicyCore:
         self.observer.replied(ctx.transport, request, reply)
         return reply
 
+    def refused(self, transport: str, code: Code, request: Request | None = None) -> None:
+        """Tell the observers of a request refused before ``handle`` (bytes that do not decode, a
+        wrong token, an ``x-session-id`` header that disagrees with the body), so the error metrics
+        count every refusal; ``request`` is None where it never decoded."""
+        self.observer.failed(transport, request, code)
+
     def _dispatch(self, request: Request, ctx: CallContext) -> Reply:
         if isinstance(request, GetServerInfo):
             return self.server_info()
@@ -143,6 +149,8 @@ class PolicyCore:
             if replay is not None:
                 return replay
             seed = secrets.randbits(63) if req.seed is None else req.seed
+            if "last_action" not in obs and session.last_reply is not None:  # unsaid: what we sent last
+                obs = {**obs, "last_action": session.last_reply.actions[-1]}
             state, block, timing = self.batcher.start(obs, tactile, seed, ctx.deadline)
             reply = Block(
                 session.id,

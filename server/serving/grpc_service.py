@@ -42,9 +42,15 @@ class PolicyServicer(pb_grpc.PolicyServiceServicer):
         return CallContext(deadline, "grpc", grpc_principal(self.tokens, context))
 
     def _call(self, context: grpc.ServicerContext, build: Callable[[], Request], out: Callable):  # noqa: ANN202
+        request: Request | None = None
         try:
-            request = merge_header(build(), header_value(context.invocation_metadata()))
-            return out(self.core.handle(request, self._context(context)))
+            try:  # refusals before the core are counted here; the core counts its own
+                request = merge_header(build(), header_value(context.invocation_metadata()))
+                call = self._context(context)
+            except PolicyError as exc:
+                self.core.refused("grpc", exc.code, request)
+                raise
+            return out(self.core.handle(request, call))
         except PolicyError as exc:
             context.abort(grpc.StatusCode[exc.code.value], exc.message)
         except Exception:  # a bug: log it here, tell the client nothing but the code

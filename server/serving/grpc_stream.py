@@ -41,12 +41,17 @@ def answer(
     """The reply to one stream request (``None``: bytes that were not a StreamRequest); ``header``:
     the stream's ``x-session-id``, which every request on it must agree with."""
     if msg is None:
+        core.refused("grpc", Code.INVALID_ARGUMENT)
         return stream_codec.error_reply(
             Code.INVALID_ARGUMENT, "request bytes are not a valid protobuf message"
         )
     try:
-        request, timeout_s = stream_codec.request_from_proto(msg)
-        request = merge_header(request, header)
+        try:  # refusals before the core are counted here; the core counts its own
+            request, timeout_s = stream_codec.request_from_proto(msg)
+            request = merge_header(request, header)
+        except PolicyError as exc:
+            core.refused("grpc", exc.code)
+            raise
         return stream_codec.block_reply(
             core.handle(request, CallContext(_deadline(timeout_s, context), "grpc", principal))
         )

@@ -84,7 +84,7 @@ class ServingMetrics:
         if t.batch_size:
             self.batch_size.observe(t.batch_size)
 
-    def failed(self, transport: str, request: Request, code: Code) -> None:
+    def failed(self, transport: str, request: Request | None, code: Code) -> None:
         self.errors.labels(code.value, transport).inc()
 
     # ---------------------------------------------------------------- endpoint

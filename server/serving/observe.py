@@ -18,21 +18,21 @@ log = logging.getLogger("tacforcing.serve.sessions")
 class Observer(Protocol):
     def replied(self, transport: str, request: Request, reply: Reply) -> None: ...
 
-    def failed(self, transport: str, request: Request, code: Code) -> None: ...
+    def failed(self, transport: str, request: Request | None, code: Code) -> None: ...  # None: undecoded
 
 
 class _Nothing:
     def replied(self, transport: str, request: Request, reply: Reply) -> None:
         pass
 
-    def failed(self, transport: str, request: Request, code: Code) -> None:
+    def failed(self, transport: str, request: Request | None, code: Code) -> None:
         pass
 
 
 NO_OBSERVER: Observer = _Nothing()
 
 
-def session_fields(request: Request, reply: Reply | None = None) -> dict[str, Any]:
+def session_fields(request: Request | None, reply: Reply | None = None) -> dict[str, Any]:
     """``session``/``chunk``/``block`` of a request (and its reply), for a log record's ``extra``."""
     fields: dict[str, Any] = {}
     if isinstance(reply, Block):
@@ -53,15 +53,15 @@ class SessionLog:
                 "%s block served over %s", _kind(request), transport, extra=session_fields(request, reply)
             )
 
-    def failed(self, transport: str, request: Request, code: Code) -> None:
+    def failed(self, transport: str, request: Request | None, code: Code) -> None:
         if log.isEnabledFor(logging.DEBUG):
             log.debug(
                 "%s refused over %s: %s", _kind(request), transport, code, extra=session_fields(request)
             )
 
 
-def _kind(request: Request) -> str:
-    return type(request).__name__
+def _kind(request: Request | None) -> str:
+    return "an undecodable request" if request is None else type(request).__name__
 
 
 class Observers:
@@ -74,6 +74,6 @@ class Observers:
         for o in self.observers:
             o.replied(transport, request, reply)
 
-    def failed(self, transport: str, request: Request, code: Code) -> None:
+    def failed(self, transport: str, request: Request | None, code: Code) -> None:
         for o in self.observers:
             o.failed(transport, request, code)

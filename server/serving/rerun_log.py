@@ -123,9 +123,10 @@ class RerunObserver:
         elif isinstance(reply, EndSessionReply):
             self._put(Ended(time.perf_counter(), reply.session_id))
 
-    def failed(self, transport: str, request: Request, code: Code) -> None:
+    def failed(self, transport: str, request: Request | None, code: Code) -> None:
         sid = request.session_id if isinstance(request, (StartChunk, PushTactile, EndSession)) else ""
-        self._put(Refused(time.perf_counter(), transport, type(request).__name__, sid, code))
+        kind = "Undecodable" if request is None else type(request).__name__
+        self._put(Refused(time.perf_counter(), transport, kind, sid, code))
 
     def _put(self, event: Event) -> None:
         try:

@@ -76,7 +76,12 @@ def validate_start(config: ModelConfig, req: StartChunk) -> tuple[dict, np.ndarr
     if req.open_session_id and not SESSION_ID_PATTERN.fullmatch(req.open_session_id):
         raise invalid("open_session_id: 1-64 characters of [A-Za-z0-9._-]")
     tactile = _tactile(config, req.tactile, required=config.uses_tactile)
-    return {"images": images, "proprio": proprio, "instruction": req.instruction}, tactile
+    obs = {"images": images, "proprio": proprio, "instruction": req.instruction}
+    if req.last_action is not None:
+        obs["last_action"] = check_array(
+            "last_action", req.last_action, np.dtype(np.float32), (config.action_dim,)
+        )
+    return obs, tactile
 
 
 def validate_push(config: ModelConfig, req: PushTactile) -> np.ndarray | None:

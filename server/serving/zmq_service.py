@@ -131,6 +131,7 @@ class ZmqServer:
         envelope, last = [f.bytes for f in frames[:-1]], frames[-1]
         head, msg = _decode(last.bytes, self.opt.max_message_bytes)
         if isinstance(msg, PolicyError):
+            self.core.refused("zmq", msg.code)
             self._send(envelope, {**head, **error_map(msg.code, msg.message)})
             return
         if self._closing.is_set() and msg["op"] != "ping":
@@ -184,9 +185,13 @@ class ZmqServer:
         try:
             if op == "ping":
                 return {**head, "ok": True, "op": "pong"}
-            if isinstance(principal, PolicyError):
-                raise principal
-            request = msgpack_codec.request_from_map(op, msg)
+            try:  # refusals before the core are counted here; the core counts its own
+                if isinstance(principal, PolicyError):
+                    raise principal
+                request = msgpack_codec.request_from_map(op, msg)
+            except PolicyError as exc:
+                self.core.refused("zmq", exc.code)
+                raise
             context = CallContext(deadline, "zmq", principal)
             reply = msgpack_codec.reply_to_map(self.core.handle(request, context))
             head["ok"] = True

@@ -85,7 +85,7 @@ def make_chunk(ep: Episode, t: int, cfg: ModelConfig, norm: NormStats) -> dict[s
     frames = np.minimum(t + np.arange(cfg.num_blocks) * cfg.block_size, last)
     sample = {
         "images": ep.images[t],
-        "proprio": norm.normalize_proprio(ep.proprio[t]),
+        "proprio": norm.model_state(ep.proprio[t], ep.actions[t - 1] if t else None, cfg.last_action_input),
         "actions": norm.normalize_actions(ep.actions[steps]),
         "tactile": ep.tactile[frames],
         "instruction": ep.instruction,

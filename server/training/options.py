@@ -48,6 +48,10 @@ class TrainOptions:
     strict_isolation: bool = _model_default(  # type: ignore[assignment]
         "strict_isolation", "far blocks are also masked from the next block's tokens (no EATA leak)"
     )
+    last_action_input: bool = _model_default(  # type: ignore[assignment]
+        "last_action_input",
+        "the context also reads the last commanded action (continuous grips across chunk starts)",
+    )
     start_stride: int = field(
         default=1,
         metadata={

@@ -75,6 +75,7 @@ def build_config(
         context_lora_rank=opts.lora_rank,
         window=opts.window,
         strict_isolation=opts.strict_isolation,
+        last_action_input=opts.last_action_input,
         progress_power=opts.progress_power,
         num_blocks=opts.num_blocks,
         block_size=opts.block_size,

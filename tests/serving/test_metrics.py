@@ -118,3 +118,33 @@ def test_grafana_dashboard_queries_only_exported_metrics(make_app):
     exported = set(re.findall(r"^# TYPE ([a-z_]+) ", text, re.M))
     used = {re.sub(r"_(bucket|sum|count)$", "", m) for m in re.findall(r"tacforcing_[a-z_]+", queries)}
     assert used and used <= exported
+
+
+def test_refusals_before_the_core_are_counted_too(make_app):
+    """A header that names another session, bytes that are no message, a wrong token: each is an
+    error a dashboard must show, though none of them reaches the session core."""
+    import grpc
+    import zmq
+
+    from tacforcing.client.protocol import policy_pb2 as pb
+    from tacforcing.client.protocol import policy_pb2_grpc as pb_grpc
+    from tacforcing.client.protocol.routing import SESSION_HEADER
+
+    app = make_app(metrics=MetricsOptions(port=0))
+    channel = grpc.insecure_channel(app.address("grpc"))
+    stub = pb_grpc.PolicyServiceStub(channel)
+    with pytest.raises(grpc.RpcError):
+        stub.EndSession(pb.EndSessionRequest(session_id="a"), metadata=((SESSION_HEADER, "b"),), timeout=10)
+    channel.close()
+    ctx = zmq.Context()
+    try:
+        sock = ctx.socket(zmq.DEALER)
+        sock.connect(app.address("zmq"))
+        sock.send(b"\xc1 not msgpack")
+        assert sock.poll(10_000) and b"INVALID_ARGUMENT" in sock.recv_multipart()[-1]
+        sock.close(linger=0)
+    finally:
+        ctx.destroy(linger=0)
+    text = scrape(app)
+    assert sample(text, "tacforcing_errors_total", code="INVALID_ARGUMENT", transport="grpc") == 1
+    assert sample(text, "tacforcing_errors_total", code="INVALID_ARGUMENT", transport="zmq") == 1

@@ -90,3 +90,32 @@ def test_the_chunk_comes_from_the_train_options_not_the_simulator(tmp_path):
         episodes, TrainOptions(data="d", out="o", num_blocks=3, block_size=4, steps_per_block=6)
     )
     assert (cfg.num_blocks, cfg.block_size, cfg.steps_per_block) == (3, 4, 6)
+
+
+def test_last_action_input_trains_on_the_action_before_each_chunk(tmp_path):
+    from tacforcing.server.training.data import fit_norm_stats, load_episodes, make_chunk
+    from tacforcing.server.training.trainer import build_config
+
+    episodes = load_episodes(write_demo_dir(tmp_path / "demos", episodes=1, length=20))
+    cfg = build_config(episodes, TrainOptions(data="d", out="o", last_action_input=True))
+    ep, norm = episodes[0], fit_norm_stats(episodes)
+    d_s, d_a = ep.proprio.shape[1], ep.actions.shape[1]
+    assert cfg.last_action_input and cfg.state_dim == d_s + d_a + 1
+    first, later = make_chunk(ep, 0, cfg, norm)["proprio"], make_chunk(ep, 7, cfg, norm)["proprio"]
+    assert first.shape == later.shape == (cfg.state_dim,)
+    np.testing.assert_array_equal(first[d_s:], 0.0)  # an episode's first chunk: no command yet, flag 0
+    np.testing.assert_allclose(later[d_s : d_s + d_a], norm.normalize_actions(ep.actions[6]))
+    assert later[-1] == 1.0
+    np.testing.assert_allclose(later[:d_s], norm.normalize_proprio(ep.proprio[7]))
+    plain = build_config(episodes, TrainOptions(data="d", out="o"))
+    assert plain.state_dim == d_s and make_chunk(ep, 7, plain, norm)["proprio"].shape == (d_s,)
+
+
+def test_a_last_action_run_trains_and_serves(tmp_path):
+    data = write_demo_dir(tmp_path / "demos", episodes=2, length=24)
+    Trainer(options(tmp_path, data, last_action_input=True)).run()
+    model, _, _ = load_checkpoint(tmp_path / "run" / "checkpoint")
+    assert (
+        model.config.last_action_input
+        and model.context_encoder.proprio_proj[0].in_features == model.config.state_dim
+    )
