@@ -21,7 +21,7 @@ stage=${1:-all}
 # The _la arms (ARMS="base_la fixed_tactile_la no_eata_la tacforcing_la" WINDOWS=""): the four arms
 # whose context also reads the last commanded action, a second sweep frozen at the commit that
 # introduced --last-action-input (its own worktree). One sweep per invocation.
-ABLATION_LA_CODE=${ABLATION_LA_CODE:-LA_COMMIT}
+ABLATION_LA_CODE=${ABLATION_LA_CODE:-41e778a77788b674664d93305d0e69307eb9e546}
 la=0 plain=0
 for a in ${ARMS:-}; do if [[ $a == *_la ]]; then la=1; else plain=1; fi; done
 (( !la || !plain )) || { echo "ARMS: either all _la arms or none (two sweeps, two code versions)" >&2; exit 2; }
