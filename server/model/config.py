@@ -47,6 +47,12 @@ class ModelConfig:
     # the contact, which joint positions cannot show: without it a chunk's first block guesses the
     # grip. The server supplies it from the session's last block sent. Old configs lack it: off.
     last_action_input: bool = False
+    # The expert writes each action relative to that last commanded action (zero where there is none:
+    # an episode's first chunk, the home command), z-scored by the spread of such offsets, instead of
+    # the absolute target z-scored over the whole range: holding a grip is then offset 0, and the
+    # model's error scales with how far actions move within a chunk, not with the whole workspace.
+    # Needs last_action_input. Old configs lack it: absolute.
+    relative_actions: bool = False
     # observation
     action_dim: int = 16
     proprio_dim: int = 16
@@ -85,6 +91,8 @@ class ModelConfig:
                 raise ValueError(f"{name} must be >= 1")
         if self.window is not None and not 1 <= self.window <= self.num_blocks:
             raise ValueError(f"window must be in 1..K={self.num_blocks}, got {self.window}")
+        if self.relative_actions and not self.last_action_input:
+            raise ValueError("relative_actions needs last_action_input (the action they are relative to)")
         if self.progress_power <= 0:
             raise ValueError("progress_power must be > 0")
         if not 0 <= self.noise_scale <= 4:

@@ -6,6 +6,7 @@ It normalises proprio, converts camera frames, draws the initial noise from a pe
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -29,6 +30,10 @@ class TacForcingPolicy:
     def __init__(
         self, model: TacForcingModel, norm: NormStats, device: str = "cpu", model_id: str = "random"
     ) -> None:
+        if model.config.relative_actions != norm.relative:
+            raise ValueError(
+                "relative_actions needs offset statistics in the normalisation (and absolute actions none)"
+            )
         self.device = check_device(device)
         self.model = model.to(self.device).eval()
         self.norm = norm
@@ -82,8 +87,15 @@ class TacForcingPolicy:
         ]
         return (torch.stack(draws) * cfg.noise_scale).to(self.device)
 
-    def _actions(self, block: torch.Tensor) -> np.ndarray:
-        return self.norm.unnormalize_actions(block.float().cpu().numpy())
+    def _actions(self, block: torch.Tensor, state: StreamState) -> np.ndarray:
+        references = None if state.reference is None else state.reference.numpy()
+        return self.norm.unnormalize_chunk(block.float().cpu().numpy(), references)
+
+    def _references(self, observations: Sequence[Observation]) -> torch.Tensor | None:
+        """Relative actions: what each chunk is written against (the last commanded action)."""
+        if not self.config.relative_actions:
+            return None
+        return torch.from_numpy(np.stack([self.norm.reference(o.get("last_action")) for o in observations]))
 
     # ---------------------------------------------------------------- streaming API
     def start_batch(
@@ -93,14 +105,17 @@ class TacForcingPolicy:
         state, block = self.model.start(
             self.context_inputs(observations), self._touch(tactiles), self.initial_noise(seeds)
         )
-        return state.split(), self._actions(block)
+        state = state.replace(reference=self._references(observations))
+        return state.split(), self._actions(block, state)
 
     def step_batch(
         self, states: Sequence[StreamState], tactiles: Sequence[np.ndarray] | None
     ) -> tuple[list[StreamState], np.ndarray]:
         """One push for each session (possibly at different blocks): new states, next blocks."""
-        state, block = self.model.step(StreamState.stack(list(states)), self._touch(tactiles))
-        return state.split(), self._actions(block)
+        stacked = StreamState.stack(list(states))
+        state, block = self.model.step(stacked, self._touch(tactiles))
+        state = state.replace(reference=stacked.reference)
+        return state.split(), self._actions(block, state)
 
     def unfinished_flow_times(self, state: StreamState, block_index: int) -> tuple[float, ...]:
         """λ of blocks ``block_index + 1 … K`` of one session's ``state`` (what a block reply reports)."""
@@ -133,9 +148,12 @@ def random_policy(config: ModelConfig, seed: int = 0, device: str = "cpu") -> Ta
     """An untrained policy of ``config`` (for tests and benchmarks: ``serve --random-init``)."""
     torch.manual_seed(seed)
     model = TacForcingModel(config)
+    norm = NormStats.identity(config.action_dim, config.proprio_dim)
+    if config.relative_actions:
+        norm = dataclasses.replace(norm, offset_mean=norm.action_mean, offset_std=norm.action_std)
     return TacForcingPolicy(
         model,
-        NormStats.identity(config.action_dim, config.proprio_dim),
+        norm,
         device,
         model_id=f"random-{config.mode}-{seed}",
     )

@@ -26,6 +26,8 @@ class StreamState:
     next_block: torch.Tensor
     prefix_kv: list[KV]
     tactile_kv: list[KV] | None
+    # relative actions: the action each sample's chunk is written against (b, d_a), robot units
+    reference: torch.Tensor | None = None
 
     @property
     def batch_size(self) -> int:
@@ -37,6 +39,7 @@ class StreamState:
     def nbytes(self) -> int:
         """Bytes of retained tensors: what one session costs the server between blocks."""
         tensors = [self.actions, self.steps, self.next_block]
+        tensors += [] if self.reference is None else [self.reference]
         for kv in (self.prefix_kv, self.tactile_kv or []):
             for k, v in kv:
                 tensors += [k, v]
@@ -59,6 +62,7 @@ class StreamState:
             next_block=torch.cat([s.next_block for s in states]),
             prefix_kv=cat_kv([s.prefix_kv for s in states]),
             tactile_kv=None if touch[0] is None else cat_kv(touch),
+            reference=None if states[0].reference is None else torch.cat([s.reference for s in states]),
         )
 
     def split(self) -> list[StreamState]:
@@ -74,6 +78,7 @@ class StreamState:
                 self.next_block[i : i + 1].clone(),
                 pick_kv(self.prefix_kv, i),
                 pick_kv(self.tactile_kv, i),
+                None if self.reference is None else self.reference[i : i + 1].clone(),
             )
             for i in range(self.batch_size)
         ]

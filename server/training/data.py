@@ -83,10 +83,11 @@ def make_chunk(ep: Episode, t: int, cfg: ModelConfig, norm: NormStats) -> dict[s
     last = len(ep.actions) - 1
     steps = np.minimum(np.arange(t, t + cfg.horizon), last)
     frames = np.minimum(t + np.arange(cfg.num_blocks) * cfg.block_size, last)
+    before = ep.actions[t - 1] if t else None  # the last command before the chunk (none at the start)
     sample = {
         "images": ep.images[t],
-        "proprio": norm.model_state(ep.proprio[t], ep.actions[t - 1] if t else None, cfg.last_action_input),
-        "actions": norm.normalize_actions(ep.actions[steps]),
+        "proprio": norm.model_state(ep.proprio[t], before, cfg.last_action_input),
+        "actions": norm.normalize_chunk(ep.actions[steps], before),
         "tactile": ep.tactile[frames],
         "instruction": ep.instruction,
     }

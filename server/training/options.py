@@ -52,6 +52,10 @@ class TrainOptions:
         "last_action_input",
         "the context also reads the last commanded action (continuous grips across chunk starts)",
     )
+    relative_actions: bool = _model_default(  # type: ignore[assignment]
+        "relative_actions",
+        "write actions as offsets from the last commanded action (implies --last-action-input)",
+    )
     start_stride: int = field(
         default=1,
         metadata={

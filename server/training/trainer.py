@@ -9,6 +9,7 @@ its own batches, rank 0 writes. Data: an npz demo folder (held in memory) or a L
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import os
@@ -75,7 +76,8 @@ def build_config(
         context_lora_rank=opts.lora_rank,
         window=opts.window,
         strict_isolation=opts.strict_isolation,
-        last_action_input=opts.last_action_input,
+        last_action_input=opts.last_action_input or opts.relative_actions,
+        relative_actions=opts.relative_actions,
         progress_power=opts.progress_power,
         num_blocks=opts.num_blocks,
         block_size=opts.block_size,
@@ -185,6 +187,14 @@ class Trainer:
         }
         self.norm: NormStats = within_robot_limits(norm)
         self.config = build_config(episodes, opts, started_instruction_bytes(self.out))
+        if self.config.relative_actions:  # the spread of actions about the command before each chunk
+            actions = (
+                [train_eps.low_dim(i)["actions"] for i in range(len(train_eps))]
+                if isinstance(train_eps, DiskEpisodes)
+                else [e.actions for e in train_eps]
+            )
+            mean, std = NormStats.fit_offsets(actions, self.config.horizon)
+            self.norm = dataclasses.replace(self.norm, offset_mean=mean, offset_std=std)
         too_long = check_instructions([text for _, text in labels], self.config)
         if too_long and self.rank == 0:
             print(

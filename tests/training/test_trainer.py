@@ -119,3 +119,17 @@ def test_a_last_action_run_trains_and_serves(tmp_path):
         model.config.last_action_input
         and model.context_encoder.proprio_proj[0].in_features == model.config.state_dim
     )
+
+
+def test_a_relative_run_saves_its_offset_statistics_and_serves(tmp_path):
+    from tacforcing.server.model import TacForcingPolicy, fake_observation
+
+    data = write_demo_dir(tmp_path / "demos", episodes=2, length=24)
+    Trainer(options(tmp_path, data, relative_actions=True)).run()
+    policy = TacForcingPolicy.from_pretrained(tmp_path / "run" / "checkpoint")
+    assert policy.config.relative_actions and policy.config.last_action_input and policy.norm.relative
+    obs, touch = fake_observation(policy.config, np.random.default_rng(0))
+    _, block = policy.start(
+        {**obs, "last_action": np.zeros(policy.config.action_dim, np.float32)}, touch, seed=0
+    )
+    assert block.shape == (policy.config.block_size, policy.config.action_dim) and np.isfinite(block).all()
