@@ -35,6 +35,7 @@ from tacforcing.client.robots.base import Robot, RobotSpec
 APP_ID = "tacforcing_client"
 DEFAULT_FINGERTIPS = ("lh_thumb", "lh_index", "rh_thumb", "rh_index")
 TOUCH_CHANNELS = ("normal", "shear", "slip")  # each in its own view: one image would hide another
+TOUCH_COLORMAPS = {"normal": "turbo", "shear": "viridis", "slip": "magma"}
 
 
 def chunk_flow_times(block: Block, num_blocks: int) -> np.ndarray | None:
@@ -59,12 +60,43 @@ def touch_views(rrb: Any, root: str, fingertips: tuple[str, ...]) -> list[Any]:
 def log_touch(rr: Any, rec: Any, root: str, fingertips: tuple[str, ...], tactile: np.ndarray) -> None:
     """``root/<fingertip>/{normal, shear, slip}`` of one (M, C, h, w) reading, as depth images
     (shear and slip as the magnitudes of their x/y channels when C >= 5)."""
-    for tip, pads in zip(fingertips, np.asarray(tactile, np.float32), strict=False):
-        rec.log(f"{root}/{tip}/normal", rr.DepthImage(pads[0], meter=1.0, colormap="turbo"))
-        if pads.shape[0] >= 5:
-            shear, slip = np.hypot(pads[1], pads[2]), np.hypot(pads[3], pads[4])
-            rec.log(f"{root}/{tip}/shear", rr.DepthImage(shear, meter=1.0, colormap="viridis"))
-            rec.log(f"{root}/{tip}/slip", rr.DepthImage(slip, meter=1.0, colormap="magma"))
+    for channel, maps in touch_channels(tactile).items():
+        for tip, pad in zip(fingertips, maps, strict=False):
+            rec.log(
+                f"{root}/{tip}/{channel}", rr.DepthImage(pad, meter=1.0, colormap=TOUCH_COLORMAPS[channel])
+            )
+
+
+def touch_channels(tactile: np.ndarray) -> dict[str, np.ndarray]:
+    """(M, h, w) per shown channel of one (M, C, h, w) reading: normal, and with C >= 5 the shear and
+    slip magnitudes of their x/y channels."""
+    pads = np.asarray(tactile, np.float32)
+    shown = {"normal": pads[:, 0]}
+    if pads.shape[1] >= 5:
+        shown["shear"] = np.hypot(pads[:, 1], pads[:, 2])
+        shown["slip"] = np.hypot(pads[:, 3], pads[:, 4])
+    return shown
+
+
+def tiled_touch_views(rrb: Any, root: str, fingertips: tuple[str, ...]) -> list[Any]:
+    """One 2-D view per touch channel of what :func:`log_touch_tiled` writes under ``root``."""
+    names = " | ".join(fingertips)
+    return [
+        rrb.Spatial2DView(origin=f"{root}/{channel}", name=f"{channel}: {names}")
+        for channel in TOUCH_CHANNELS
+    ]
+
+
+def log_touch_tiled(rr: Any, rec: Any, root: str, tactile: np.ndarray) -> None:
+    """``root/{normal, shear, slip}`` of one (M, C, h, w) reading: each channel one image with the
+    fingertips side by side, a one-taxel gap between them — 3 logs a reading instead of 3·M, for a
+    recorder that must keep up with a fleet (the server's)."""
+    for channel, maps in touch_channels(tactile).items():
+        m, h, w = maps.shape
+        row = np.zeros((h, m * (w + 1) - 1), np.float32)
+        for i, pad in enumerate(maps):
+            row[:, i * (w + 1) : i * (w + 1) + w] = pad
+        rec.log(f"{root}/{channel}", rr.DepthImage(row, meter=1.0, colormap=TOUCH_COLORMAPS[channel]))
 
 
 @dataclass(frozen=True)

@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from tacforcing.client.viz import DEFAULT_FINGERTIPS, chunk_flow_times, log_touch, touch_views
+from tacforcing.client.viz import DEFAULT_FINGERTIPS, chunk_flow_times, log_touch_tiled, tiled_touch_views
 from tacforcing.server.serving.options import RerunOptions
 from tacforcing.server.serving.rerun_log import Ended, Event, Refused, Served, ServedConfig
 
@@ -71,7 +71,7 @@ class RerunWriter:
             seen.chunk = b.chunk_id
             self._event(root, f"chunk {b.chunk_id} started over {ev.transport} (seed {b.seed})")
         if ev.tactile is not None:
-            log_touch(rr, self.rec, f"{root}/tactile", self.fingertips, ev.tactile)
+            log_touch_tiled(rr, self.rec, f"{root}/tactile", ev.tactile)
         actions = np.asarray(b.actions, np.float64)
         n = actions.shape[0]
         self.rec.send_columns(
@@ -158,10 +158,10 @@ class RerunWriter:
 
     def _session_tab(self, sid: str) -> Any:
         rrb, root = self.rr.blueprint, f"sessions/{sid}"
-        touch = touch_views(rrb, f"{root}/tactile", self.fingertips)
+        touch = tiled_touch_views(rrb, f"{root}/tactile", self.fingertips)
         series = rrb.TimeSeriesView
         return rrb.Vertical(
-            rrb.Grid(*touch, grid_columns=len(self.fingertips), name="touch as received"),
+            rrb.Horizontal(*touch, name="touch as received"),
             rrb.Horizontal(
                 series(origin=f"{root}/actions", name="actions as served"),
                 series(origin=f"{root}/schedule/flow_time", name="flow time per block"),

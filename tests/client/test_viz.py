@@ -112,3 +112,30 @@ def test_flow_times_come_from_the_server(app):
     second = client.transport.push_tactile(first.session_id, 2, first.chunk_id, tactile, 5.0)
     np.testing.assert_allclose(chunk_flow_times(second, info.num_blocks), [1.0, 1.0, 2 / 3, 0.5], rtol=1e-6)
     assert chunk_flow_times(replace(second, flow_times=()), info.num_blocks) is None  # an older server
+
+
+def test_tiled_touch_puts_the_fingertips_side_by_side():
+    from tacforcing.client.viz import log_touch_tiled
+
+    class Recorder:
+        def __init__(self):
+            self.logged = {}
+
+        def log(self, path, image):
+            self.logged[path] = image
+
+    class Rr:
+        @staticmethod
+        def DepthImage(image, meter, colormap):  # noqa: N802 - rerun's name
+            return image
+
+    touch = np.zeros((4, 5, 3, 2), np.float32)
+    touch[2, 0] = 7.0  # the third pad presses
+    touch[1, 3], touch[1, 4] = 3.0, 4.0  # the second slips at 5 (magnitude of x, y)
+    rec = Recorder()
+    log_touch_tiled(Rr, rec, "t", touch)
+    assert set(rec.logged) == {"t/normal", "t/shear", "t/slip"}
+    normal, slip = rec.logged["t/normal"], rec.logged["t/slip"]
+    assert normal.shape == (3, 4 * 2 + 3)  # four 2-wide pads, one-taxel gaps
+    assert (normal[:, 6:8] == 7).all() and normal.sum() == 7 * 6
+    assert (slip[:, 3:5] == 5).all() and slip.sum() == 5 * 6

@@ -65,7 +65,9 @@ def test_two_sessions_record_one_subtree_each(make_app, tmp_path):
     for sid in ran:
         missing = [p for p in PER_BLOCK if f"/sessions/{sid}/{p}" not in entities]
         assert not missing
-        assert any(e.startswith(f"/sessions/{sid}/tactile/") for e in entities)
+        # touch: one image per channel with every fingertip side by side (3 logs a reading, not 3·M)
+        tiled = {e for e in entities if e.startswith(f"/sessions/{sid}/tactile/")}
+        assert tiled == {f"/sessions/{sid}/tactile/{c}" for c in ("normal", "shear", "slip")}
     if app.core.config.num_blocks > 1:
         assert all(f"/sessions/{sid}/schedule/flow_time" in entities for sid in ran)
     assert "/server/events" in entities  # the unknown session's refusal, outside every subtree
