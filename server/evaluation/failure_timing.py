@@ -1,6 +1,6 @@
 """Where in the chunk closed-loop failures happen: on a new chunk's first block, or inside a chunk.
 
-    python -m tacforcing.server.evaluation.failure_timing EVAL.json [EVAL.json ...] [--horizon 50] [--block 5]
+    python -m tacforcing.server.evaluation.failure_timing EVAL.json [EVAL.json ...] [--horizon 50] [--block 5] [--pool]
 
 An episode of a ``tacforcing eval --json`` summary that failed at step ``s`` (its ``steps``: the
 failing action was action s − 1) failed on the first block of a chunk when (s − 1) mod H < B and
@@ -60,17 +60,43 @@ def format_table(result: dict[str, dict[str, dict[str, Any]]]) -> str:
     return "\n".join(lines)
 
 
+def pooled_by_config(result: dict[str, dict[str, dict[str, Any]]]) -> dict[str, dict[str, dict[str, Any]]]:
+    """``eval-<config>-s<seed>.json`` results summed over seeds, one entry per configuration."""
+    pooled: dict[str, dict[str, dict[str, Any]]] = {}
+    for name, tasks in result.items():
+        config = name.removeprefix("eval-").removesuffix(".json").rsplit("-s", 1)[0]
+        into = pooled.setdefault(config, {})
+        for task, r in tasks.items():
+            row = into.setdefault(
+                task, {"episodes": 0, "failures": 0, "chunk_start": Counter(), "elsewhere": Counter()}
+            )
+            row["episodes"] += r["episodes"]
+            row["failures"] += r["failures"]
+            row["chunk_start"].update(r["chunk_start"])
+            row["elsewhere"].update(r["elsewhere"])
+    return {
+        c: {
+            t: {**r, "chunk_start": dict(r["chunk_start"]), "elsewhere": dict(r["elsewhere"])}
+            for t, r in tasks.items()
+        }
+        for c, tasks in pooled.items()
+    }
+
+
 def main(argv: Sequence[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("evals", nargs="+", type=Path, help="tacforcing eval --json summaries")
     parser.add_argument("--horizon", type=int, default=50, help="H, actions per chunk")
     parser.add_argument("--block", type=int, default=5, help="B, actions per block")
     parser.add_argument("--json", type=Path, help="write the counts here")
+    parser.add_argument("--pool", action="store_true", help="sum eval-<config>-s<seed>.json files over seeds")
     args = parser.parse_args(argv)
     result = {
         p.name: failure_timing(json.loads(p.read_text())["episodes"], args.horizon, args.block)
         for p in args.evals
     }
+    if args.pool:
+        result = pooled_by_config(result)
     print(format_table(result))
     if args.json:
         args.json.write_text(json.dumps(result, indent=1) + "\n")

@@ -42,3 +42,13 @@ def test_counts_by_task_and_cause(tmp_path, capsys):
     main([str(path), "--json", str(tmp_path / "out.json")])
     assert "| eval.json | lift_can | 3 | 2 | 1 (crushed 1) | 1 |" in capsys.readouterr().out
     assert json.loads((tmp_path / "out.json").read_text())["eval.json"]["lift_can"]["failures"] == 2
+
+
+def test_pooling_sums_the_seeds_of_a_configuration(tmp_path, capsys):
+    crushed = {"task": "lift_can", "seed": 0, "success": False, "failure": "crushed", "steps": 51}
+    for seed in (0, 1):
+        (tmp_path / f"eval-base_la-s{seed}.json").write_text(
+            json.dumps({"episodes": [crushed, {**crushed, "steps": 9}]})
+        )
+    main([str(p) for p in sorted(tmp_path.glob("eval-*.json"))] + ["--pool"])
+    assert "| base_la | lift_can | 4 | 4 | 2 (crushed 2) | 2 |" in capsys.readouterr().out
