@@ -141,6 +141,11 @@ class GrpcTransport:
                 raise PolicyError(
                     Code.DEADLINE_EXCEEDED, "no reply on the stream before the deadline"
                 ) from None
+            if _status(exc) in (grpc.StatusCode.INTERNAL, grpc.StatusCode.UNKNOWN):
+                # Our server answers every stream request in-band, errors too: a stream that ends
+                # with a status was cut on the way (RST_STREAM: a proxy whose upstream died). The
+                # link, not the server: retry it like any UNAVAILABLE.
+                raise PolicyError(Code.UNAVAILABLE, f"the stream was cut: {exc.details()}") from None
             raise _rpc_error(exc) from None
         except StopIteration:
             self._drop_stream()

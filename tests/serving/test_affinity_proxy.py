@@ -1,11 +1,18 @@
 """Two real replicas behind a real nginx (the shipped config): every call of a session reaches the
-replica that holds it, and when a replica is stopped its robots open fresh sessions on the live one
-and keep moving, while the other replica's robots notice nothing."""
+replica that holds it, and when a replica is stopped — drained, or a server process killed with
+SIGKILL — its robots open fresh sessions on the live one and keep moving, while the other replica's
+robots notice nothing."""
 
 from __future__ import annotations
 
+import os
+import signal
+import socket
+import subprocess
+import sys
 import time
 from collections import Counter
+from pathlib import Path
 
 import pytest
 
@@ -14,6 +21,7 @@ from tacforcing.client.policy_client import ClientOptions, PolicyClient
 from tacforcing.client.protocol.errors import Code, PolicyError
 from tacforcing.client.protocol.messages import Block
 from tacforcing.client.robots.base import Observation
+from tacforcing.server.model import save_checkpoint
 from tacforcing.server.serving.observe import Observers
 from tests.serving.helpers import episode_inputs
 from tests.serving.nginx_proxy import INSTALL_HINT, NginxProxy, nginx_binary
@@ -144,3 +152,67 @@ def _run(apps, served, proxy, policy, robots: list[Robot]) -> None:
         assert fresh.session_id != before and _holders(apps, fresh.session_id) == ["replica-b"]
         robot.finish_chunk()
         assert served["replica-b"].blocks[fresh.session_id] == robot.requests[fresh.session_id]
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _serve_process(policy, tmp_path, name: str) -> tuple[subprocess.Popen, str]:
+    """A real `tacforcing serve` process (gRPC only) of ``policy``'s weights, listening."""
+    ckpt = save_checkpoint(tmp_path / "ckpt", policy.model, policy.norm)
+    port = _free_port()
+    tacforcing = str(Path(sys.executable).with_name("tacforcing"))
+    proc = subprocess.Popen(
+        [tacforcing, "serve", "--checkpoint", str(ckpt), "--grpc-port", str(port), "--zmq-port", "-1"]
+        + ["--replica-id", name, "--max-wait-ms", "0"],
+        env={**os.environ, "OMP_NUM_THREADS": "1", "PYTHONUNBUFFERED": "1"},
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    ends = time.monotonic() + 300
+    while time.monotonic() < ends:
+        line = proc.stderr.readline()
+        assert line, "the server process ended before listening"
+        if "gRPC listening" in line:
+            return proc, f"127.0.0.1:{port}"
+    raise AssertionError("the server process did not listen within 300 s")
+
+
+def test_a_replica_killed_with_sigkill_loses_only_its_own_sessions(make_app, policy, nginx, tmp_path):
+    proc, killed_address = _serve_process(policy, tmp_path, "replica-a")
+    live = make_app(zmq=None, replica_id="replica-b", grace_s=0.0)
+    robots: list[Robot] = []
+    try:
+        with NginxProxy(nginx, tmp_path, [killed_address, live.address("grpc")]) as proxy:
+            on_live: dict[int, bool] = {}
+            while min(sum(on_live.values()), len(on_live) - sum(on_live.values())) < 2:
+                assert len(robots) < 24, f"24 sessions and still not two per replica: {on_live}"
+                robot = Robot(proxy.address, policy, seed=len(robots))
+                robots.append(robot)
+                opened = robot.start()
+                on_live[id(robot)] = live.store.lookup(opened.session_id) is not None
+            for robot in robots:  # mid-chunk everywhere
+                robot.push()
+            proc.send_signal(signal.SIGKILL)
+            proc.wait(30)
+            for robot in robots:
+                before = robot.client.session_id
+                if on_live[id(robot)]:
+                    robot.finish_chunk()  # untouched by the loss
+                    assert robot.client.session_id == before
+                    continue
+                with pytest.raises(PolicyError) as lost:
+                    robot.push()
+                assert lost.value.code in (Code.UNAVAILABLE, Code.NOT_FOUND), lost.value  # retryable: never INTERNAL
+                fresh = _recover(robot)
+                assert fresh.session_id != before and live.store.lookup(fresh.session_id) is not None
+                robot.finish_chunk()
+    finally:
+        for robot in robots:
+            robot.client.close()
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait(30)
