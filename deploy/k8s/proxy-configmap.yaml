@@ -1,9 +1,11 @@
 # The proxy's nginx.conf: deploy/nginx/tacforcing-grpc.conf with the server pods as its upstream
-# (tests/deploy/test_k8s.py checks that the routing directives are the shipped file's). nginx
-# resolves tacforcing-server-pods (the headless Service) when it starts, one upstream server per
-# ready pod: after the server Deployment scales or rolls, restart the proxy
-# (`kubectl rollout restart deployment/tacforcing-proxy`) so that it hashes over the new pods; until
-# then a gone pod's sessions fail over to the next pod on the ring, where the robots re-open them.
+# (tests/deploy/test_k8s.py checks that the routing directives are the shipped file's). The upstream
+# names the headless Service tacforcing-server-pods by its cluster DNS name with `resolve`, so nginx
+# (>= 1.27.3: the proxy image is 1.28) re-resolves it while running — one upstream server per ready
+# pod, refreshed every 10 s — and a scaled or rolled server Deployment needs no proxy restart. The
+# name has the namespace in it ("default" below): nginx's resolver uses no search domains, so
+# replace it with yours, and kube-dns's name if your cluster's DNS Service is called otherwise.
+# A gone pod's sessions fail over to the next pod on the ring, where the robots re-open them.
 apiVersion: v1
 kind: ConfigMap
 metadata:
@@ -28,9 +30,12 @@ data:
         uwsgi_temp_path /tmp/uwsgi;
         scgi_temp_path /tmp/scgi;
 
+        resolver kube-dns.kube-system.svc.cluster.local valid=10s ipv6=off;
+
         upstream tacforcing_grpc {
+            zone tacforcing_grpc 256k;
             hash $http_x_session_id consistent;
-            server tacforcing-server-pods:50051 max_fails=1 fail_timeout=5s;
+            server tacforcing-server-pods.default.svc.cluster.local:50051 resolve max_fails=1 fail_timeout=5s;
             keepalive 32;
         }
 

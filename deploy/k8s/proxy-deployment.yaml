@@ -29,7 +29,7 @@ spec:
           type: RuntimeDefault
       containers:
         - name: nginx
-          image: nginxinc/nginx-unprivileged:1.27-alpine
+          image: nginxinc/nginx-unprivileged:1.28-alpine  # >= 1.27.3: `server ... resolve`
           imagePullPolicy: IfNotPresent
           args: ["nginx", "-g", "daemon off;", "-c", "/etc/tacforcing-proxy/nginx.conf"]
           ports:

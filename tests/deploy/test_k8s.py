@@ -117,7 +117,13 @@ def test_the_proxy_routes_like_the_shipped_nginx_config():
     shipped, deployed = _directives(CONF.read_text()), _directives(proxy_conf())
     routing = {x for x in shipped if x.startswith(("hash ", "grpc_", "client_", "keepalive", "listen"))}
     assert "hash $http_x_session_id consistent;" in routing and routing <= deployed
-    assert "server tacforcing-server-pods:50051 max_fails=1 fail_timeout=5s;" in proxy_conf()
+    # the pods by their DNS name, re-resolved while nginx runs (a scaled Deployment needs no restart)
+    conf = proxy_conf()
+    assert (
+        "server tacforcing-server-pods.default.svc.cluster.local:50051 resolve max_fails=1 fail_timeout=5s;"
+        in conf
+    )
+    assert re.search(r"resolver \S+ valid=\d+s", conf) and "zone tacforcing_grpc " in conf
     pods = of_kind("Service", "tacforcing-server-pods")["spec"]
     assert pods["clusterIP"] == "None"  # one address per pod: the hash must see the pods
     assert pods["selector"].items() <= of_kind("Deployment")["spec"]["template"]["metadata"]["labels"].items()
@@ -135,12 +141,27 @@ def test_the_proxy_pod_mounts_its_config_and_the_service_selects_it():
     assert service["selector"].items() <= pod["metadata"]["labels"].items()
 
 
+def _version(binary: str) -> tuple[int, ...]:
+    shown = subprocess.run([binary, "-v"], capture_output=True, text=True, timeout=30).stderr
+    found = re.search(r"nginx/(\d+)\.(\d+)\.(\d+)", shown)
+    return tuple(int(x) for x in found.groups()) if found else (0,)
+
+
 def test_the_proxy_config_passes_nginx_t(tmp_path):
     binary = nginx_binary()
     if binary is None:
         pytest.skip(INSTALL_HINT)
     # The pods' Service name resolves only in the cluster: loopback stands in for it here.
-    text = proxy_conf().replace("tacforcing-server-pods:", "127.0.0.1:").replace("/tmp/", f"{tmp_path}/")
+    text = proxy_conf().replace("tacforcing-server-pods.default.svc.cluster.local:", "127.0.0.1:")
+    text = text.replace("/tmp/", f"{tmp_path}/").replace(
+        "kube-dns.kube-system.svc.cluster.local", "127.0.0.1"
+    )
+    if _version(binary) < (
+        1,
+        27,
+        3,
+    ):  # `resolve` is newer than this nginx (Debian's 1.22): the rest is checked
+        text = text.replace(" resolve ", " ")
     conf = tmp_path / "nginx.conf"
     conf.write_text(text)
     done = subprocess.run(
