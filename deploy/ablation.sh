@@ -18,17 +18,22 @@ stage=${1:-all}
 # evaluation run from a worktree of ABLATION_CODE (the commit seed 0 of every arm was trained and
 # evaluated with), sharing data/ and runs/, and committed results are synced both ways. The report
 # stage reads results only, so it runs on the current checkout.
-# The _la arms (ARMS="base_la fixed_tactile_la no_eata_la tacforcing_la" WINDOWS=""): the four arms
-# whose context also reads the last commanded action, a second sweep frozen at the commit that
-# introduced --last-action-input (its own worktree). One sweep per invocation.
+# Later sweeps, each the four arms with one input change, frozen at the commit that introduced it
+# (its own worktree); one sweep per invocation, WINDOWS="" by default:
+#   _la  (ARMS="base_la fixed_tactile_la no_eata_la tacforcing_la"): the context also reads the last
+#        commanded action (--last-action-input, commit 41e778a)
+#   _rel (ARMS="base_rel fixed_tactile_rel no_eata_rel tacforcing_rel"): and the expert writes
+#        actions as offsets from it (--relative-actions, commit c4d1886)
 ABLATION_LA_CODE=${ABLATION_LA_CODE:-41e778a77788b674664d93305d0e69307eb9e546}
-la=0 plain=0
-for a in ${ARMS:-}; do if [[ $a == *_la ]]; then la=1; else plain=1; fi; done
-(( !la || !plain )) || { echo "ARMS: either all _la arms or none (two sweeps, two code versions)" >&2; exit 2; }
-if (( la )); then
-  ABLATION_CODE=${ABLATION_CODE:-$ABLATION_LA_CODE}; ABLATION_CODE_DIR=${ABLATION_CODE_DIR:-.ablation-code-la}
-  export WINDOWS=${WINDOWS-}  # the window study is the first sweep's
-fi
+ABLATION_REL_CODE=${ABLATION_REL_CODE:-c4d188681e0f342375df17802cfa061be72703c0}
+sweep_of() { case $1 in *_la) echo la ;; *_rel) echo rel ;; *) echo first ;; esac; }
+sweeps=$(for a in ${ARMS:-base}; do sweep_of "$a"; done | sort -u | paste -sd " ")
+(( $(wc -w <<< "$sweeps") == 1 )) || { echo "ARMS: arms of one sweep only (each has its own code version): $sweeps" >&2; exit 2; }
+case $sweeps in
+  la) ABLATION_CODE=${ABLATION_CODE:-$ABLATION_LA_CODE}; ABLATION_CODE_DIR=${ABLATION_CODE_DIR:-.ablation-code-la} ;;
+  rel) ABLATION_CODE=${ABLATION_CODE:-$ABLATION_REL_CODE}; ABLATION_CODE_DIR=${ABLATION_CODE_DIR:-.ablation-code-rel} ;;
+esac
+[[ $sweeps == first ]] || export WINDOWS=${WINDOWS-}  # the window study is the first sweep's
 ABLATION_CODE=${ABLATION_CODE:-9cb149b964f61842645a4b8aa9145ac2d4cafe1c}
 if [[ -z ${ABLATION_FROZEN:-} && $stage != report && $(git rev-parse HEAD) != "$ABLATION_CODE" ]]; then
   code=${ABLATION_CODE_DIR:-.ablation-code}
@@ -58,9 +63,10 @@ VAL_SEED0=200000
 mkdir -p "$root" "$results/runs"
 export OMP_NUM_THREADS=1 OMP_WAIT_POLICY=PASSIVE  # JOBS processes share the cores without spinning
 
-arm_flags() {  # arm -> train flags; ARM_la = ARM whose context also reads the last commanded action
+arm_flags() {  # arm -> train flags; ARM_la, ARM_rel: the later sweeps' input changes (above)
   local arm=$1 extra=""
   if [[ $arm == *_la ]]; then arm=${arm%_la}; extra=" --last-action-input"; fi
+  if [[ $arm == *_rel ]]; then arm=${arm%_rel}; extra=" --relative-actions"; fi
   case $arm in
     tacforcing_strict) echo "--mode tacforcing --strict-isolation$extra" ;;
     tacforcing_w*) echo "--mode tacforcing --window ${arm#tacforcing_w}$extra" ;;
@@ -82,10 +88,10 @@ eval_one() {  # arm seed: test seeds -> the committed slim record (and seed 0's 
   $bin eval --checkpoint "$ckpt" --task all --episodes "$EVAL_EPISODES" --seed0 $TEST_SEED0 \
     --json "$root/eval-$1-s$2.json" > "$root/eval-$1-s$2.log" 2>&1 < /dev/null
   $py -m tacforcing.server.evaluation.ablation_stats "$root/eval-$1-s$2.json" "$ckpt" "$results/runs/eval-$1-s$2.json"
-  if [[ $2 == 0 && " base fixed_tactile no_eata tacforcing tacforcing_la " == *" $1 "* ]]; then
+  if [[ $2 == 0 && " base fixed_tactile no_eata tacforcing tacforcing_la tacforcing_rel " == *" $1 "* ]]; then
     mkdir -p "$results/checkpoints/$1" && cp "$ckpt"/* "$results/checkpoints/$1/"
   fi
-  if [[ $1 == tacforcing_w* || $1 == tacforcing || $1 == *_la ]]; then  # chosen on validation scenes
+  if [[ $1 == tacforcing_w* || $1 == tacforcing || $1 == *_la || $1 == *_rel ]]; then  # chosen on validation
     mkdir -p "$root/val" "$results/runs/val"
     $bin eval --checkpoint "$ckpt" --task all --episodes "$VAL_EPISODES" --seed0 $VAL_SEED0 \
       --json "$root/val/eval-$1-s$2.json" > "$root/val/eval-$1-s$2.log" 2>&1 < /dev/null

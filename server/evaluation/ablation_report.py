@@ -16,8 +16,9 @@ from pathlib import Path
 from tacforcing.server.evaluation.report import wilson_interval
 
 ORDER = ["base", "fixed_tactile", "no_eata", "tacforcing"]
-# the same four arms whose context also reads the last commanded action (train --last-action-input)
-ORDER += [f"{arm}_la" for arm in ORDER]
+# the later sweeps: the same four arms reading the last commanded action (_la), and writing actions
+# as offsets from it (_rel)
+ORDER += [f"{arm}{sweep}" for sweep in ("_la", "_rel") for arm in ORDER]
 
 
 def load_runs(root: Path) -> dict[str, list[dict]]:
@@ -110,6 +111,12 @@ PAIRS = [
     ("fixed_tactile_la", "base_la"),
     ("tacforcing_la", "tacforcing"),
     ("base_la", "base"),
+    ("tacforcing_rel", "base_rel"),
+    ("tacforcing_rel", "no_eata_rel"),
+    ("tacforcing_rel", "fixed_tactile_rel"),
+    ("fixed_tactile_rel", "base_rel"),
+    ("tacforcing_rel", "tacforcing"),
+    ("base_rel", "base"),
 ]
 
 
