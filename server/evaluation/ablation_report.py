@@ -18,7 +18,9 @@ from tacforcing.server.evaluation.report import wilson_interval
 ORDER = ["base", "fixed_tactile", "no_eata", "tacforcing"]
 # the later sweeps: the same four arms reading the last commanded action (_la), and writing actions
 # as offsets from it (_rel)
-ORDER += [f"{arm}{sweep}" for sweep in ("_la", "_rel") for arm in ORDER]
+ORDER += ["tacforcing_strict", "tacforcing_w5"] + [
+    f"{arm}{sweep}" for sweep in ("_la", "_rel") for arm in ORDER
+]
 
 
 def load_runs(root: Path) -> dict[str, list[dict]]:
