@@ -13,15 +13,26 @@ import numpy as np
 from tacforcing.server.evaluation.ablation_report import ORDER, load_runs
 from tacforcing.server.evaluation.report import wilson_interval
 
-COLOURS = [
-    (180, 180, 180),
-    (120, 170, 230),
-    (90, 200, 250),
-    (60, 120, 240),
-    (80, 190, 120),
-    (60, 150, 90),
-    (40, 110, 60),
-]  # BGR
+ARM_COLOURS = {  # BGR, one hue per arm; a later sweep's arm is a darker shade of it
+    "base": (180, 180, 180),
+    "fixed_tactile": (120, 170, 230),
+    "no_eata": (90, 200, 250),
+    "tacforcing": (60, 120, 240),
+    "tacforcing_strict": (80, 190, 120),
+    "tacforcing_w5": (40, 110, 60),
+}
+SWEEP_SHADES = {"_la": 0.65, "_rel": 0.4}
+
+
+def colour(name: str) -> tuple[int, int, int]:
+    """The arm's hue, darker for the later sweeps (``_la``, ``_rel``); grey-blue for anything else."""
+    arm = name.split(" ")[0]
+    shade = 1.0
+    for suffix, factor in SWEEP_SHADES.items():
+        if arm.endswith(suffix):
+            arm, shade = arm.removesuffix(suffix), factor
+    b, g, r = ARM_COLOURS.get(arm, (150, 120, 90))
+    return int(b * shade), int(g * shade), int(r * shade)
 
 
 def pooled(runs: list[dict], task: str) -> tuple[float, float, float]:
@@ -37,7 +48,9 @@ def draw(root: Path, out: Path) -> None:
     runs = load_runs(root)
     names = sorted(runs, key=lambda n: (ORDER.index(n) if n in ORDER else len(ORDER), n))
     tasks = list(next(iter(runs.values()))[0]["summary"])  # includes "all"
-    w, h, left, top, bottom = 220 * len(tasks) + 80, 460, 60, 40, 110
+    rows = (len(names) + 3) // 4  # legend rows, four names a row
+    w, left, top, bottom = 220 * len(tasks) + 80, 60, 40, 66 + 22 * rows
+    h = 350 + bottom
     img = np.full((h, w, 3), 255, np.uint8)
     plot_h = h - top - bottom
     for pct in range(0, 101, 25):
@@ -54,14 +67,14 @@ def draw(root: Path, out: Path) -> None:
             rate, lo, hi = pooled(runs[name], task)
             x = x0 + i * bar
             y = top + int(plot_h * (1 - rate))
-            cv2.rectangle(img, (x, y), (x + bar - 3, top + plot_h), COLOURS[i % len(COLOURS)], -1)
+            cv2.rectangle(img, (x, y), (x + bar - 3, top + plot_h), colour(name), -1)
             cx = x + (bar - 3) // 2
             cv2.line(
                 img, (cx, top + int(plot_h * (1 - hi))), (cx, top + int(plot_h * (1 - lo))), (0, 0, 0), 1
             )
     for i, name in enumerate(names):  # legend
-        x, y = left + 10 + (i % 4) * 230, h - 55 + (i // 4) * 22
-        cv2.rectangle(img, (x, y - 12), (x + 16, y + 2), COLOURS[i % len(COLOURS)], -1)
+        x, y = left + 10 + (i % 4) * 230, h - bottom + 55 + (i // 4) * 22
+        cv2.rectangle(img, (x, y - 12), (x + 16, y + 2), colour(name), -1)
         seeds = len(runs[name])
         cv2.putText(
             img,
