@@ -23,9 +23,9 @@ stage=${1:-all}
 #   _la  (ARMS="base_la fixed_tactile_la no_eata_la tacforcing_la"): the context also reads the last
 #        commanded action (--last-action-input, commit 41e778a)
 #   _rel (ARMS="base_rel fixed_tactile_rel no_eata_rel tacforcing_rel"): and the expert writes
-#        actions as offsets from it (--relative-actions, commit c4d1886)
+#        actions as offsets from it (--relative-actions, commit 9855bbd: c4d1886 introduced it, 9855bbd taught this script its arms)
 ABLATION_LA_CODE=${ABLATION_LA_CODE:-41e778a77788b674664d93305d0e69307eb9e546}
-ABLATION_REL_CODE=${ABLATION_REL_CODE:-c4d188681e0f342375df17802cfa061be72703c0}
+ABLATION_REL_CODE=${ABLATION_REL_CODE:-9855bbdb8598491c6a9e67aa6e55003d2a2bd811}
 sweep_of() { case $1 in *_la) echo la ;; *_rel) echo rel ;; *) echo first ;; esac; }
 sweeps=$(for a in ${ARMS:-base}; do sweep_of "$a"; done | sort -u | paste -sd " ")
 (( $(wc -w <<< "$sweeps") == 1 )) || { echo "ARMS: arms of one sweep only (each has its own code version): $sweeps" >&2; exit 2; }
