@@ -95,3 +95,12 @@ def test_a_model_that_does_not_read_it_ignores_it(app, policy):
     plain = start(wire, obs, frames[0], 1)
     told = start(wire, obs, frames[0], 1, last_action=np.ones(policy.config.action_dim, np.float32))
     np.testing.assert_array_equal(plain.actions, told.actions)
+
+
+@pytest.mark.parametrize("transport", TRANSPORTS)
+def test_a_bad_last_action_is_refused_whatever_the_model(app, policy, transport):
+    wire = connect(app, transport)
+    obs, frames = episode_inputs(policy.config, seed=4)
+    with pytest.raises(PolicyError) as err:
+        start(wire, obs, frames[0], 1, last_action=np.zeros(policy.config.action_dim + 1, np.float32))
+    assert err.value.code == "INVALID_ARGUMENT" and "last_action" in err.value.message
