@@ -206,7 +206,8 @@ def test_a_replica_killed_with_sigkill_loses_only_its_own_sessions(make_app, pol
                     continue
                 with pytest.raises(PolicyError) as lost:
                     robot.push()
-                assert lost.value.code in (Code.UNAVAILABLE, Code.NOT_FOUND), lost.value  # retryable: never INTERNAL
+                retryable = (Code.UNAVAILABLE, Code.NOT_FOUND)  # never INTERNAL: the link, not the server
+                assert lost.value.code in retryable, lost.value
                 fresh = _recover(robot)
                 assert fresh.session_id != before and live.store.lookup(fresh.session_id) is not None
                 robot.finish_chunk()
