@@ -193,8 +193,8 @@ def _stall(server: procs.Child, opt: BenchServeOptions, obs: dict, tactile: np.n
 
 
 def _ratios(r: dict) -> dict:
-    def ratio(a: str, b: str) -> float | None:
-        return r[a] / r[b] if r.get(b) else None
+    def ratio(a: str, b: str) -> float | None:  # None where a figure was not measured (--idle-levels …)
+        return r[a] / r[b] if r.get(a) is not None and r.get(b) else None
 
     out = {
         "zmq_to_echo": ratio("zmq_p50_us", "zmq_echo_p50_us"),
