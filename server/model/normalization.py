@@ -93,10 +93,9 @@ class NormStats:
             return self.unnormalize_actions(actions)
         if references is None:
             raise ValueError("relative actions need each sample's reference action")
-        out = actions * self.offset_std + self.offset_mean + np.asarray(references)[:, None, :]
-        if self.action_min is not None and self.action_max is not None:
-            out = np.clip(out, self.action_min, self.action_max)
-        return out.astype(np.float32)
+        return self._within_range(
+            actions * self.offset_std + self.offset_mean + np.asarray(references)[:, None, :]
+        )
 
     def normalize_proprio(self, proprio: np.ndarray) -> np.ndarray:
         return ((proprio - self.proprio_mean) / self.proprio_std).astype(np.float32)
@@ -120,10 +119,13 @@ class NormStats:
         return ((actions - self.action_mean) / self.action_std).astype(np.float32)
 
     def unnormalize_actions(self, actions: np.ndarray) -> np.ndarray:
-        out = actions * self.action_std + self.action_mean
+        return self._within_range(actions * self.action_std + self.action_mean)
+
+    def _within_range(self, actions: np.ndarray) -> np.ndarray:
+        """Clipped to the demonstrated range (when known), float32."""
         if self.action_min is not None and self.action_max is not None:
-            out = np.clip(out, self.action_min, self.action_max)
-        return out.astype(np.float32)
+            actions = np.clip(actions, self.action_min, self.action_max)
+        return actions.astype(np.float32)
 
     def to_dict(self) -> dict[str, list[float]]:
         return {k: np.asarray(v).tolist() for k, v in self.__dict__.items() if v is not None}
