@@ -3,13 +3,18 @@
 # schedule window chosen on validation seeds, every arm under one protocol (same demonstrations, same
 # steps, same progress sampling, same chunk starts, same expert evaluations per chunk), several
 # training seeds, paired test episodes.
-#   bash deploy/ablation.sh [collect|train|eval|report|all]      (default all)
+#   bash deploy/ablation.sh [collect|train|eval|continuity|report|all]      (default all)
 # Resumable from what is committed: a run whose deploy/results/runs/eval-<arm>-s<seed>.json exists is
 # skipped whole; an interrupted training resumes from its train_state.pt; finished checkpoints are kept.
 # Knobs: ABLATION_CODE (the frozen commit), ABLATION_CODE_DIR (its worktree, .ablation-code),
 #        STEPS (6000, the budget from the pilot's learning curves), SEEDS ("0 1 2"), EVAL_EPISODES per task (100),
 #        VAL_EPISODES per task (20), ARMS, WINDOWS ("5"), JOBS parallel runs (2, one thread each),
-#        PROTOCOL (the flags every arm shares), DEVICE (cpu).
+#        PROTOCOL (the flags every arm shares), DEVICE (cpu), CONTINUITY ("0 5": the continuity stage's C values).
+# The continuity stage (an inference setting, so no training): the paper arms' checkpoints evaluated
+# on the test seeds with chunk-start continuity C (--continuity-actions) and, as its paired control
+# on the same machine and code, C = 0 -> eval-<arm>_c<C>-s<seed>.json. It runs on the current
+# checkout (the frozen commits predate the setting) and uses the seeds whose checkpoint is here
+# (runs/ablation/<arm>-s<seed>/checkpoint, or seed 0's committed one).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 stage=${1:-all}
@@ -35,7 +40,7 @@ case $sweeps in
 esac
 [[ $sweeps == first ]] || export WINDOWS=${WINDOWS-}  # the window study is the first sweep's
 ABLATION_CODE=${ABLATION_CODE:-9cb149b964f61842645a4b8aa9145ac2d4cafe1c}
-if [[ -z ${ABLATION_FROZEN:-} && $stage != report && $(git rev-parse HEAD) != "$ABLATION_CODE" ]]; then
+if [[ -z ${ABLATION_FROZEN:-} && $stage != report && $stage != continuity && $(git rev-parse HEAD) != "$ABLATION_CODE" ]]; then
   code=${ABLATION_CODE_DIR:-.ablation-code}
   [[ -d $code ]] || git worktree add --detach "$code" "$ABLATION_CODE"
   if [[ ! -x $code/.venv/bin/tacforcing ]]; then
@@ -114,7 +119,27 @@ if [[ $stage == eval || $stage == all ]]; then
   done; done
   wait
 fi
+if [[ $stage == continuity ]]; then
+  continuity_one() {  # arm seed C checkpoint
+    local name=$1_c$3
+    $bin eval --checkpoint "$4" --task all --episodes "$EVAL_EPISODES" --seed0 $TEST_SEED0 --continuity-actions "$3" \
+      --json "$root/eval-$name-s$2.json" > "$root/eval-$name-s$2.log" 2>&1 < /dev/null
+    $py -m tacforcing.server.evaluation.ablation_stats "$root/eval-$name-s$2.json" "$4" "$results/runs/eval-$name-s$2.json"
+  }
+  for seed in $SEEDS; do for arm in base fixed_tactile no_eata tacforcing; do
+    ckpt=$root/$arm-s$seed/checkpoint
+    [[ -f $ckpt/meta.json || $seed != 0 ]] || ckpt=$results/checkpoints/$arm
+    [[ -f $ckpt/meta.json ]] || { echo "continuity: no checkpoint of $arm seed $seed here (skipped)"; continue; }
+    for c in ${CONTINUITY:-0 5}; do
+      committed "${arm}_c$c" "$seed" || { throttle; continuity_one "$arm" "$seed" "$c" "$ckpt" & }
+    done
+  done; done
+  wait
+fi
 if [[ $stage == report || $stage == all ]]; then
   $py -m tacforcing.server.evaluation.ablation_report "$results/runs"
   $py -m tacforcing.server.evaluation.ablation_plot "$results/runs" "$results/ablation.png"
+  if compgen -G "$results/runs/eval-*_c[0-9]*-s*.json" > /dev/null; then
+    $py -m tacforcing.server.evaluation.ablation_plot "$results/runs" "$results/continuity.png" '*_c[0-9]*'
+  fi
 fi

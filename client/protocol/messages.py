@@ -46,7 +46,9 @@ class ServerInfo:
     schedule_window: int = 0  # w; 0 = not reported (an older server: the paper schedule, w = K)
     context_encoder: str = ""  # "scratch" or "hf:FOLDER" (a pretrained VLM); "" = not reported
     replica_id: str = ""  # this server process's name (tells replicas behind a proxy apart); "" = older
-    reads_last_action: bool = False  # the model starts each chunk from StartChunk.last_action
+    reads_last_action: bool = (
+        False  # the model starts each chunk from StartChunk.last_action (input or continuity)
+    )
 
 
 class ServedModel(Protocol):
@@ -59,10 +61,12 @@ class ServedModel(Protocol):
     action_dim: int
     control_hz: float
     max_instruction_bytes: int
-    last_action_input: bool
 
     @property
     def horizon(self) -> int: ...
+
+    @property
+    def reads_last_action(self) -> bool: ...
 
     @property
     def effective_window(self) -> int: ...
@@ -129,7 +133,7 @@ def describe_server(
         schedule_window=model.effective_window,
         context_encoder=model.context_name,
         replica_id=replica_id,
-        reads_last_action=model.last_action_input,
+        reads_last_action=model.reads_last_action,
     )
 
 

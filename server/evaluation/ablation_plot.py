@@ -1,10 +1,14 @@
 """The ablation as a picture: success per task and configuration with 95 % intervals (OpenCV only).
 
-python -m tacforcing.server.evaluation.ablation_plot runs/ablation deploy/results/ablation.png
+python -m tacforcing.server.evaluation.ablation_plot runs/ablation deploy/results/ablation.png [GLOB]
+
+Without GLOB every configuration but the continuity study's (``<arm>_c<C>``); with it, only the
+configurations whose name matches (``'*_c[0-9]*'``: the continuity study's own figure).
 """
 
 from __future__ import annotations
 
+import fnmatch
 import sys
 from pathlib import Path
 
@@ -21,7 +25,8 @@ ARM_COLOURS = {  # BGR, one hue per arm; a later sweep's arm is a darker shade o
     "tacforcing_strict": (80, 190, 120),
     "tacforcing_w5": (40, 110, 60),
 }
-SWEEP_SHADES = {"_la": 0.65, "_rel": 0.4}
+SWEEP_SHADES = {"_la": 0.65, "_rel": 0.4, "_c0": 1.0, "_c5": 0.55}
+CONTINUITY_GLOB = "*_c[0-9]*"
 
 
 def colour(name: str) -> tuple[int, int, int]:
@@ -42,10 +47,20 @@ def pooled(runs: list[dict], task: str) -> tuple[float, float, float]:
     return wins / n, lo, hi
 
 
-def draw(root: Path, out: Path) -> None:
+def selected(names: list[str], glob: str | None) -> list[str]:
+    """The configurations a figure shows: those matching ``glob``, or (None) all but continuity's."""
+    if glob is None:
+        return [n for n in names if not fnmatch.fnmatchcase(n, CONTINUITY_GLOB)]
+    return [n for n in names if fnmatch.fnmatchcase(n, glob)]
+
+
+def draw(root: Path, out: Path, glob: str | None = None) -> None:
     import cv2
 
     runs = load_runs(root)
+    runs = {n: runs[n] for n in selected(list(runs), glob)}
+    if not runs:
+        raise SystemExit(f"no configuration under {root} matches {glob!r}")
     names = sorted(runs, key=lambda n: (ORDER.index(n) if n in ORDER else len(ORDER), n))
     tasks = list(next(iter(runs.values()))[0]["summary"])  # includes "all"
     rows = (len(names) + 3) // 4  # legend rows, four names a row
@@ -101,4 +116,4 @@ def draw(root: Path, out: Path) -> None:
 
 
 if __name__ == "__main__":
-    draw(Path(sys.argv[1]), Path(sys.argv[2]))
+    draw(Path(sys.argv[1]), Path(sys.argv[2]), sys.argv[3] if len(sys.argv) > 3 else None)

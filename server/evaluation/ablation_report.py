@@ -18,8 +18,9 @@ from tacforcing.server.evaluation.report import wilson_interval
 ORDER = ["base", "fixed_tactile", "no_eata", "tacforcing"]
 # the later sweeps: the same four arms reading the last commanded action (_la), and writing actions
 # as offsets from it (_rel)
+# and the continuity study: the paper arms' checkpoints sampled with chunk-start continuity C
 ORDER += ["tacforcing_strict", "tacforcing_w5"] + [
-    f"{arm}{sweep}" for sweep in ("_la", "_rel") for arm in ORDER
+    f"{arm}{sweep}" for sweep in ("_la", "_rel", "_c0", "_c5") for arm in ORDER
 ]
 
 
@@ -119,6 +120,14 @@ PAIRS = [
     ("fixed_tactile_rel", "base_rel"),
     ("tacforcing_rel", "tacforcing"),
     ("base_rel", "base"),
+    ("tacforcing_c5", "base_c5"),
+    ("tacforcing_c5", "no_eata_c5"),
+    ("tacforcing_c5", "fixed_tactile_c5"),
+    ("fixed_tactile_c5", "base_c5"),
+    ("base_c5", "base_c0"),
+    ("fixed_tactile_c5", "fixed_tactile_c0"),
+    ("no_eata_c5", "no_eata_c0"),
+    ("tacforcing_c5", "tacforcing_c0"),
 ]
 
 

@@ -25,6 +25,7 @@ def slim(evaluation: dict[str, Any], meta: dict[str, Any] | None) -> dict[str, A
         "window": evaluation.get("window"),
         "steps_per_block": evaluation.get("steps_per_block"),  # the sampler's settings, where recorded
         "noise_scale": evaluation.get("noise_scale"),
+        "continuity_actions": evaluation.get("continuity_actions"),
         "plan": evaluation.get("plan"),
         "train_steps": (meta or {}).get("step"),
         "train_options": (meta or {}).get("train_options"),

@@ -14,7 +14,9 @@ from tacforcing.server.evaluation.rollout import EvalPlan, evaluate, load_policy
 def eval_command(args: EvalOptions) -> int:
     """Evaluate the checkpoint, print the table, write the JSON record if asked; 0 on success."""
     tasks = task_list(args.task)
-    policy = load_policy(args.checkpoint, args.device, args.steps_per_block, args.noise_scale)
+    policy = load_policy(
+        args.checkpoint, args.device, args.steps_per_block, args.noise_scale, args.continuity_actions
+    )
     plan = EvalPlan(tasks, args.episodes, args.seed0, args.transport)
     results = evaluate(policy, plan)
     summary = summarise(results)
@@ -27,6 +29,7 @@ def eval_command(args: EvalOptions) -> int:
         "window": policy.config.window,
         "steps_per_block": policy.config.steps_per_block,
         "noise_scale": policy.config.noise_scale,
+        "continuity_actions": policy.config.continuity_actions,
         "plan": asdict(plan),
         "summary": summary,
         "episodes": [asdict(r) for r in results],

@@ -43,6 +43,13 @@ class EvalOptions:
         default=None,
         metadata={"help": "sample with this initial-noise scale instead of the checkpoint's (1 = trained)"},
     )
+    continuity_actions: int | None = field(
+        default=None,
+        metadata={
+            "help": "pull a chunk's first C actions toward the last commanded action instead of the "
+            "checkpoint's C (0 = off)"
+        },
+    )
     json: str | None = json_field("write per-episode results and the summary here")
     card: bool = field(
         default=False,

@@ -45,15 +45,18 @@ def load_policy(
     device: str = DEVICE,
     steps_per_block: int | None = None,
     noise_scale: float | None = None,
+    continuity_actions: int | None = None,
 ) -> TacForcingPolicy:
-    """The checkpoint's policy; ``steps_per_block`` samples with another S (the progress p is
-    continuous in training, so any S is a valid sampler of the same weights), ``noise_scale`` with
-    another sampling temperature."""
-    changes: dict[str, float] = {}
-    if steps_per_block is not None:
-        changes["steps_per_block"] = steps_per_block
-    if noise_scale is not None:
-        changes["noise_scale"] = noise_scale
+    """The checkpoint's policy, with any sampling setting that is not None instead of the
+    checkpoint's: ``steps_per_block`` (the progress p is continuous in training, so any S is a valid
+    sampler of the same weights), ``noise_scale`` (the temperature), ``continuity_actions`` (the
+    chunk-start pull toward the last commanded action)."""
+    settings = {
+        "steps_per_block": steps_per_block,
+        "noise_scale": noise_scale,
+        "continuity_actions": continuity_actions,
+    }
+    changes = {name: value for name, value in settings.items() if value is not None}
     return TacForcingPolicy.from_pretrained(checkpoint, device, **changes)
 
 

@@ -42,6 +42,10 @@ class ModelConfig:
     # trained distribution; below 1 trades the sampler's spread for precision. An inference setting
     # (training ignores it), chosen on validation scenes like the window.
     noise_scale: float = 1.0
+    # Chunk-start continuity (server/model/continuity.py): the first C actions of a chunk are
+    # inpainted toward the robot's last commanded action (weight 1 → 0 across them). An inference
+    # setting like noise_scale, chosen on validation scenes; 0 = off (the paper).
+    continuity_actions: int = 0
     # The context also reads the robot's last commanded action (normalised) and a flag that one exists
     # (0 at an episode's start). A position-servoed gripper pressing an object holds its target past
     # the contact, which joint positions cannot show: without it a chunk's first block guesses the
@@ -97,6 +101,10 @@ class ModelConfig:
             raise ValueError("progress_power must be > 0")
         if not 0 <= self.noise_scale <= 4:
             raise ValueError(f"noise_scale must be in [0, 4], got {self.noise_scale}")
+        if not 0 <= self.continuity_actions <= self.horizon:
+            raise ValueError(
+                f"continuity_actions must be in 0..H={self.horizon}, got {self.continuity_actions}"
+            )
         if self.d_model % self.num_heads:
             raise ValueError("d_model must be divisible by num_heads")
         if len(self.tactile_scales) != self.tactile_channels:
@@ -124,6 +132,11 @@ class ModelConfig:
         """Width of the state vector the context encoder reads: proprio, then (``last_action_input``)
         the last commanded action and its presence flag."""
         return self.proprio_dim + (self.action_dim + 1 if self.last_action_input else 0)
+
+    @property
+    def reads_last_action(self) -> bool:
+        """Whether a chunk start uses the robot's last commanded action (input or continuity)."""
+        return self.last_action_input or self.continuity_actions > 0
 
     @property
     def effective_window(self) -> int:

@@ -16,6 +16,7 @@ import torch
 
 from tacforcing.server.model import schedule
 from tacforcing.server.model.config import ModelConfig
+from tacforcing.server.model.continuity import Anchor, make_anchor
 from tacforcing.server.model.device import check_device
 from tacforcing.server.model.encoders import encode_instructions
 from tacforcing.server.model.normalization import NormStats
@@ -97,13 +98,27 @@ class TacForcingPolicy:
             return None
         return torch.from_numpy(np.stack([self.norm.reference(o.get("last_action")) for o in observations]))
 
+    def anchor(self, observations: Sequence[Observation], noise: torch.Tensor) -> Anchor | None:
+        """Chunk-start continuity's pull toward each observation's ``last_action`` (None when off)."""
+        if not self.config.continuity_actions:
+            return None
+        last = [o.get("last_action") for o in observations]
+        targets = np.zeros((len(last), self.config.action_dim), np.float32)
+        for i, action in enumerate(last):
+            if action is not None:
+                action = np.asarray(action, np.float32)
+                targets[i] = self.norm.normalize_chunk(action[None], action)[0]
+        present = torch.tensor([a is not None for a in last])
+        return make_anchor(self.config, noise, torch.from_numpy(targets), present)
+
     # ---------------------------------------------------------------- streaming API
     def start_batch(
         self, observations: Sequence[Observation], tactiles: Sequence[np.ndarray] | None, seeds: Sequence[int]
     ) -> tuple[list[StreamState], np.ndarray]:
         """Start a chunk for each session: states and block 1 of each, (b, B, d_a) robot units."""
+        noise = self.initial_noise(seeds)
         state, block = self.model.start(
-            self.context_inputs(observations), self._touch(tactiles), self.initial_noise(seeds)
+            self.context_inputs(observations), self._touch(tactiles), noise, self.anchor(observations, noise)
         )
         state = state.replace(reference=self._references(observations))
         return state.split(), self._actions(block, state)

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 import torch
 
+from tacforcing.server.model.continuity import Anchor
 from tacforcing.server.model.expert import KV
 
 
@@ -28,6 +29,8 @@ class StreamState:
     tactile_kv: list[KV] | None
     # relative actions: the action each sample's chunk is written against (b, d_a), robot units
     reference: torch.Tensor | None = None
+    # chunk-start continuity (``ModelConfig.continuity_actions`` > 0): the prefix's pull
+    anchor: Anchor | None = None
 
     @property
     def batch_size(self) -> int:
@@ -40,6 +43,7 @@ class StreamState:
         """Bytes of retained tensors: what one session costs the server between blocks."""
         tensors = [self.actions, self.steps, self.next_block]
         tensors += [] if self.reference is None else [self.reference]
+        tensors += [] if self.anchor is None else self.anchor.tensors()
         for kv in (self.prefix_kv, self.tactile_kv or []):
             for k, v in kv:
                 tensors += [k, v]
@@ -63,6 +67,7 @@ class StreamState:
             prefix_kv=cat_kv([s.prefix_kv for s in states]),
             tactile_kv=None if touch[0] is None else cat_kv(touch),
             reference=None if states[0].reference is None else torch.cat([s.reference for s in states]),
+            anchor=None if states[0].anchor is None else Anchor.stack([s.anchor for s in states]),
         )
 
     def split(self) -> list[StreamState]:
@@ -79,6 +84,7 @@ class StreamState:
                 pick_kv(self.prefix_kv, i),
                 pick_kv(self.tactile_kv, i),
                 None if self.reference is None else self.reference[i : i + 1].clone(),
+                None if self.anchor is None else self.anchor.pick(i),
             )
             for i in range(self.batch_size)
         ]

@@ -15,6 +15,7 @@ from torch import nn
 
 from tacforcing.server.model import schedule
 from tacforcing.server.model.config import ModelConfig
+from tacforcing.server.model.continuity import Anchor, pull
 from tacforcing.server.model.encoders import TactileEncoder, build_context_encoder
 from tacforcing.server.model.expert import KV, StreamingActionExpert
 from tacforcing.server.model.invariant import per_sample
@@ -124,12 +125,17 @@ class TacForcingModel(nn.Module):
     # ----------------------------------------------------------------- streaming inference
     @torch.no_grad()
     def start(
-        self, ctx: ContextInputs, tactile: torch.Tensor | None, noise: torch.Tensor
+        self,
+        ctx: ContextInputs,
+        tactile: torch.Tensor | None,
+        noise: torch.Tensor,
+        anchor: Anchor | None = None,
     ) -> tuple[StreamState, torch.Tensor]:
         """Encode the context once, cache its keys/values, advance until block 1 is finished.
 
         ``noise`` (b, H, d_a) is the initial block state ε (draw it from a seeded generator). A
         synchronous expert runs the whole schedule here; its later blocks are then already final.
+        ``anchor``: chunk-start continuity (:mod:`.continuity`), kept for the chunk's later steps.
         """
         cfg, b = self.config, noise.shape[0]
         state = StreamState(
@@ -138,6 +144,7 @@ class TacForcingModel(nn.Module):
             next_block=torch.ones(b, dtype=torch.long, device=noise.device),
             prefix_kv=self.expert.cond_kv(self.encode_context(ctx)),
             tactile_kv=self.tactile_kv(tactile),
+            anchor=anchor,
         )
         todo = cfg.total_steps if cfg.synchronous else cfg.steps_per_block
         return self._finish_block(self.advance(state, todo))
@@ -160,14 +167,24 @@ class TacForcingModel(nn.Module):
 
     def advance(self, state: StreamState, num_steps: int) -> StreamState:
         """Euler steps of the block schedule; finished and not-yet-started blocks do not move."""
-        cfg, actions, steps = self.config, state.actions, state.steps
+        actions, steps = state.actions, state.steps
         for _ in range(num_steps):
-            lam_now = schedule.block_flow_times(self.config, steps)
-            delta = schedule.block_flow_times(self.config, steps + 1) - lam_now
             v = self.velocity(actions, steps, state.prefix_kv, state.tactile_kv)
-            actions = actions + schedule.positions_per_block(cfg, delta).float().unsqueeze(-1) * v
+            actions = self._euler(actions, steps, v, state.anchor)
             steps = steps + 1
         return state.replace(actions=actions, steps=steps)
+
+    def _euler(
+        self, actions: torch.Tensor, steps: torch.Tensor, v: torch.Tensor, anchor: Anchor | None
+    ) -> torch.Tensor:
+        """One sampling step from progress ``steps`` to ``steps + 1`` (then continuity's pull)."""
+        cfg = self.config
+        lam_next = schedule.block_flow_times(cfg, steps + 1)
+        delta = schedule.positions_per_block(cfg, lam_next - schedule.block_flow_times(cfg, steps))
+        actions = actions + delta.float().unsqueeze(-1) * v
+        if anchor is None:
+            return actions
+        return pull(anchor, actions, schedule.positions_per_block(cfg, lam_next).float(), delta > 0)
 
     def _finish_block(self, state: StreamState) -> tuple[StreamState, torch.Tensor]:
         """Hand out block ``next_block`` of every sample: (b, B, d_a)."""
@@ -180,7 +197,11 @@ class TacForcingModel(nn.Module):
     # ----------------------------------------------------------------- offline reference
     @torch.no_grad()
     def sample_reference(
-        self, ctx: ContextInputs, tactile_frames: torch.Tensor | None, noise: torch.Tensor
+        self,
+        ctx: ContextInputs,
+        tactile_frames: torch.Tensor | None,
+        noise: torch.Tensor,
+        anchor: Anchor | None = None,
     ) -> torch.Tensor:
         """Whole schedule in one loop, recomputing context and touch keys/values at every step.
 
@@ -196,7 +217,6 @@ class TacForcingModel(nn.Module):
                 index = 0 if cfg.tactile_source == "initial" else int(schedule.next_block(cfg, steps)[0]) - 1
                 frame = tactile_frames[:, index]
             prefix_kv = self.expert.cond_kv(self.encode_context(ctx))
-            delta = schedule.block_flow_times(cfg, steps + 1) - schedule.block_flow_times(cfg, steps)
             v = self.velocity(actions, steps, prefix_kv, self.tactile_kv(frame))
-            actions = actions + schedule.positions_per_block(cfg, delta).float().unsqueeze(-1) * v
+            actions = self._euler(actions, steps, v, anchor)
         return actions
