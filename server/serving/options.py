@@ -157,6 +157,13 @@ class ServeOptions:
     context_path: Path | None = _path(
         "local folder of the base VLM weights (hf context encoder): overrides the checkpoint's config"
     )
+    continuity_actions: int | None = field(
+        default=None,
+        metadata={
+            "help": "pull each chunk's first C actions toward the robot's last commanded action "
+            "instead of the checkpoint's C (0 = off)"
+        },
+    )
     host: str = field(
         default=GrpcOptions.host, metadata={"help": "address to bind (0.0.0.0 for every interface)"}
     )

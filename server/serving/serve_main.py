@@ -41,7 +41,11 @@ def load_policy(source: ModelSource, opts: ServeOptions):  # noqa: ANN201 - TacF
             logging.getLogger("tacforcing.serve").info(
                 "no --checkpoint: serving the shipped demo checkpoint %s", checkpoint
             )
-        changes = {} if opts.context_path is None else {"context_path": str(opts.context_path)}
+        changes: dict[str, object] = {}
+        if opts.context_path is not None:
+            changes["context_path"] = str(opts.context_path)
+        if opts.continuity_actions is not None:
+            changes["continuity_actions"] = opts.continuity_actions
         return TacForcingPolicy.from_pretrained(checkpoint, opts.device, **changes)
     return sim_robot_policy(opts.size, opts.mode, opts.device)
 

@@ -1,5 +1,6 @@
-"""The last commanded action: a model with ``last_action_input`` starts each chunk from the target the
-robot commands now — the one the client sends, or else the last action the session was sent."""
+"""The last commanded action: a model that reads it (``last_action_input``, or chunk-start
+continuity) starts each chunk from the target the robot commands now — the one the client sends, or
+else the last action the session was sent."""
 
 from __future__ import annotations
 
@@ -17,9 +18,12 @@ from tests.serving.conftest import connect
 from tests.serving.helpers import TIMEOUT_S, episode_inputs, stream_chunk
 
 
-@pytest.fixture(scope="module")
-def reading_policy():
-    return random_policy(tiny_config(last_action_input=True), seed=3)
+READERS = {"input": {"last_action_input": True}, "continuity": {"continuity_actions": 2}}
+
+
+@pytest.fixture(scope="module", params=sorted(READERS))
+def reading_policy(request):
+    return random_policy(tiny_config(**READERS[request.param]), seed=3)
 
 
 @pytest.fixture
@@ -62,6 +66,8 @@ def test_a_session_starts_its_next_chunk_from_the_last_action_it_sent(reading_ap
     unsaid = start(wire, obs, frames[0], 1)  # a fresh session: an episode's first chunk
     np.testing.assert_array_equal(second.actions, said.actions)
     assert not np.allclose(second.actions, unsaid.actions)
+    if reading_policy.config.continuity_actions:  # the chunk's first action is the target itself
+        np.testing.assert_allclose(said.actions[0], last, atol=1e-5)
     # what the client says wins over what the session remembers
     other = start(wire, obs, frames[0], s + 2, session_id=sent[-1].session_id, last_action=last + 0.05)
     told = start(wire, obs, frames[0], 1, last_action=last + 0.05)
