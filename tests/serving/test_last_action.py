@@ -17,7 +17,6 @@ from tacforcing.server.serving.zmq_service import ZmqOptions
 from tests.serving.conftest import connect
 from tests.serving.helpers import TIMEOUT_S, episode_inputs, stream_chunk
 
-
 READERS = {"input": {"last_action_input": True}, "continuity": {"continuity_actions": 2}}
 
 
