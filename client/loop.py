@@ -28,6 +28,7 @@ from typing import Protocol, TypeVar
 import numpy as np
 
 from tacforcing.client.api import Block, Code, PolicyError, ServerInfo
+from tacforcing.client.clock import SPIN_S, sleep_until
 from tacforcing.client.policy_client import PolicyClient
 from tacforcing.client.robots.base import Robot, RobotSpec
 from tacforcing.client.safety import SafetyLimits, check_block
@@ -162,8 +163,10 @@ class ControlLoop:
         # Due at the next tick; from the first tick missed, the held target goes out on every tick.
         while True:
             try:
-                return future.result(timeout=max(0.0, self._due - time.monotonic()))
+                return future.result(timeout=max(0.0, self._due - SPIN_S - time.monotonic()))
             except FutureTimeout:
+                if sleep_until(self._due, future.done):  # the reply came in the last stretch
+                    continue
                 if not self._hold():  # the episode is over: nothing to command, keep the grid
                     self._due += self.period
 
@@ -183,7 +186,7 @@ class ControlLoop:
 
     def _tick(self, action: np.ndarray, held: bool) -> None:
         if self.opt.realtime:  # each command on its tick; a late tick is not made up by a burst
-            time.sleep(max(0.0, self._due - time.monotonic()))
+            sleep_until(self._due)
         now = time.monotonic()
         if self.stats.steps:
             gap = now - self._tick_started

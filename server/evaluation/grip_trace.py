@@ -1,7 +1,7 @@
 """One closed-loop episode's grip beside the expert's: the right hand's closure commands and the
 largest per-finger force on the object, step by step (lift_can, lift_bar).
 
-    python -m tacforcing.server.evaluation.grip_trace CHECKPOINT --task lift_can --seed 500001 [--steps 40:56]
+    python -m tacforcing.server.evaluation.grip_trace CHECKPOINT --task lift_can --seed 500001 [--steps 40:56] [--continuity-actions C]
 
 The policy runs through the in-process server and the robot client, as ``tacforcing eval`` does; the
 reactive expert then runs the same seed on its own simulator. Where the two part (a chunk start
@@ -26,14 +26,16 @@ def _force(env, task: str) -> float:
     return float(pinch_force(physics, "rh", physics.geom_ids(OBJECT[task])))
 
 
-def policy_trace(checkpoint: str, task: str, seed: int) -> tuple[list[tuple[float, float, float]], object]:
+def policy_trace(
+    checkpoint: str, task: str, seed: int, continuity_actions: int | None = None
+) -> tuple[list[tuple[float, float, float]], object]:
     """(thumb, index closure m, force N) per step of the policy's episode, and its stats."""
     from tacforcing.client.loop import LoopOptions, run_episode
     from tacforcing.client.policy_client import ClientOptions, PolicyClient
     from tacforcing.client.robots.sim import SimRobot
     from tacforcing.server.evaluation.rollout import load_policy, transport_factory
 
-    policy = load_policy(checkpoint)
+    policy = load_policy(checkpoint, continuity_actions=continuity_actions)
     rows: list[tuple[float, float, float]] = []
 
     class Recorder:
@@ -78,9 +80,12 @@ def main(argv: Sequence[str] | None = None) -> None:
     parser.add_argument("--task", choices=sorted(OBJECT), default="lift_can")
     parser.add_argument("--seed", type=int, required=True)
     parser.add_argument("--steps", default="0:120", help="first:last step shown")
+    parser.add_argument(
+        "--continuity-actions", type=int, default=None, help="sample with this chunk-start continuity C"
+    )
     args = parser.parse_args(argv)
     first, last = (int(x) for x in args.steps.split(":"))
-    ours, stats = policy_trace(args.checkpoint, args.task, args.seed)
+    ours, stats = policy_trace(args.checkpoint, args.task, args.seed, args.continuity_actions)
     theirs, expert = expert_trace(args.task, args.seed)
     hidden = expert["hidden"]
     print(
