@@ -14,7 +14,8 @@ SPIN_S = 0.002  # the last stretch before a tick, yielded away rather than slept
 
 def sleep_until(deadline: float, done: Callable[[], bool] | None = None) -> bool:
     """Return at ``deadline`` (``time.monotonic()`` seconds; at once if it has passed), or as soon as
-    ``done()`` is true in the yielded stretch. True when ``done`` ended the wait."""
+    ``done()`` is true in the yielded stretch. True when ``done`` ended the wait before the deadline
+    (what comes after it is late, whatever it is)."""
     remaining = deadline - time.monotonic()
     if remaining > SPIN_S:
         time.sleep(remaining - SPIN_S)
@@ -22,4 +23,4 @@ def sleep_until(deadline: float, done: Callable[[], bool] | None = None) -> bool
         if done is not None and done():
             return True
         os.sched_yield()  # a system call: the CPU and the GIL go to whoever is runnable
-    return done is not None and done()
+    return False

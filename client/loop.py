@@ -17,6 +17,7 @@ fast as the robot steps (for simulation: the simulated world waits while the req
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import time
 from collections.abc import Callable
@@ -30,12 +31,14 @@ import numpy as np
 from tacforcing.client.api import Block, Code, PolicyError, ServerInfo
 from tacforcing.client.clock import SPIN_S, sleep_until
 from tacforcing.client.policy_client import PolicyClient
+from tacforcing.client.realtime import MAX_PRIORITY, collect_young, realtime_section
 from tacforcing.client.robots.base import Robot, RobotSpec
 from tacforcing.client.safety import SafetyLimits, check_block
 from tacforcing.client.stats import EpisodeStats
 
 log = logging.getLogger("tacforcing.client.loop")
 T = TypeVar("T")
+GC_SLACK_S = 0.01  # a young-generation collection fits many times in this much time before a tick
 SERVER_GONE = "server did not come back"  # EpisodeStats.aborted when reconnecting gave up
 FATAL = (Code.INCOMPATIBLE, Code.UNAUTHENTICATED, Code.INVALID_ARGUMENT)  # retrying cannot help
 NO_RECONNECT = (Code.FAILED_PRECONDITION, Code.NOT_FOUND)  # the server is fine: just start a fresh chunk
@@ -45,12 +48,19 @@ NO_RECONNECT = (Code.FAILED_PRECONDITION, Code.NOT_FOUND)  # the server is fine:
 class LoopOptions:
     max_steps: int | None = None  # control ticks; None = until the robot reports done
     realtime: bool = False
+    # realtime only: SCHED_FIFO priority of the loop's thread (1-99; 0 = normal scheduling), see
+    # client/realtime.py (automatic garbage collection is off and the GIL switches faster either way)
+    rt_priority: int = 0
     seed: int | None = None  # chunk c uses noise seed seed + c; None = the server draws
     max_faults: int = 10  # consecutive faults/rejections before the episode is aborted
     recover_timeout_s: float = 10.0  # give up reconnecting after this long
     reconnect_backoff_s: float = 0.05
     max_reconnect_backoff_s: float = 1.0
     end_session: bool = True
+
+    def __post_init__(self) -> None:
+        if not 0 <= self.rt_priority <= MAX_PRIORITY:
+            raise ValueError(f"rt_priority must be in 0..{MAX_PRIORITY}, got {self.rt_priority}")
 
 
 class LoopObserver(Protocol):
@@ -81,6 +91,8 @@ class ControlLoop:
         self.stats = EpisodeStats()
         self.period = 1.0 / robot.spec.control_hz
         self._pool = ThreadPoolExecutor(1, thread_name_prefix="policy-rpc") if self.opt.realtime else None
+        if self._pool is not None:  # its thread starts now, at normal priority, not inside the section
+            self._pool.submit(lambda: None).result()
         self._tick_started = time.monotonic()
         self._due = self._tick_started  # when the next command is due (realtime)
         self._consecutive = 0
@@ -89,6 +101,11 @@ class ControlLoop:
     # ---------------------------------------------------------------- episode
     def run(self) -> EpisodeStats:
         """Play one episode (the robot already reset). Raises PolicyError(INCOMPATIBLE) before moving."""
+        section = realtime_section(self.opt.rt_priority) if self.opt.realtime else contextlib.nullcontext()
+        with section:
+            return self._run()
+
+    def _run(self) -> EpisodeStats:
         started = time.monotonic()
         try:
             info = self.client.check(self.robot.spec)
@@ -161,6 +178,8 @@ class ControlLoop:
 
     def _wait_holding(self, future: Future[T]) -> T:
         # Due at the next tick; from the first tick missed, the held target goes out on every tick.
+        if self._due - time.monotonic() > GC_SLACK_S:  # time to spare: the garbage, off the tick
+            collect_young()
         while True:
             try:
                 return future.result(timeout=max(0.0, self._due - SPIN_S - time.monotonic()))

@@ -28,6 +28,13 @@ class RunOptions:
     realtime: bool = field(
         default=LoopOptions.realtime, metadata={"help": "pace the loop at the robot's control rate"}
     )
+    rt_priority: int = field(
+        default=LoopOptions.rt_priority,
+        metadata={
+            "help": "with --realtime: run the loop's thread under SCHED_FIFO at this priority "
+            "(1-99, needs CAP_SYS_NICE; 0 = normal scheduling)"
+        },
+    )
     timeout: float = field(
         default=ClientOptions.timeout_s, metadata={"help": "deadline of one request attempt, seconds"}
     )

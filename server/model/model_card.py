@@ -167,7 +167,13 @@ def model_card(directory: str | Path, records: Sequence[dict[str, Any]] = ()) ->
         "A streaming flow-matching action expert with execution-time tactile feedback for TacForcing's "
         f"dual-hand simulator: mode `{config['mode']}`, K = {config['num_blocks']} blocks of "
         f"B = {config['block_size']} actions, S = {config['steps_per_block']} steps per block, window "
-        f"{window}, d_model {config['d_model']}, {config['expert_layers']} expert layers.",
+        f"{window}, d_model {config['d_model']}, {config['expert_layers']} expert layers"
+        + (
+            f"; each chunk's first {config['continuity_actions']} actions are pulled toward the robot's "
+            "last commanded action (chunk-start continuity)."
+            if config.get("continuity_actions")
+            else "."
+        ),
         "",
         "## Use it",
         "",

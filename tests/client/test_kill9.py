@@ -39,6 +39,17 @@ app.drain()
 """
 
 
+def _fifo_allowed() -> bool:
+    """Whether this machine lets a process raise a thread to SCHED_FIFO (root or CAP_SYS_NICE)."""
+    try:
+        before = (os.sched_getscheduler(0), os.sched_getparam(0))
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(1))
+    except (AttributeError, PermissionError):
+        return False
+    os.sched_setscheduler(0, *before)
+    return True
+
+
 def _free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
@@ -93,6 +104,8 @@ def test_kill9_mid_chunk_under_tacforcing_run(sim_policy, tmp_path):
                 "--max-steps",
                 "240",
                 "--realtime",
+                "--rt-priority",
+                "10",
                 "--image-size",
                 str(IMAGE),
                 "--budget",
@@ -130,9 +143,12 @@ def test_kill9_mid_chunk_under_tacforcing_run(sim_policy, tmp_path):
     print("max command gap", episode["max_command_gap_ms"], "ms; holds", episode["hold_ticks"])
     assert episode["faults"] and episode["hold_ticks"] > 0 and episode["aborted"] is None
     # The hold starts on the next tick and goes on through the reconnect: before that fix the loop
-    # sent nothing for 0.34-1.0 s. Measured here: 40 ms (one 33 ms tick plus scheduling jitter) with
-    # two trainings on the cores; the bound leaves room for a loaded machine, not for a silent stretch.
-    assert episode["max_command_gap_ms"] < 5 * 1e3 / 30
+    # sent nothing for 0.34-1.0 s. With the loop's thread under SCHED_FIFO (--rt-priority) no gap
+    # exceeds one 33 ms tick by more than scheduling noise, beside two trainings on the cores too
+    # (measured 33.36 ms); where the priority is refused, the bound is for a loaded machine.
+    tick_ms = 1e3 / 30
+    bound = tick_ms + 1.0 if _fifo_allowed() else 5 * tick_ms
+    assert episode["max_command_gap_ms"] < bound
     assert episode["reconnects"] >= 1
     assert episode["chunks_started"] >= 2 and episode["blocks_played"] >= 2  # blocks flow again
 

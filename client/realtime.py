@@ -1,0 +1,69 @@
+"""What a realtime episode changes in the process while it runs (undone at its end).
+
+Measured on a kill -9 of the server under ``tacforcing run --realtime`` (tests/client/test_kill9.py):
+with nothing else on the cores a tick still came 1–3 ms after its slot, stretching the robot's gap
+past one 33 ms tick. Three causes, three settings:
+
+- the cyclic garbage collector's full passes pause the thread for milliseconds at random ticks:
+  automatic collection is off, and the loop collects the young generations itself
+  (:func:`collect_young`) while it waits for a reply with time to spare;
+- a worker thread running Python (a reconnect) holds the GIL for up to the 5 ms switch interval:
+  the interval is 0.5 ms;
+- other processes on the same cores delay the wake-up: with ``priority`` > 0 the loop's thread runs
+  under SCHED_FIFO at that priority (Linux; needs CAP_SYS_NICE or root — without it a warning, and
+  the episode runs at normal priority).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import gc
+import logging
+import os
+import sys
+from collections.abc import Iterator
+
+log = logging.getLogger(__name__)
+SWITCH_INTERVAL_S = 0.0005
+MAX_PRIORITY = 99  # SCHED_FIFO's range on Linux is 1..99
+
+
+@contextlib.contextmanager
+def realtime_section(priority: int = 0) -> Iterator[None]:
+    """Run the ``with`` body as a realtime episode (see the module); ``priority`` 0 keeps the
+    scheduler as it is."""
+    if not 0 <= priority <= MAX_PRIORITY:
+        raise ValueError(f"realtime priority must be in 0..{MAX_PRIORITY}, got {priority}")
+    was_enabled, interval = gc.isenabled(), sys.getswitchinterval()
+    scheduler = _raise_priority(priority) if priority else None
+    gc.disable()
+    sys.setswitchinterval(min(interval, SWITCH_INTERVAL_S))
+    try:
+        yield
+    finally:
+        sys.setswitchinterval(interval)
+        if was_enabled:
+            gc.enable()
+        if scheduler is not None:
+            os.sched_setscheduler(0, *scheduler)
+
+
+def collect_young() -> None:
+    """Collect the garbage of the two young generations (well under a millisecond): call it where
+    the loop has time to spare, since automatic collection is off in a realtime section."""
+    if not gc.isenabled():
+        gc.collect(1)
+
+
+def _raise_priority(priority: int) -> tuple[int, os.sched_param] | None:
+    """SCHED_FIFO for the calling thread; the policy to restore, or None where it was refused."""
+    if not hasattr(os, "sched_setscheduler"):
+        log.warning("realtime priority: this platform has no sched_setscheduler; normal priority")
+        return None
+    before = (os.sched_getscheduler(0), os.sched_getparam(0))
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+    except PermissionError:
+        log.warning("realtime priority %d refused (needs CAP_SYS_NICE); normal priority", priority)
+        return None
+    return before
