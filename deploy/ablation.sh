@@ -137,7 +137,7 @@ if [[ $stage == continuity ]]; then
   wait
 fi
 if [[ $stage == report || $stage == all ]]; then
-  $py -m tacforcing.server.evaluation.ablation_report "$results/runs"
+  $py -m tacforcing.server.evaluation.ablation_report "$results/runs" --readme README.md
   $py -m tacforcing.server.evaluation.ablation_plot "$results/runs" "$results/ablation.png"
   if compgen -G "$results/runs/eval-*_c[0-9]*-s*.json" > /dev/null; then
     $py -m tacforcing.server.evaluation.ablation_plot "$results/runs" "$results/continuity.png" '*_c[0-9]*'

@@ -3,7 +3,8 @@
     python -m tacforcing.server.golden --write tests/golden/demo_block.npz   # after retraining it
     python -m tacforcing.server.golden --check tests/golden/demo_block.npz   # what the test does
 
-The observation is built from the checkpoint's own config (shapes, cameras, tactile map), so a
+The observation is built from the checkpoint's own config (shapes, cameras, tactile map; the last
+commanded action for a model that reads it, so chunk-start continuity is pinned too), so a
 retrained checkpoint with other shapes needs only the ``--write`` above. Runs on the CPU, one thread.
 """
 
@@ -32,6 +33,10 @@ def golden_chunk(checkpoint: Path | None = None) -> dict[str, np.ndarray]:
     policy = TacForcingPolicy(model, norm, "cpu", model_id=model_id(folder))
     rng = np.random.default_rng(OBS_SEED)
     obs, tactile = fake_observation(policy.config, rng)
+    if policy.config.reads_last_action:  # a later chunk's start: the target the robot holds
+        obs["last_action"] = np.asarray(norm.action_mean, np.float32) + 0.1 * np.asarray(
+            norm.action_std, np.float32
+        )
     state, block = policy.start(obs, tactile, NOISE_SEED)
     blocks = [block]
     for _ in range(policy.config.num_blocks - 1):

@@ -9,7 +9,6 @@ where there are several seeds, the per-seed rates; the average column is the mea
 from __future__ import annotations
 
 import json
-import sys
 from collections import defaultdict
 from pathlib import Path
 
@@ -131,15 +130,41 @@ PAIRS = [
 ]
 
 
-def main() -> None:
-    """``python -m tacforcing.server.evaluation.ablation_report ROOT``: table.md (success table and
-    paired differences) and, beside the eval files' folder, ablation.json (the records)."""
+README_START = (
+    "together (paired bootstrap). Made by `bash deploy/ablation.sh report` from `deploy/results/runs/`:\n\n"
+)
+README_END = "\n\n![ablation so far]"
+
+
+def splice_into_readme(readme: Path, table: str) -> None:
+    """Put ``table`` into the README's ablation section, between the line that says what made it and
+    the plot (both markers must be there: a README without them is refused, not rewritten)."""
+    text = readme.read_text()
+    if README_START not in text or README_END not in text:
+        raise SystemExit(f"{readme}: the ablation table's markers are missing; table.md is still written")
+    i = text.index(README_START) + len(README_START)
+    j = text.index(README_END, i)
+    readme.write_text(text[:i] + table + text[j:])
+
+
+def main(argv: list[str] | None = None) -> None:
+    """``python -m tacforcing.server.evaluation.ablation_report ROOT [--readme README.md]``: table.md
+    (success table and paired differences), beside the eval files' folder ablation.json (the
+    records) and, with ``--readme``, the same table in the README's ablation section."""
+    import argparse
+
     from tacforcing.server.evaluation.ablation_stats import records
 
-    root = Path(sys.argv[1] if len(sys.argv) > 1 else "deploy/results/runs")
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("root", nargs="?", default="deploy/results/runs")
+    parser.add_argument("--readme", type=Path, default=None, help="also splice the table into this file")
+    args = parser.parse_args(argv)
+    root = Path(args.root)
     table = ablation_table(root) + "\n\n" + differences_table(load_runs(root), PAIRS)
     (root / "table.md").write_text(table + "\n")
     (root.parent / "ablation.json").write_text(json.dumps(records(load_runs(root)), indent=1) + "\n")
+    if args.readme is not None:
+        splice_into_readme(args.readme, table)
     print(table)
 
 

@@ -2,6 +2,8 @@
 
 import json
 
+import pytest
+
 from tacforcing.server.evaluation.ablation_report import ablation_table, best_window
 
 
@@ -33,3 +35,17 @@ def test_the_paper_schedule_can_win_validation(tmp_path):
     write_eval(tmp_path, "tacforcing_w5", 0, 4)
     assert best_window(tmp_path) == "tacforcing"
     assert not any("chosen on validation" in r for r in ablation_table(tmp_path).splitlines())
+
+
+def test_the_table_is_spliced_between_its_markers_and_a_readme_without_them_is_left_alone(tmp_path):
+    from tacforcing.server.evaluation.ablation_report import README_END, README_START, splice_into_readme
+
+    readme = tmp_path / "README.md"
+    readme.write_text(f"intro\n{README_START}| old |{README_END}(plot.png)\nafter\n")
+    splice_into_readme(readme, "| new |")
+    assert readme.read_text() == f"intro\n{README_START}| new |{README_END}(plot.png)\nafter\n"
+    plain = tmp_path / "OTHER.md"
+    plain.write_text("no markers\n")
+    with pytest.raises(SystemExit, match="markers"):
+        splice_into_readme(plain, "| new |")
+    assert plain.read_text() == "no markers\n"
