@@ -12,9 +12,15 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 HANG_S = float(os.environ.get("TACFORCING_TEST_HANG_S", "600"))
 
 
+def _hang_limit(item) -> float:
+    """HANG_S, or longer where a test says it runs longer (``@pytest.mark.hang_s(seconds)``: the soak)."""
+    marker = item.get_closest_marker("hang_s")
+    return max(HANG_S, float(marker.args[0])) if marker else HANG_S
+
+
 @pytest.hookimpl(hookwrapper=True)
 def pytest_runtest_protocol(item, nextitem):
-    watchdog = threading.Timer(HANG_S, _report_hang_and_exit, args=(item,))
+    watchdog = threading.Timer(_hang_limit(item), _report_hang_and_exit, args=(item,))
     watchdog.daemon = True
     watchdog.start()
     try:
@@ -27,7 +33,8 @@ def _report_hang_and_exit(item) -> None:
     capture = item.config.pluginmanager.getplugin("capturemanager")
     if capture is not None:  # write to the real terminal, not to the captured output we are about to lose
         capture.suspend_global_capture(in_=True)
-    sys.stderr.write(f"\n{item.nodeid} ran over {HANG_S:g} s (TACFORCING_TEST_HANG_S); all threads:\n")
+    limit = _hang_limit(item)
+    sys.stderr.write(f"\n{item.nodeid} ran over {limit:g} s (TACFORCING_TEST_HANG_S, hang_s); all threads:\n")
     faulthandler.dump_traceback(file=sys.stderr, all_threads=True)
     sys.stderr.flush()
     os._exit(3)

@@ -15,6 +15,7 @@ SESSIONS, MINUTES = 64, 10
 
 
 @pytest.mark.slow
+@pytest.mark.hang_s(20 * 60)  # ten one-minute levels plus their warm-ups run past the default 600 s
 def test_64_sessions_at_6_hz_for_10_minutes():
     server = start_server("tiny", batching=True)
     try:
