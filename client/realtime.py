@@ -55,6 +55,19 @@ def collect_young() -> None:
         gc.collect(1)
 
 
+def fifo_allowed() -> bool:
+    """Whether this process may raise a thread to SCHED_FIFO (root or CAP_SYS_NICE): tried and undone."""
+    if not hasattr(os, "sched_setscheduler"):
+        return False
+    before = (os.sched_getscheduler(0), os.sched_getparam(0))
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(1))
+    except PermissionError:
+        return False
+    os.sched_setscheduler(0, *before)
+    return True
+
+
 def _raise_priority(priority: int) -> tuple[int, os.sched_param] | None:
     """SCHED_FIFO for the calling thread; the policy to restore, or None where it was refused."""
     if not hasattr(os, "sched_setscheduler"):

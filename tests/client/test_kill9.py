@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from tacforcing.client.realtime import fifo_allowed
 from tacforcing.server.model import save_checkpoint
 from tests.client.conftest import IMAGE
 
@@ -37,17 +38,6 @@ print("serving", flush=True)
 sys.stdin.readline()
 app.drain()
 """
-
-
-def _fifo_allowed() -> bool:
-    """Whether this machine lets a process raise a thread to SCHED_FIFO (root or CAP_SYS_NICE)."""
-    try:
-        before = (os.sched_getscheduler(0), os.sched_getparam(0))
-        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(1))
-    except (AttributeError, PermissionError):
-        return False
-    os.sched_setscheduler(0, *before)
-    return True
 
 
 def _free_port() -> int:
@@ -147,7 +137,7 @@ def test_kill9_mid_chunk_under_tacforcing_run(sim_policy, tmp_path):
     # exceeds one 33 ms tick by more than scheduling noise, beside two trainings on the cores too
     # (measured 33.36 ms); where the priority is refused, the bound is for a loaded machine.
     tick_ms = 1e3 / 30
-    bound = tick_ms + 1.0 if _fifo_allowed() else 5 * tick_ms
+    bound = tick_ms + 1.0 if fifo_allowed() else 5 * tick_ms
     assert episode["max_command_gap_ms"] < bound
     assert episode["reconnects"] >= 1
     assert episode["chunks_started"] >= 2 and episode["blocks_played"] >= 2  # blocks flow again

@@ -8,19 +8,9 @@ import sys
 import pytest
 
 from tacforcing.client.loop import LoopOptions
-from tacforcing.client.realtime import SWITCH_INTERVAL_S, collect_young, realtime_section
+from tacforcing.client.realtime import SWITCH_INTERVAL_S, collect_young, fifo_allowed, realtime_section
 from tacforcing.client.run_main import run
 from tacforcing.client.run_options import RunOptions
-
-
-def _fifo_allowed() -> bool:
-    try:
-        before = (os.sched_getscheduler(0), os.sched_getparam(0))
-        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(1))
-    except (AttributeError, PermissionError):
-        return False
-    os.sched_setscheduler(0, *before)
-    return True
 
 
 def test_the_section_sets_and_restores_the_process_settings():
@@ -35,7 +25,7 @@ def test_the_section_sets_and_restores_the_process_settings():
     assert gc.isenabled() and sys.getswitchinterval() == pytest.approx(interval)
 
 
-@pytest.mark.skipif(not _fifo_allowed(), reason="this machine refuses SCHED_FIFO")
+@pytest.mark.skipif(not fifo_allowed(), reason="this machine refuses SCHED_FIFO")
 def test_a_priority_runs_the_thread_under_fifo_and_gives_it_back():
     policy = os.sched_getscheduler(0)
     with realtime_section(priority=5):
