@@ -23,13 +23,18 @@ ORDER += ["tacforcing_strict", "tacforcing_w5"] + [
 ]
 
 
+def run_name(file_name: str) -> tuple[str, int]:
+    """(configuration, training seed) of an ``eval-<config>-s<seed>.json`` file name."""
+    config, seed = Path(file_name).stem.removeprefix("eval-").rsplit("-s", 1)
+    return config, int(seed)
+
+
 def load_runs(root: Path) -> dict[str, list[dict]]:
     """``eval-<name>-s<seed>.json`` files under root, by configuration name (each tagged train_seed)."""
     runs: dict[str, list[dict]] = defaultdict(list)
     for path in sorted(root.glob("eval-*.json")):
         data = json.loads(path.read_text())
-        name, seed = path.stem.removeprefix("eval-").rsplit("-s", 1)
-        data["train_seed"] = int(seed)
+        name, data["train_seed"] = run_name(path.name)
         runs[name].append(data)
     return runs
 

@@ -18,6 +18,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from tacforcing.server.evaluation.ablation_report import run_name
+
 
 def at_chunk_start(steps: int, horizon: int, block: int) -> bool:
     """The failing action (index steps − 1) is in the first block of the episode's second or later chunk."""
@@ -64,7 +66,7 @@ def pooled_by_config(result: dict[str, dict[str, dict[str, Any]]]) -> dict[str, 
     """``eval-<config>-s<seed>.json`` results summed over seeds, one entry per configuration."""
     pooled: dict[str, dict[str, dict[str, Any]]] = {}
     for name, tasks in result.items():
-        config = name.removeprefix("eval-").removesuffix(".json").rsplit("-s", 1)[0]
+        config = run_name(name)[0]
         into = pooled.setdefault(config, {})
         for task, r in tasks.items():
             row = into.setdefault(
