@@ -57,26 +57,27 @@ def collect_young() -> None:
 
 def fifo_allowed() -> bool:
     """Whether this process may raise a thread to SCHED_FIFO (root or CAP_SYS_NICE): tried and undone."""
-    if not hasattr(os, "sched_setscheduler"):
-        return False
-    before = (os.sched_getscheduler(0), os.sched_getparam(0))
-    try:
-        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(1))
-    except PermissionError:
-        return False
-    os.sched_setscheduler(0, *before)
-    return True
+    before = _fifo(1)
+    if before is not None:
+        os.sched_setscheduler(0, *before)
+    return before is not None
 
 
 def _raise_priority(priority: int) -> tuple[int, os.sched_param] | None:
-    """SCHED_FIFO for the calling thread; the policy to restore, or None where it was refused."""
+    """SCHED_FIFO for the calling thread; the policy to restore, or None (with a warning) where refused."""
+    before = _fifo(priority)
+    if before is None:
+        log.warning("realtime priority %d refused (needs Linux and CAP_SYS_NICE); normal priority", priority)
+    return before
+
+
+def _fifo(priority: int) -> tuple[int, os.sched_param] | None:
+    """Try SCHED_FIFO at ``priority`` for the calling thread; the policy before, or None if refused."""
     if not hasattr(os, "sched_setscheduler"):
-        log.warning("realtime priority: this platform has no sched_setscheduler; normal priority")
         return None
     before = (os.sched_getscheduler(0), os.sched_getparam(0))
     try:
         os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
     except PermissionError:
-        log.warning("realtime priority %d refused (needs CAP_SYS_NICE); normal priority", priority)
         return None
     return before

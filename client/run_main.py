@@ -14,7 +14,6 @@ from tacforcing.client.api import Code, PolicyError
 from tacforcing.client.connection import connect
 from tacforcing.client.loop import SERVER_GONE, ControlLoop, LoopOptions
 from tacforcing.client.policy_client import ClientOptions, PolicyClient
-from tacforcing.client.realtime import MAX_PRIORITY
 from tacforcing.client.run_options import RunOptions, VizOptions
 from tacforcing.client.stats import EpisodeStats, latency_summary
 from tacforcing.client.transports import Security
@@ -70,8 +69,10 @@ def run(opts: RunOptions, viz: VizOptions | None = None, security: Security | No
     be reached, 130 on Ctrl-C. The ``--json`` summary is written on every exit path: the finished
     episodes plus the interrupted one (``interrupted`` says why)."""
     logging.basicConfig(level=opts.log_level.upper(), format="%(levelname)s %(name)s: %(message)s")
-    if not 0 <= opts.rt_priority <= MAX_PRIORITY:
-        print(f"tacforcing run: --rt-priority must be in 0..{MAX_PRIORITY}", file=sys.stderr)
+    try:  # LoopOptions holds the rule; checked before connecting, not at the first episode
+        LoopOptions(rt_priority=opts.rt_priority)
+    except ValueError as exc:
+        print(f"tacforcing run: --rt-priority: {exc}", file=sys.stderr)
         return 2
     episodes: list[EpisodeStats] = []
     rc = 0
