@@ -9,6 +9,10 @@ have sent nothing: the only wait (at most ``max_wait_s``) is for requests the se
 received and is still decoding or validating (:meth:`MicroBatcher.arriving`), so a lone push runs
 at once however many idle sessions are open. ``max_batch=1`` is plain serial serving
 (``--no-batching``) through the same code, which keeps comparisons fair.
+
+One caller may bring several jobs at once (:meth:`MicroBatcher.run_all`: the ZeroMQ listener's
+thread, with every request it read since its last call): they queue together, and the caller leads
+or follows for each in turn, so they share a model call with each other and with anyone pending.
 """
 
 from __future__ import annotations
@@ -48,7 +52,10 @@ def _locked() -> threading.Lock:
 
 
 @dataclass(eq=False)
-class _Job:
+class Job:
+    """One model request: ``start`` (obs, tactile, seed) or ``step`` (state, tactile). After
+    :meth:`MicroBatcher.run_all` it holds either ``result`` or ``error``."""
+
     kind: str  # "start" | "step"
     args: tuple
     deadline: float | None
@@ -73,7 +80,7 @@ class MicroBatcher:
         self.policy, self.max_batch, self.max_wait_s = policy, max(1, max_batch), max_wait_s
         self.stats = BatchStats()
         self._cond = threading.Condition(threading.Lock())
-        self._pending: list[_Job] = []
+        self._pending: list[Job] = []
         self._leading = False
         self._arriving = 0
         self._stopped = False
@@ -82,10 +89,17 @@ class MicroBatcher:
     def start(
         self, obs: dict, tactile: np.ndarray | None, seed: int, deadline: float | None = None
     ) -> Result:
-        return self._submit(_Job("start", (obs, tactile, seed), deadline))
+        return self._result(self.run_all([Job("start", (obs, tactile, seed), deadline)])[0])
 
     def step(self, state: StreamState, tactile: np.ndarray | None, deadline: float | None = None) -> Result:
-        return self._submit(_Job("step", (state, tactile), deadline))
+        return self._result(self.run_all([Job("step", (state, tactile), deadline)])[0])
+
+    @staticmethod
+    def _result(job: Job) -> Result:
+        if job.error is not None:
+            raise job.error
+        assert job.result is not None
+        return job.result
 
     @contextlib.contextmanager
     def arriving(self) -> Iterator[None]:
@@ -103,26 +117,29 @@ class MicroBatcher:
         with self._cond:
             self._arriving -= 1
 
-    def _submit(self, job: _Job) -> Result:
+    def run_all(self, jobs: list[Job]) -> list[Job]:
+        """Run ``jobs`` (one caller's, in order) and return them, each with its result or error;
+        a stopped batcher gives each the UNAVAILABLE error."""
+        if not jobs:
+            return jobs
         with self._cond:
             if self._stopped:
-                raise PolicyError(Code.UNAVAILABLE, "server is shutting down")
-            self._pending.append(job)
+                for job in jobs:
+                    job.error = PolicyError(Code.UNAVAILABLE, "server is shutting down")
+                return jobs
+            self._pending.extend(jobs)
             lead = not self._leading
             if lead:
                 self._leading = True
             else:
-                self._cond.notify_all()  # a lingering leader counts it
-        if not lead:
-            job.wake.acquire()
-        if job.lead:  # woken to lead: the call runs this job too
-            job.lead = False
-        if not job.done:
-            self._lead(job)
-        if job.error is not None:
-            raise job.error
-        assert job.result is not None
-        return job.result
+                self._cond.notify_all()  # a lingering leader counts them
+        for i, job in enumerate(jobs):
+            if not (lead and i == 0):
+                job.wake.acquire()  # released: done by another call, or this job's turn to lead
+                job.lead = False
+            if not job.done:
+                self._lead(job)
+        return jobs
 
     def pending(self) -> int:
         """Requests queued for the next model call (not counting one running now)."""
@@ -136,9 +153,9 @@ class MicroBatcher:
             self._cond.wait_for(lambda: not self._leading, timeout_s)
 
     # ---------------------------------------------------------------- the leader
-    def _lead(self, own: _Job) -> None:
+    def _lead(self, own: Job) -> None:
         """Run one model call over the pending jobs (``own`` is the oldest), then pass the lead on."""
-        batch: list[_Job] = []
+        batch: list[Job] = []
         try:
             batch = self._take()
             for kind in ("start", "step"):
@@ -154,7 +171,7 @@ class MicroBatcher:
                 if job is not own:
                     job.wake.release()
 
-    def _take(self) -> list[_Job]:
+    def _take(self) -> list[Job]:
         with self._cond:
             if self.max_wait_s > 0 and len(self._pending) < self.max_batch and self._arriving:
                 self.stats.lingers += 1
@@ -180,13 +197,13 @@ class MicroBatcher:
         nxt.wake.release()
 
     @staticmethod
-    def _alive(job: _Job) -> bool:
+    def _alive(job: Job) -> bool:
         if job.deadline is not None and time.monotonic() > job.deadline:
             job.error = PolicyError(Code.DEADLINE_EXCEEDED, "deadline passed before the model ran")
             return False
         return True
 
-    def _execute(self, kind: str, jobs: list[_Job]) -> None:
+    def _execute(self, kind: str, jobs: list[Job]) -> None:
         began = time.perf_counter()
         try:
             states, blocks = self._call(kind, jobs)
@@ -210,7 +227,7 @@ class MicroBatcher:
             queue_us = int((began - job.enqueued) * 1e6)
             job.result = (state, block, Timing(queue_us, compute_us, 0, len(jobs)))
 
-    def _call(self, kind: str, jobs: list[_Job]) -> tuple[list[StreamState], np.ndarray]:
+    def _call(self, kind: str, jobs: list[Job]) -> tuple[list[StreamState], np.ndarray]:
         tactiles = [j.args[1] for j in jobs]
         touch = None if any(t is None for t in tactiles) else tactiles
         if kind == "start":

@@ -1,7 +1,11 @@
 """The transport-free core: ``handle(request, ctx) -> reply`` over a session store and a batcher.
 
 Per session, requests run one at a time under the session's lock; sessions run in parallel and
-meet only in the batcher. Sequence rule: a request must carry a sequence number above the
+meet only in the batcher. A request is served in two halves around its model job: ``prepare``
+(validate, find the session, take its lock, check the sequence) and ``finish`` (build the block,
+store it, release the lock). ``handle`` does both for one request on the caller's thread;
+``handle_many`` does them for several requests of one thread (the ZeroMQ listener's), whose jobs
+share model calls. Sequence rule: a request must carry a sequence number above the
 session's last; one equal to the last (same kind) gets the cached reply again, with nothing
 recomputed. A session belongs to the principal that opened it (``ctx.principal``); an opening
 named by ``request_id`` is found again by its retry. Nothing is stored unless the model call succeeded, so a failed request leaves the
@@ -10,11 +14,14 @@ session exactly as it was.
 
 from __future__ import annotations
 
+import contextlib
+import logging
 import secrets
 import socket
 import threading
 import time
-from dataclasses import dataclass, replace
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -36,12 +43,14 @@ from tacforcing.client.protocol.messages import (
 )
 from tacforcing.server.model import StreamState, TacForcingPolicy
 from tacforcing.server.serving import validation
-from tacforcing.server.serving.batcher import MicroBatcher
+from tacforcing.server.serving.batcher import Job, MicroBatcher
 from tacforcing.server.serving.images import jpeg_supported
 from tacforcing.server.serving.messages import CallContext
 from tacforcing.server.serving.observe import NO_OBSERVER, Observer
 from tacforcing.server.serving.options import AppOptions
 from tacforcing.server.serving.sessions import Session, SessionStore
+
+log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
@@ -72,11 +81,18 @@ class PolicyCore:
         self.config = policy.config
         self._draining = threading.Event()
 
-    # ---------------------------------------------------------------- entry point
+    # ---------------------------------------------------------------- entry points
     def handle(self, request: Request, ctx: CallContext | None = None) -> Reply:
+        """Serve one request on the caller's thread (it leads or follows in the batcher)."""
         ctx = ctx or CallContext()
         try:
-            reply = self._dispatch(request, ctx)
+            reply = self.prepare(request, ctx)
+            if isinstance(reply, Pending):
+                pending = reply
+                try:
+                    self.batcher.run_all([pending.job])
+                finally:  # whatever happened, the session's lock is released
+                    reply = self.finish(pending)
         except PolicyError as exc:
             self.observer.failed(ctx.transport, request, exc.code)
             raise
@@ -86,22 +102,82 @@ class PolicyCore:
         self.observer.replied(ctx.transport, request, reply)
         return reply
 
+    def handle_many(self, calls: Sequence[tuple[Request, CallContext]]) -> list[Reply | PolicyError]:
+        """Serve several requests from one thread, their model work in shared calls: the reply or
+        the error of each, in order. Requests of one session are served one after the other (a
+        retry after the original, an end after the push), never in the same call."""
+        out: list[Reply | PolicyError | None] = [None] * len(calls)
+        todo = list(range(len(calls)))
+        while todo:
+            now, todo = _one_per_session([calls[i][0] for i in todo], todo)
+            pending: dict[int, Pending] = {}
+            for i in now:
+                reply = self._guarded(calls[i], self.prepare)
+                if isinstance(reply, Pending):
+                    pending[i] = reply
+                else:
+                    out[i] = reply
+            try:
+                self.batcher.run_all([p.job for p in pending.values()])
+            finally:  # whatever happened, every session's lock is released
+                for i, p in pending.items():
+                    out[i] = self._guarded(calls[i], lambda _r, _c, p=p: self.finish(p))
+        return out  # type: ignore[return-value]
+
+    def _guarded(self, call: tuple[Request, CallContext], step: Callable) -> Reply | Pending | PolicyError:
+        """``step(request, ctx)``, with a failure as the error to send (and told to the observers)."""
+        request, ctx = call
+        try:
+            reply = step(request, ctx)
+        except PolicyError as exc:
+            self.observer.failed(ctx.transport, request, exc.code)
+            return exc
+        except Exception:
+            log.exception("internal error serving %s", type(request).__name__)
+            self.observer.failed(ctx.transport, request, Code.INTERNAL)
+            return PolicyError(Code.INTERNAL, "internal server error")
+        if not isinstance(reply, Pending):
+            self.observer.replied(ctx.transport, request, reply)
+        return reply
+
     def refused(self, transport: str, code: Code, request: Request | None = None) -> None:
         """Tell the observers of a request refused before ``handle`` (bytes that do not decode, a
         wrong token, an ``x-session-id`` header that disagrees with the body), so the error metrics
         count every refusal; ``request`` is None where it never decoded."""
         self.observer.failed(transport, request, code)
 
-    def _dispatch(self, request: Request, ctx: CallContext) -> Reply:
+    def prepare(self, request: Request, ctx: CallContext) -> Reply | Pending:
+        """A request's reply when it needs no model call (server info, an end, a replay), else its
+        :class:`Pending`, holding the session's lock until :meth:`finish`."""
         if isinstance(request, GetServerInfo):
             return self.server_info()
         if isinstance(request, StartChunk):
-            return self.start_chunk(request, ctx)
+            return self._prepare_start(request, ctx)
         if isinstance(request, PushTactile):
-            return self.push_tactile(request, ctx)
+            return self._prepare_push(request, ctx)
         if isinstance(request, EndSession):
             return self.end_session(request, ctx)
         raise PolicyError(Code.INVALID_ARGUMENT, f"unknown request type {type(request).__name__}")
+
+    def finish(self, pending: Pending) -> Block:
+        """The block of a pending request whose model job has run; stores it in the session and
+        releases the session's lock (on failure the session is as before, a new one discarded)."""
+        session, job = pending.session, pending.job
+        try:
+            with _released(session.lock):
+                if job.error is not None:
+                    raise job.error
+                if job.result is None:
+                    raise PolicyError(Code.INTERNAL, "the model call was interrupted")
+                reply = self._block_reply(pending, *job.result)
+                self._commit(session, pending.sequence, pending.kind, reply, job.result[0])
+                if pending.kind == "start":
+                    session.chunk_id, session.seed = reply.chunk_id, reply.seed
+        except BaseException:
+            if pending.opened:  # the client never learnt this id: do not leave it behind
+                self.store.discard(session.id)
+            raise
+        return reply
 
     def begin_drain(self) -> None:
         """Refuse new sessions (UNAVAILABLE); live sessions keep being served until stop."""
@@ -112,7 +188,7 @@ class PolicyCore:
         return self._draining.is_set()
 
     # ---------------------------------------------------------------- requests
-    def start_chunk(self, req: StartChunk, ctx: CallContext) -> Block:
+    def _prepare_start(self, req: StartChunk, ctx: CallContext) -> Block | Pending:
         received = time.perf_counter()
         with self.batcher.arriving():
             obs, tactile = validation.validate_start(self.config, req)
@@ -122,20 +198,20 @@ class PolicyCore:
                 known = self.store.lookup(req.open_session_id, ctx.principal)
             else:
                 known = self.store.find(ctx.principal, req.request_id)
-        if known is not None:
-            return self._start_on(known, req, obs, tactile, ctx, received)
-        if self.draining:
-            raise PolicyError(Code.UNAVAILABLE, "server is draining: open the session elsewhere")
-        session, new = self.store.open(ctx.principal, req.request_id, req.open_session_id)
-        if not new:  # a retry of this opening arrived while the first was being opened
-            return self._start_on(session, req, obs, tactile, ctx, received)
+        opened = False
+        if known is None:
+            if self.draining:
+                raise PolicyError(Code.UNAVAILABLE, "server is draining: open the session elsewhere")
+            # not new: a retry of this opening arrived while the first was being opened
+            known, opened = self.store.open(ctx.principal, req.request_id, req.open_session_id)
         try:
-            return self._start_on(session, req, obs, tactile, ctx, received)
-        except BaseException:  # the client never learnt this id: do not leave it behind
-            self.store.discard(session.id)
+            return self._locked_start(known, req, obs, tactile, ctx, received, opened)
+        except BaseException:
+            if opened:
+                self.store.discard(known.id)
             raise
 
-    def _start_on(
+    def _locked_start(
         self,
         session: Session,
         req: StartChunk,
@@ -143,57 +219,54 @@ class PolicyCore:
         tactile: np.ndarray | None,
         ctx: CallContext,
         received: float,
-    ) -> Block:
-        with session.lock:
+        opened: bool,
+    ) -> Block | Pending:
+        with _held_unless_pending(session.lock) as hold:
             replay = self._replay_or_check(session, req.sequence, "start")
             if replay is not None:
                 return replay
             seed = secrets.randbits(63) if req.seed is None else req.seed
             if "last_action" not in obs and session.last_reply is not None:  # unsaid: what we sent last
                 obs = {**obs, "last_action": session.last_reply.actions[-1]}
-            state, block, timing = self.batcher.start(obs, tactile, seed, ctx.deadline)
-            reply = Block(
-                session.id,
-                req.sequence,
-                session.chunk_id + 1,
-                1,
-                0,
-                block,
-                self.config.num_blocks == 1,
-                seed,
-                timing=_total(timing, received),
-                flow_times=self.policy.unfinished_flow_times(state, 1),
-            )
-            self._commit(session, req.sequence, "start", reply, state)
-            session.chunk_id, session.seed = reply.chunk_id, seed
-        return reply
+            job = Job("start", (obs, tactile, seed), ctx.deadline)
+            return hold(Pending("start", session, req.sequence, job, received, opened, seed))
 
-    def push_tactile(self, req: PushTactile, ctx: CallContext) -> Block:
+    def _prepare_push(self, req: PushTactile, ctx: CallContext) -> Block | Pending:
         received = time.perf_counter()
         with self.batcher.arriving():
             tactile = validation.validate_push(self.config, req)
             session = self.store.get(req.session_id, ctx.principal)
-        with session.lock:
+        with _held_unless_pending(session.lock) as hold:
             replay = self._replay_or_check(session, req.sequence, "push")
             if replay is not None:
                 return replay
             state = self._current_state(session, req.chunk_id)
-            state, block, timing = self.batcher.step(state, tactile, ctx.deadline)
-            k = int(session.last_reply.block_index) + 1
-            reply = Block(
-                session.id,
-                req.sequence,
-                session.chunk_id,
-                k,
-                (k - 1) * self.config.block_size,
-                block,
-                k == self.config.num_blocks,
-                session.seed,
-                timing=_total(timing, received),
-                flow_times=self.policy.unfinished_flow_times(state, k),
-            )
-            self._commit(session, req.sequence, "push", reply, state)
-        return reply
+            job = Job("step", (state, tactile), ctx.deadline)
+            return hold(Pending("push", session, req.sequence, job, received, False, session.seed))
+
+    def _block_reply(self, pending: Pending, state: StreamState, block: np.ndarray, timing: Timing) -> Block:
+        session, cfg = pending.session, self.config
+        if pending.kind == "start":
+            k, chunk_id = 1, session.chunk_id + 1
+        else:
+            k, chunk_id = int(session.last_reply.block_index) + 1, session.chunk_id  # type: ignore[union-attr]
+        return Block(
+            session.id,
+            pending.sequence,
+            chunk_id,
+            k,
+            (k - 1) * cfg.block_size,
+            block,
+            k == cfg.num_blocks,
+            pending.seed,
+            timing=Timing(
+                timing.queue_us,
+                timing.compute_us,
+                int((time.perf_counter() - pending.received) * 1e6),
+                timing.batch_size,
+            ),
+            flow_times=self.policy.unfinished_flow_times(state, k),
+        )
 
     def end_session(self, req: EndSession, ctx: CallContext) -> EndSessionReply:
         session = self.store.get(req.session_id, ctx.principal)
@@ -253,8 +326,66 @@ class PolicyCore:
         )
 
 
-def _total(timing: Timing, received: float) -> Timing:
-    return replace(timing, total_us=int((time.perf_counter() - received) * 1e6))
+@dataclass(eq=False)
+class Pending:
+    """A start or push that needs its model call: prepared under its session's lock, which it
+    holds until :meth:`PolicyCore.finish`."""
+
+    kind: str  # "start" | "push" (the session's ``last_kind``; the job's kind is "start" | "step")
+    session: Session
+    sequence: int
+    job: Job
+    received: float  # when the request reached the core (a reply's total_us counts from here)
+    opened: bool  # this request opened the session: it is discarded if the request fails
+    seed: int
+
+
+@contextlib.contextmanager
+def _held_unless_pending(lock: threading.Lock) -> Iterator[Callable[[Pending], Pending]]:
+    """Hold ``lock`` for the block; a :class:`Pending` passed through ``hold`` keeps it held (its
+    ``finish`` releases it), anything else (a replay, an error) releases it on the way out."""
+    kept: list[Pending] = []
+
+    def hold(pending: Pending) -> Pending:
+        kept.append(pending)
+        return pending
+
+    lock.acquire()
+    try:
+        yield hold
+    finally:
+        if not kept:
+            lock.release()
+
+
+@contextlib.contextmanager
+def _released(lock: threading.Lock) -> Iterator[None]:
+    try:
+        yield
+    finally:
+        lock.release()
+
+
+def _session_key(request: Request) -> str | None:
+    """What a request's session is known by before it is looked up (None: a fresh, unnamed open)."""
+    if isinstance(request, StartChunk):
+        named = request.session_id or request.open_session_id
+        return named or (f"request:{request.request_id}" if request.request_id else None)
+    return getattr(request, "session_id", None) or None
+
+
+def _one_per_session(requests: Sequence[Request], indices: list[int]) -> tuple[list[int], list[int]]:
+    """Split ``indices`` into those served now (at most one per session) and those left for later."""
+    now, later, seen = [], [], set()
+    for request, i in zip(requests, indices, strict=True):
+        key = _session_key(request)
+        if key is not None and key in seen:
+            later.append(i)
+            continue
+        if key is not None:
+            seen.add(key)
+        now.append(i)
+    return now, later
 
 
 def new_core(

@@ -14,9 +14,9 @@ from tacforcing.server.fields import device_field
 
 MODEL_SIZES = ("tiny", "default")  # tiny_config() or ModelConfig(); the last is the default
 BIND_HOST = "127.0.0.1"  # every listener binds loopback unless told otherwise
-MAX_WORKERS = (
-    96  # per listener: each in-flight unary call, and each open Stream (one per robot), holds a thread
-)
+# gRPC: each in-flight unary call, and each open Stream (one per robot), holds a thread. ZeroMQ
+# needs none: one thread serves every request (server/serving/zmq_service.py).
+MAX_WORKERS = 96
 
 
 @dataclass(frozen=True)
@@ -39,7 +39,6 @@ class GrpcOptions:
 class ZmqOptions:
     host: str = BIND_HOST
     port: int = 5555  # 0 = any free port
-    max_workers: int = MAX_WORKERS
     max_message_bytes: int = MAX_MESSAGE_BYTES
     heartbeat_s: float = 5.0
     token: str | None = None

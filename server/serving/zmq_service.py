@@ -1,24 +1,25 @@
 """The ZeroMQ adapter: a ROUTER socket speaking msgpack (protos/ZMQ_SPEC.md) over the same core.
 
-One I/O thread owns the ROUTER socket (ZeroMQ sockets are not thread-safe). Pings and server info
-are answered inline; model requests go to a worker pool, where a worker runs the model call itself
-when it leads the batcher (or waits in it as a follower), and their replies come back to the I/O
-thread over an inproc PUSH/PULL pair: two thread hand-offs per request.
+One thread owns the ROUTER socket (ZeroMQ sockets are not thread-safe) and serves everything on
+it without a thread hand-off: it reads every request waiting (up to the batcher's ``max_batch``),
+answers pings, server info and refusals at once, gives the starts and pushes to
+``PolicyCore.handle_many`` (their model work in shared calls, with any gRPC requests pending, this
+thread leading or following in the batcher) and sends the replies. Requests that arrive during a
+model call wait in libzmq and are read, together, when it ends: the next call's batch.
 """
 
 from __future__ import annotations
 
-import itertools
 import logging
 import threading
 import time
-from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
 import zmq
 
 from tacforcing.client.protocol import msgpack_codec
 from tacforcing.client.protocol.errors import Code, PolicyError
+from tacforcing.client.protocol.messages import Request
 from tacforcing.client.protocol.msgpack_codec import error_map
 from tacforcing.client.protocol.msgpack_ndarray import CodecError, OversizeError, peek_head, unpack_lenient
 from tacforcing.server.serving.auth import ANONYMOUS, TokenTable, tokens
@@ -27,7 +28,6 @@ from tacforcing.server.serving.messages import CallContext
 from tacforcing.server.serving.options import ZmqOptions
 
 log = logging.getLogger(__name__)
-_ids = itertools.count()
 
 
 def _deadline(msg: dict) -> float | None:
@@ -62,17 +62,8 @@ class ZmqServer:
         self.ctx = context or zmq.Context()
         self._auth = self._setup_curve()
         self.sock = self._router()
-        self._inbox = f"inproc://tacforcing-zmq-{next(_ids)}"
-        self._results = self.ctx.socket(zmq.PULL)
-        self._results.bind(self._inbox)
-        self._local = threading.local()
-        self._pushers: list[zmq.Socket] = []
-        self._pushers_lock = threading.Lock()
-        self._pool = ThreadPoolExecutor(opt.max_workers, thread_name_prefix="zmq-worker")
-        self._pending = 0
-        self._pending_lock = threading.Lock()
+        self.serving = threading.Event()  # set while this thread serves requests it has read
         self._closing = threading.Event()
-        self._abort = threading.Event()  # grace is over: leave even with requests in flight
         self._thread = threading.Thread(target=self._loop, name="zmq-io", daemon=True)
         self._thread.start()
 
@@ -107,43 +98,75 @@ class ZmqServer:
         auth.configure_curve(domain="*", location=str(self.opt.curve_clients_dir))
         return auth
 
-    # ---------------------------------------------------------------- I/O thread
+    # ---------------------------------------------------------------- the serving thread
     def _loop(self) -> None:
-        poller = zmq.Poller()
-        poller.register(self.sock, zmq.POLLIN)
-        poller.register(self._results, zmq.POLLIN)
-        while not self._abort.is_set():
-            if self._closing.is_set() and self._idle():
-                return
-            events = dict(poller.poll(50))
-            if self._results in events:
-                while self._results.poll(0):
-                    self.sock.send_multipart(self._results.recv_multipart(), copy=False)
-            if self.sock in events:
-                # While stopping, every request still gets a reply (UNAVAILABLE), never silence.
-                self._receive(self.sock.recv_multipart(copy=False))
+        while not self._closing.is_set():
+            if self.sock.poll(50):
+                self._serve(self._read_waiting())
+        # Stopping: whatever already came gets an answer (UNAVAILABLE), never silence.
+        while waiting := self._read_waiting():
+            self._serve(waiting)
 
-    def _idle(self) -> bool:
-        with self._pending_lock:
-            return self._pending == 0 and not self._results.poll(0)
+    def _read_waiting(self) -> list[list[zmq.Frame]]:
+        """The requests waiting on the socket, at most one model batch of them."""
+        waiting: list[list[zmq.Frame]] = []
+        while len(waiting) < self.core.batcher.max_batch:
+            try:
+                waiting.append(self.sock.recv_multipart(zmq.NOBLOCK, copy=False))
+            except zmq.Again:
+                break
+        return waiting
 
-    def _receive(self, frames: list[zmq.Frame]) -> None:
+    def _serve(self, requests: list[list[zmq.Frame]]) -> None:
+        self.serving.set()
+        try:
+            calls: list[tuple[list[bytes], dict, Request, CallContext]] = []
+            for frames in requests:
+                call = self._receive(frames)
+                if call is not None:
+                    calls.append(call)
+            if calls:
+                outcomes = self.core.handle_many([(request, ctx) for _, _, request, ctx in calls])
+                for (envelope, head, _, _), outcome in zip(calls, outcomes, strict=True):
+                    self._send(envelope, self._reply(head, outcome))
+        finally:
+            self.serving.clear()
+
+    def _receive(self, frames: list[zmq.Frame]) -> tuple[list[bytes], dict, Request, CallContext] | None:
+        """A start, push or end for the core; anything else is answered here (None)."""
         envelope, last = [f.bytes for f in frames[:-1]], frames[-1]
         head, msg = _decode(last.bytes, self.opt.max_message_bytes)
         if isinstance(msg, PolicyError):
             self.core.refused("zmq", msg.code)
             self._send(envelope, {**head, **error_map(msg.code, msg.message)})
-            return
-        if self._closing.is_set() and msg["op"] != "ping":
+            return None
+        op, head = msg["op"], {"op": msg["op"], "id": msg.get("id"), **head}
+        if self._closing.is_set() and op != "ping":
             self._send(envelope, {**head, **error_map(Code.UNAVAILABLE, "server is stopping")})
-            return
-        principal = self._principal(msg, last)
-        if isinstance(principal, PolicyError) or msg["op"] in ("ping", "get_server_info"):
-            self._send(envelope, self._answer(msg, head, principal))  # cheap: answer on this thread
-            return
-        with self._pending_lock:
-            self._pending += 1
-        self._pool.submit(self._work, envelope, msg, head, principal, _deadline(msg))
+            return None
+        if op == "ping":
+            self._send(envelope, {**head, "ok": True, "op": "pong"})
+            return None
+        try:  # refusals before the core are counted here; the core counts its own
+            principal = self._principal(msg, last)
+            if isinstance(principal, PolicyError):
+                raise principal
+            request = msgpack_codec.request_from_map(op, msg)
+        except PolicyError as exc:
+            self.core.refused("zmq", exc.code)
+            self._send(envelope, {**head, **error_map(exc.code, exc.message)})
+            return None
+        return envelope, head, request, CallContext(_deadline(msg), "zmq", principal)
+
+    @staticmethod
+    def _reply(head: dict, outcome: object) -> dict:
+        if isinstance(outcome, PolicyError):
+            return {**head, **error_map(outcome.code, outcome.message)}
+        try:
+            return {**head, "ok": True, **msgpack_codec.reply_to_map(outcome)}  # type: ignore[arg-type]
+        except Exception:
+            log.exception("internal error encoding a zmq %s reply", head.get("op"))
+            return {**head, **error_map(Code.INTERNAL, "internal server error")}
 
     def _principal(self, msg: dict, frame: zmq.Frame) -> str | PolicyError:
         """The caller: its token's principal, else its CURVE public key (Z85), else anonymous."""
@@ -157,52 +180,6 @@ class ZmqServer:
     def _send(self, envelope: list[bytes], reply: dict) -> None:
         self.sock.send_multipart([*envelope, msgpack_codec.packb(reply)])
 
-    # ---------------------------------------------------------------- workers
-    def _work(
-        self, envelope: list[bytes], msg: dict, head: dict, principal: str, deadline: float | None
-    ) -> None:
-        try:
-            frames = [*envelope, msgpack_codec.packb(self._answer(msg, head, principal, deadline))]
-            self._pusher().send_multipart(frames)
-        finally:
-            with self._pending_lock:
-                self._pending -= 1
-
-    def _pusher(self) -> zmq.Socket:
-        sock = getattr(self._local, "sock", None)
-        if sock is None:
-            sock = self._local.sock = self.ctx.socket(zmq.PUSH)
-            sock.connect(self._inbox)
-            with self._pushers_lock:
-                self._pushers.append(sock)
-        return sock
-
-    def _answer(
-        self, msg: dict, head: dict, principal: str | PolicyError, deadline: float | None = None
-    ) -> dict:
-        op = msg["op"]
-        head = {"op": op, "id": msg.get("id"), **head}
-        try:
-            if op == "ping":
-                return {**head, "ok": True, "op": "pong"}
-            try:  # refusals before the core are counted here; the core counts its own
-                if isinstance(principal, PolicyError):
-                    raise principal
-                request = msgpack_codec.request_from_map(op, msg)
-            except PolicyError as exc:
-                self.core.refused("zmq", exc.code)
-                raise
-            context = CallContext(deadline, "zmq", principal)
-            reply = msgpack_codec.reply_to_map(self.core.handle(request, context))
-            head["ok"] = True
-            head.update(reply)
-            return head
-        except PolicyError as exc:
-            return {**head, **error_map(exc.code, exc.message)}
-        except Exception:
-            log.exception("internal error in zmq %s", op)
-            return {**head, **error_map(Code.INTERNAL, "internal server error")}
-
     # ---------------------------------------------------------------- shutdown
     def describe(self) -> str:
         return f"ZeroMQ listening on {self.address}" + (" (CURVE)" if self.opt.curve_secret_key else "")
@@ -211,16 +188,13 @@ class ZmqServer:
         """No health service on ZeroMQ: while draining the core refuses new sessions itself."""
 
     def stop(self, grace_s: float = 5.0) -> None:
-        """Stop reading requests, deliver the replies of in-flight ones (up to ``grace_s``), close."""
+        """Finish the requests being served (up to ``grace_s``), answer the ones already waiting
+        UNAVAILABLE, close."""
         self._closing.set()
         self._thread.join(timeout=grace_s)
-        self._abort.set()
-        self._thread.join()
-        self._pool.shutdown(wait=True, cancel_futures=True)
-        with self._pushers_lock:
-            for sock in self._pushers:
-                sock.close(linger=0)
-        self._results.close(linger=0)
+        if self._thread.is_alive():  # a model call outlived the grace: its socket is closed after it
+            log.warning("ZeroMQ listener still in a model call after %.1f s; waiting for it", grace_s)
+            self._thread.join()
         self.sock.close(linger=0)
         if self._auth is not None:
             self._auth.stop()

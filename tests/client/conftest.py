@@ -56,7 +56,7 @@ def sim_policy() -> TacForcingPolicy:
 def app_options(grpc_port: int = 0, zmq_port: int = 0) -> AppOptions:
     return AppOptions(
         grpc=GrpcOptions(port=grpc_port, max_workers=8, reflection=False),
-        zmq=ZmqOptions(port=zmq_port, max_workers=8),
+        zmq=ZmqOptions(port=zmq_port),
         drain_s=0.0,
         grace_s=1.0,
         max_wait_s=0.0,

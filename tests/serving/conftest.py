@@ -27,7 +27,7 @@ def make_app(policy):
     def make(token: str | None = None, max_message_bytes: int = 1 << 20, **options) -> ServingApp:
         opts = AppOptions(
             grpc=GrpcOptions(port=0, token=token, max_message_bytes=max_message_bytes, max_workers=16),
-            zmq=ZmqOptions(port=0, token=token, max_message_bytes=max_message_bytes, max_workers=16),
+            zmq=ZmqOptions(port=0, token=token, max_message_bytes=max_message_bytes),
             max_message_bytes=max_message_bytes,
             drain_s=0.0,
             grace_s=2.0,

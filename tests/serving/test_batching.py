@@ -3,12 +3,16 @@
 from __future__ import annotations
 
 import threading
+import time
 
 import numpy as np
 
+from tacforcing.client.protocol.errors import PolicyError
 from tacforcing.client.protocol.messages import PushTactile, StartChunk
 from tacforcing.server.serving.core import new_core
+from tacforcing.server.serving.messages import CallContext
 from tacforcing.server.serving.sessions import SessionStore
+from tests.serving.conftest import connect
 from tests.serving.helpers import GatedPolicy, episode_inputs, wait_until
 
 SESSIONS = 6
@@ -146,3 +150,72 @@ def test_batched_blocks_are_bit_identical_to_serving_alone(policy):
     inputs, out = _run_batched(policy, 200)
     for i, replies in enumerate(out):
         np.testing.assert_array_equal(np.stack([r.actions for r in replies]), _serial(policy, *inputs[i], i))
+
+
+def test_one_threads_requests_share_a_call_and_a_sessions_retry_follows_its_original(policy):
+    # handle_many is the ZeroMQ listener's path: everything it read at once, served from one thread.
+    core = new_core(policy, SessionStore(max_sessions=4), max_batch=4, max_wait_s=0.0)
+    a, b = _open(core, policy.config, 2)
+    _, frames = episode_inputs(policy.config, 10)
+    push_a = PushTactile(a.session_id, 2, 1, frames[1])
+    calls = [
+        (push_a, CallContext()),
+        (PushTactile(b.session_id, 2, 1, frames[1]), CallContext()),
+        (push_a, CallContext()),  # a's retry in the same read: served after the original
+        (PushTactile("f" * 32, 2, 1, frames[1]), CallContext()),  # unknown session
+    ]
+    out = core.handle_many(calls)
+    core.batcher.stop()
+    assert out[0].timing.batch_size == out[1].timing.batch_size == 2
+    assert not out[0].replayed and out[2].replayed
+    np.testing.assert_array_equal(out[2].actions, out[0].actions)
+    assert isinstance(out[3], PolicyError) and out[3].code == "NOT_FOUND"
+    alone = new_core(policy, SessionStore(max_sessions=1), max_batch=1, max_wait_s=0.0)
+    obs, frames_b = episode_inputs(policy.config, 11)
+    start = alone.handle(StartChunk("", 1, obs["images"], obs["proprio"], "", frames_b[0], 1))
+    serial = alone.handle(PushTactile(start.session_id, 2, 1, frames[1]))
+    np.testing.assert_allclose(out[1].actions, serial.actions, atol=1e-5)
+
+
+def test_a_failed_request_leaves_its_session_unlocked_and_unchanged(policy):
+    core = new_core(policy, SessionStore(max_sessions=2), max_batch=2, max_wait_s=0.0)
+    (a,) = _open(core, policy.config, 1)
+    _, frames = episode_inputs(policy.config, 10)
+    wrong_chunk = core.handle_many([(PushTactile(a.session_id, 2, 7, frames[1]), CallContext())])[0]
+    assert isinstance(wrong_chunk, PolicyError) and wrong_chunk.code == "FAILED_PRECONDITION"
+    session = core.store.get(a.session_id)
+    assert not session.lock.locked() and session.last_sequence == 1
+    assert core.handle(PushTactile(a.session_id, 2, 1, frames[1])).block_index == 2
+
+
+def test_zmq_requests_read_during_a_model_call_share_the_next_one(make_app, policy):
+    # The listener's thread runs the model itself; what arrives meanwhile waits in libzmq and is
+    # read together when the call ends: one call for both sessions, on that same thread.
+    app = make_app()
+    gated = GatedPolicy(policy)
+    app.core.batcher.policy = gated
+    wires = [connect(app, "zmq") for _ in range(3)]
+    sessions = []
+    for i, wire in enumerate(wires):
+        obs, frames = episode_inputs(policy.config, 20 + i)
+        sessions.append((wire, wire.start(obs, frames[0], 1, seed=i).session_id, frames))
+    gated.gate.clear()
+    results: dict = {}
+
+    def push(i: int) -> None:
+        wire, sid, frames = sessions[i]
+        results[i] = wire.push(sid, 2, 1, frames[1])
+
+    threads = [threading.Thread(target=push, args=(0,))]
+    threads[0].start()
+    assert gated.entered.wait(60)  # session 0's call holds the listener's thread
+    threads += [threading.Thread(target=push, args=(i,)) for i in (1, 2)]
+    for t in threads[1:]:
+        t.start()
+    time.sleep(0.5)  # both requests are now waiting in the socket (a bound, not a measurement)
+    gated.gate.set()
+    for t in threads:
+        t.join(60)
+    assert results[0].timing.batch_size == 1
+    assert results[1].timing.batch_size == results[2].timing.batch_size == 2
+    assert len(set(gated.threads)) == 1  # every model call ran on the listener's one thread

@@ -11,7 +11,7 @@ import pytest
 from tacforcing.client.protocol.errors import PolicyError
 from tacforcing.client.transports import TRANSPORTS
 from tests.serving.conftest import connect
-from tests.serving.helpers import episode_inputs
+from tests.serving.helpers import GatedPolicy, episode_inputs
 
 
 def _drive(wire, obs, frames, sid, sequence, stop, log):
@@ -59,35 +59,36 @@ def test_live_sessions_are_served_for_the_whole_window(make_app, policy, transpo
 
 
 def test_a_request_during_the_zmq_stop_gets_an_answer_not_silence(make_app, policy):
-    # Defect 7 of the audit: while the ZeroMQ listener finished its in-flight replies it stopped
-    # reading, so a request sent then got no reply at all and its client waited out its timeout.
+    # Defect 7 of the audit: a request sent while the ZeroMQ listener finished its in-flight work
+    # got no reply at all, and its client waited out its timeout. The listener's thread is inside
+    # a model call (gated) when the stop begins; a request sent meanwhile must be answered when
+    # the call ends.
     app = make_app(grace_s=10.0)
-    real_handle, release = app.core.handle, threading.Event()
-
-    def slow_push(request, ctx):  # holds the stop phase open: one reply still in flight
-        if type(request).__name__ == "PushTactile":
-            release.wait(30)
-        return real_handle(request, ctx)
-
-    app.core.handle = slow_push
+    gated = GatedPolicy(policy)
+    app.core.batcher.policy = gated
     busy, other = connect(app, "zmq"), connect(app, "zmq")
     obs, frames = episode_inputs(policy.config, 0)
     sid = busy.start(obs, frames[0], 1, seed=1).session_id
+    gated.gate.clear()
     in_flight = threading.Thread(target=lambda: busy.push(sid, 2, 1, frames[1]), daemon=True)
     in_flight.start()
-    while app.listeners["zmq"]._pending == 0:  # the push has reached a worker
-        time.sleep(0.01)
+    assert gated.entered.wait(60)  # the push is in its model call
     listener = app.listeners["zmq"]
     stopper = threading.Thread(target=listener.stop, args=(10.0,))
     stopper.start()
-    while not listener._closing.is_set():
-        time.sleep(0.01)
-    time.sleep(0.2)  # past the I/O loop's 50 ms poll: it now knows it is stopping
-    try:
-        with pytest.raises(PolicyError) as err:
+    outcome: list = []
+
+    def ask_other() -> None:
+        try:
             other.start(obs, frames[0], 1, seed=2)
-        assert err.value.code == "UNAVAILABLE"  # an answer, not DEADLINE_EXCEEDED
-    finally:
-        release.set()
-        stopper.join(30)
-        in_flight.join(30)
+            outcome.append("ok")
+        except PolicyError as exc:
+            outcome.append(exc.code)
+
+    asker = threading.Thread(target=ask_other)
+    asker.start()
+    time.sleep(0.2)  # its request is now waiting in the socket
+    gated.gate.set()
+    for thread in (asker, stopper, in_flight):
+        thread.join(30)
+    assert outcome == ["UNAVAILABLE"]  # an answer, not DEADLINE_EXCEEDED

@@ -25,7 +25,7 @@ PAIRS = (("robot-a", "token-a"), ("robot-b", "token-b"))
 def two_robot_app(make_app):
     return make_app(
         grpc=GrpcOptions(port=0, tokens=PAIRS, max_workers=16, max_message_bytes=1 << 20),
-        zmq=ZmqOptions(port=0, tokens=PAIRS, max_workers=16, max_message_bytes=1 << 20),
+        zmq=ZmqOptions(port=0, tokens=PAIRS, max_message_bytes=1 << 20),
     )
 
 

@@ -45,7 +45,7 @@ def _server_main(
     policy = NoopPolicy(config) if noop else random_policy(config)
     opts = AppOptions(
         grpc=GrpcOptions(port=0, max_workers=128),
-        zmq=ZmqOptions(port=0, max_workers=128),
+        zmq=ZmqOptions(port=0),
         batching=batching,
         max_sessions=max_sessions,
         drain_s=0.0,
