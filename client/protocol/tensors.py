@@ -6,6 +6,7 @@ a byte count that does not match) and raises :class:`TensorError`, never anythin
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -23,6 +24,7 @@ DTYPES: dict[int, np.dtype] = {
     pb.DTYPE_FLOAT64: np.dtype("<f8"),
 }
 _BY_NAME = {dt.name: code for code, dt in DTYPES.items()}
+_BY_DTYPE = {dt: code for code, dt in DTYPES.items()}  # the common case: no dtype.name (~3 us)
 DTYPE_NAMES: dict[int, str] = {code: dt.name for code, dt in DTYPES.items()}
 
 
@@ -39,6 +41,8 @@ class Jpeg:
 
 
 def dtype_code(dtype: np.dtype | str) -> int:
+    if isinstance(dtype, np.dtype) and dtype in _BY_DTYPE:
+        return _BY_DTYPE[dtype]
     name = np.dtype(dtype).name
     if name not in _BY_NAME:
         raise TensorError(f"dtype {name} is not supported on the wire (use one of {sorted(_BY_NAME)})")
@@ -66,15 +70,16 @@ def jpeg_to_proto(data: bytes, shape: tuple[int, int, int], out: pb.Tensor | Non
 
 
 def check_shape(shape: object) -> tuple[int, ...]:
-    dims = tuple(int(d) for d in shape)  # type: ignore[union-attr]
-    if len(dims) > MAX_DIMS or any(d < 0 or d > 1 << 31 for d in dims):
+    dims = tuple(map(int, shape))  # type: ignore[call-overload]
+    if len(dims) > MAX_DIMS or (dims and (min(dims) < 0 or max(dims) > 1 << 31)):
         raise TensorError(f"bad tensor shape {dims}")
     return dims
 
 
 def from_raw(dtype: np.dtype, shape: tuple[int, ...], data: bytes) -> np.ndarray:
     """A read-only array over ``data`` after checking the byte count."""
-    expected = int(np.prod(shape, dtype=np.int64)) * dtype.itemsize
+    # math.prod: exact (np.prod's int64 could wrap for a hostile shape) and ~25x cheaper.
+    expected = math.prod(shape) * dtype.itemsize
     if len(data) != expected:
         raise TensorError(
             f"tensor data has {len(data)} bytes, shape {list(shape)} of {dtype.name} needs {expected}"

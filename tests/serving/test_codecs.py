@@ -85,3 +85,24 @@ def test_protocol_package_imports_no_torch_or_server():
     )
     assert not {"torch", "cv2", "mujoco"} & loaded
     assert not [m for m in loaded if m.startswith(("tacforcing.server", "tacforcing.sim"))]
+
+
+@pytest.mark.parametrize("dtype", ["uint8", "int32", "int64", "float16", "float32", "float64", ">f4", ">i8"])
+def test_proto_tensor_decodes_to_a_read_only_copy(dtype):
+    a = np.arange(24).reshape(2, 3, 4).astype(dtype)
+    wire = pb.Tensor.FromString(to_proto(a).SerializeToString())
+    out = from_proto(wire)
+    np.testing.assert_array_equal(out, a)
+    assert out.dtype == a.dtype.newbyteorder("<") and out.shape == a.shape
+    assert not out.flags.writeable and not np.shares_memory(out, a)  # neither side can touch the other's
+
+
+def test_proto_tensor_encodes_non_contiguous_arrays_in_c_order():
+    a = np.arange(12, dtype=np.float32).reshape(3, 4).T
+    np.testing.assert_array_equal(from_proto(to_proto(a)), a)
+
+
+def test_proto_tensor_shape_whose_size_overflows_int64_is_a_tensor_error():
+    # 2**31 * 2**31 * 4 wraps to 0 in int64: the byte count must be checked exactly.
+    with pytest.raises(TensorError, match="bytes"):
+        from_proto(pb.Tensor(dtype=pb.DTYPE_UINT8, shape=[1 << 31, 1 << 31, 4], data=b""))
