@@ -50,15 +50,15 @@ def _put(value: np.ndarray | Jpeg, out: pb.Tensor) -> None:
 
 
 # ---------------------------------------------------------------- requests
-def start_to_proto(req: StartChunk) -> pb.StartChunkRequest:
-    msg = pb.StartChunkRequest(
-        session_id=req.session_id,
-        sequence=req.sequence,
-        instruction=req.instruction,
-        seed=req.seed,
-        request_id=req.request_id,
-        open_session_id=req.open_session_id,
-    )
+def start_to_proto(req: StartChunk, out: pb.StartChunkRequest | None = None) -> pb.StartChunkRequest:
+    """The request, into ``out`` when given (an unset field of an enclosing message: filled in
+    place, not built apart and copied in)."""
+    msg = pb.StartChunkRequest() if out is None else out
+    msg.SetInParent()  # present even when every field has its default
+    msg.session_id, msg.sequence, msg.instruction = req.session_id, req.sequence, req.instruction
+    msg.request_id, msg.open_session_id = req.request_id, req.open_session_id
+    if req.seed is not None:
+        msg.seed = req.seed
     for cam, image in req.images.items():
         _put(image, msg.images[cam])
     if req.proprio is not None:
@@ -85,8 +85,11 @@ def start_from_proto(msg: pb.StartChunkRequest) -> StartChunk:
     )
 
 
-def push_to_proto(req: PushTactile) -> pb.PushTactileRequest:
-    msg = pb.PushTactileRequest(session_id=req.session_id, sequence=req.sequence, chunk_id=req.chunk_id)
+def push_to_proto(req: PushTactile, out: pb.PushTactileRequest | None = None) -> pb.PushTactileRequest:
+    """The request, into ``out`` when given (see :func:`start_to_proto`)."""
+    msg = pb.PushTactileRequest() if out is None else out
+    msg.SetInParent()
+    msg.session_id, msg.sequence, msg.chunk_id = req.session_id, req.sequence, req.chunk_id
     if req.tactile is not None:
         _put(req.tactile, msg.tactile)
     return msg
@@ -107,24 +110,20 @@ def end_from_proto(msg: pb.EndSessionRequest) -> EndSession:
 
 
 # ---------------------------------------------------------------- replies
-def block_to_proto(block: Block) -> pb.BlockReply:
-    t = block.timing
-    out = pb.BlockReply(
-        session_id=block.session_id,
-        sequence=block.sequence,
-        chunk_id=block.chunk_id,
-        block_index=block.block_index,
-        first_step=block.first_step,
-        last_block=block.last_block,
-        seed=block.seed,
-        replayed=block.replayed,
-        flow_times=list(block.flow_times),
-        timing=pb.Timing(
-            queue_us=t.queue_us, compute_us=t.compute_us, total_us=t.total_us, batch_size=t.batch_size
-        ),
-    )
-    to_proto(np.asarray(block.actions, np.float32), out.actions)
-    return out
+def block_to_proto(block: Block, out: pb.BlockReply | None = None) -> pb.BlockReply:
+    """The reply, into ``out`` when given (see :func:`start_to_proto`)."""
+    msg = pb.BlockReply() if out is None else out
+    msg.SetInParent()
+    msg.session_id, msg.sequence, msg.chunk_id = block.session_id, block.sequence, block.chunk_id
+    msg.block_index, msg.first_step, msg.last_block = block.block_index, block.first_step, block.last_block
+    msg.seed, msg.replayed = block.seed, block.replayed
+    msg.flow_times.extend(block.flow_times)
+    t, timing = block.timing, msg.timing
+    timing.SetInParent()  # always sent, zeros included
+    timing.queue_us, timing.compute_us, timing.total_us = t.queue_us, t.compute_us, t.total_us
+    timing.batch_size = t.batch_size
+    to_proto(np.asarray(block.actions, np.float32), msg.actions)
+    return msg
 
 
 def block_from_proto(m: pb.BlockReply) -> Block:

@@ -17,9 +17,13 @@ StreamedRequest = StartChunk | PushTactile
 
 def request_to_proto(request: StreamedRequest, timeout_s: float | None = None) -> pb.StreamRequest:
     timeout_ms = 0 if timeout_s is None else max(1, min(int(timeout_s * 1000), (1 << 32) - 1))
+    msg = pb.StreamRequest(timeout_ms=timeout_ms)
+    # Filled in place: a request built apart would be copied in, tensors and all.
     if isinstance(request, StartChunk):
-        return pb.StreamRequest(start_chunk=codec.start_to_proto(request), timeout_ms=timeout_ms)
-    return pb.StreamRequest(push_tactile=codec.push_to_proto(request), timeout_ms=timeout_ms)
+        codec.start_to_proto(request, msg.start_chunk)
+    else:
+        codec.push_to_proto(request, msg.push_tactile)
+    return msg
 
 
 def request_from_proto(msg: pb.StreamRequest) -> tuple[StreamedRequest, float | None]:
@@ -34,7 +38,9 @@ def request_from_proto(msg: pb.StreamRequest) -> tuple[StreamedRequest, float | 
 
 
 def block_reply(block: Block) -> pb.StreamReply:
-    return pb.StreamReply(block=codec.block_to_proto(block))
+    msg = pb.StreamReply()
+    codec.block_to_proto(block, msg.block)  # in place, not copied in
+    return msg
 
 
 def error_reply(code: Code, message: str) -> pb.StreamReply:
