@@ -142,7 +142,7 @@ def block_from_proto(m: pb.BlockReply) -> Block:
         m.seed,
         m.replayed,
         Timing(t.queue_us, t.compute_us, t.total_us, t.batch_size),
-        tuple(float(x) for x in m.flow_times),
+        tuple(m.flow_times),  # a repeated float's items are Python floats already
     )
 
 

@@ -84,7 +84,7 @@ def from_raw(dtype: np.dtype, shape: tuple[int, ...], data: bytes) -> np.ndarray
         raise TensorError(
             f"tensor data has {len(data)} bytes, shape {list(shape)} of {dtype.name} needs {expected}"
         )
-    return np.frombuffer(data, dtype=dtype).reshape(shape)
+    return np.ndarray(shape, dtype, data)  # frombuffer + reshape in one call: a view all the same
 
 
 def from_proto(msg: pb.Tensor) -> np.ndarray | Jpeg:
