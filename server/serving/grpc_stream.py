@@ -25,10 +25,11 @@ log = logging.getLogger(__name__)
 
 
 def _deadline(timeout_s: float | None, context: grpc.ServicerContext) -> float | None:
-    now = time.monotonic()
-    stream_left = context.time_remaining()
-    ends = [now + t for t in (timeout_s, stream_left) if t is not None]
-    return min(ends) if ends else None
+    """The earlier of the request's own deadline and the stream's (None: neither has one)."""
+    now, left = time.monotonic(), context.time_remaining()
+    if timeout_s is not None and (left is None or timeout_s < left):
+        left = timeout_s
+    return None if left is None else now + left  # == min(now + a, now + b): rounding is monotonic
 
 
 def answer(

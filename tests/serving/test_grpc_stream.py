@@ -12,6 +12,7 @@ from tacforcing.client.protocol import policy_pb2 as pb
 from tacforcing.client.protocol import policy_pb2_grpc as pb_grpc
 from tacforcing.client.protocol.errors import PolicyError
 from tacforcing.client.protocol.messages import StartChunk
+from tacforcing.server.serving import grpc_stream
 from tacforcing.server.serving.grpc_service import GrpcOptions
 from tests.serving.helpers import TIMEOUT_S, episode_inputs
 
@@ -109,3 +110,29 @@ def test_stream_reopens_after_the_server_is_gone(make_app, policy):
         assert t._stream is None and t.use_stream  # dropped, to be reopened on the next request
     finally:
         t.close()
+
+
+class _Context:
+    def __init__(self, left: float | None) -> None:
+        self.left = left
+
+    def time_remaining(self) -> float | None:
+        return self.left
+
+
+@pytest.mark.parametrize(
+    "timeout_s, stream_left, expected",
+    [(2.0, None, 2.0), (None, 3.0, 3.0), (2.0, 3.0, 2.0), (5.0, 3.0, 3.0), (None, None, None)],
+)
+def test_a_stream_request_ends_at_the_earlier_of_its_timeout_and_the_streams(
+    monkeypatch, timeout_s, stream_left, expected
+):
+    monkeypatch.setattr(grpc_stream.time, "monotonic", lambda: 100.0)
+    got = grpc_stream._deadline(timeout_s, _Context(stream_left))  # type: ignore[arg-type]
+    assert got == (None if expected is None else 100.0 + expected)
+
+
+def test_a_stream_without_deadlines_never_ends():
+    # grpc's context reports no deadline as an infinite time remaining
+    assert grpc_stream._deadline(None, _Context(float("inf"))) == float("inf")  # type: ignore[arg-type]
+    assert grpc_stream._deadline(2.0, _Context(float("inf"))) < float("inf")  # type: ignore[arg-type]
