@@ -36,8 +36,9 @@ class _Watchdog:
                 self._cond.notify()
 
     def disarm(self) -> None:
-        with self._cond:
-            self._deadline = None  # the thread finds out when it next wakes: nothing to do then
+        # No lock: one attribute store is atomic, and the thread reads the deadline once a turn
+        # (it finds out when it next wakes: nothing to do then). Saves a lock round per request.
+        self._deadline = None
 
     def close(self) -> None:
         with self._cond:
@@ -47,16 +48,17 @@ class _Watchdog:
     def _run(self) -> None:
         with self._cond:
             while not self._closed:
-                if self._deadline is None:
+                deadline = self._deadline  # once: disarm may clear it meanwhile
+                if deadline is None:
                     self._waking = None
                     self._cond.wait()
                     continue
-                left = self._deadline - time.monotonic()
+                left = deadline - time.monotonic()
                 if left <= 0:
                     self.fired, self._deadline = True, None
                     self._call.cancel()
                     continue
-                self._waking = self._deadline
+                self._waking = deadline
                 self._cond.wait(left)
 
 
