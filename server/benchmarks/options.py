@@ -57,6 +57,9 @@ class BenchServeOptions:
     max_level: int = field(default=64, metadata={"help": "largest number of sessions tried"})
     repeats: int = field(default=3, metadata={"help": "runs of each capacity level (the median is reported)"})
     stall_robots: int = field(default=16, metadata={"help": "robots of the stall-budget run (0 = skip it)"})
+    stall_seconds: float = field(
+        default=10.0, metadata={"help": "run time of each stall-budget run (the robots' episode length)"}
+    )
     rerun_cost: bool = field(
         default=True,
         metadata={
@@ -79,5 +82,6 @@ class BenchServeOptions:
             size="tiny",
             rounds=min(self.rounds, 30),
             level_seconds=min(self.level_seconds, 0.3),
+            stall_seconds=min(self.stall_seconds, 1.0),
             max_level=min(self.max_level, 2),
         )

@@ -21,7 +21,20 @@ KEYS = (
     "zmq_to_echo",
     "grpc_to_echo",
     "grpc_unary_to_echo",
+)
+# the control loop's own stall (server/benchmarks/serving/fleet.py): 0 when every reply came in time
+STALL_KEYS = (
+    "stall_robots",
     "stall_p99_ms",
+    "stall_p50_ms",
+    "stall_max_ms",
+    "stall_rtt_p99_ms",
+    "stall_rtt_p50_ms",
+    "stall_blocks",
+    "stall_late_blocks",
+    "stall_hold_ticks",
+    "stall_faults",
+    "stall_budget_ms",
 )
 RERUN_KEYS = ("zmq_rerun_p50_us", "grpc_rerun_p50_us", "zmq_rerun_to_off")  # with the viz extra
 
@@ -40,3 +53,9 @@ def test_quick_bench_writes_every_key(tmp_path):
     assert not missing
     assert all(result[k] > 0 for k in keys if k != "capacity_ratio")
     assert result["batching_on"]["levels"][0]["repeats"] >= 3
+    assert not [k for k in STALL_KEYS + ("stall_within_tick", "stall_definition") if k not in result]
+    assert all(result[k] >= 0 for k in STALL_KEYS)
+    assert result["stall_robots"] == 2 and result["stall_blocks"] > 0 and result["stall_faults"] == 0
+    assert len(result["stall_p99_ms_runs"]) == result["repeats"]
+    assert result["stall_rtt_p99_ms"] >= result["stall_p99_ms"]
+    assert "ControlLoop(realtime=True)" in result["stall_definition"]

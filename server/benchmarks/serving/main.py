@@ -24,7 +24,7 @@ from tacforcing.client.grpc_transport import GrpcTransport
 from tacforcing.client.transports import open_transport
 from tacforcing.client.zmq_transport import ZmqTransport
 from tacforcing.server.benchmarks.options import BenchServeOptions
-from tacforcing.server.benchmarks.serving import echo, latency, procs, sustained
+from tacforcing.server.benchmarks.serving import echo, fleet, latency, procs, sustained
 
 CONTROL_TICK_MS = 1000 / 30  # one control tick of the simulated robots (30 Hz)
 
@@ -173,22 +173,47 @@ def _capacity(server: procs.Child, opt: BenchServeOptions, obs: dict, tactile: n
 
 
 def _stall(server: procs.Child, opt: BenchServeOptions, obs: dict, tactile: np.ndarray) -> dict:
-    """The wait between blocks of ``stall_robots`` robots at once (synthetic robots at 6 blocks/s,
-    no physics): its p99 against one control tick."""
-    level = sustained.repeated_level(
-        server.hello["zmq"],
+    """``stall_robots`` robots at once, each running the real control loop (realtime, 30 Hz) over
+    ZeroMQ: the loop's own stall, its p99 against one control tick (medians of ``repeats`` runs)."""
+    inputs = (fleet.as_observation(obs), tactile)
+    r = fleet.repeated_fleet(
+        server.hello["zmq"],  # type: ignore[index]
+        "zmq",
         opt.stall_robots,
-        opt.level_seconds,
-        obs,
-        tactile,
-        opt.repeats,  # type: ignore[index]
+        opt.stall_seconds,
+        opt.repeats,
+        inputs,
+    )
+    _log(
+        f"  stall p50 {r['stall_p50_ms']:.1f} ms  p99 {r['stall_p99_ms']:.1f} ms  (runs "
+        + ", ".join(f"{x['stall_p99_ms']:.1f}" for x in r["runs"])
+        + f"); rtt p50 {r['rtt_p50_ms']:.1f} p99 {r['rtt_p99_ms']:.1f} ms; late {r['late_blocks']}"
+        f"/{r['blocks']} blocks, faults {r['faults']}"
     )
     return {
         "stall_robots": opt.stall_robots,
-        "stall_p99_ms": level["p99_ms"],
-        "stall_p50_ms": level["p50_ms"],
-        "stall_budget_ms": CONTROL_TICK_MS,
-        "stall_within_tick": level["p99_ms"] < CONTROL_TICK_MS and level["errors"] == 0,
+        "stall_seconds": opt.stall_seconds,
+        "stall_p99_ms": r["stall_p99_ms"],
+        "stall_p50_ms": r["stall_p50_ms"],
+        "stall_max_ms": r["stall_max_ms"],
+        "stall_p99_ms_runs": [x["stall_p99_ms"] for x in r["runs"]],
+        "stall_p50_ms_runs": [x["stall_p50_ms"] for x in r["runs"]],
+        "stall_rtt_p99_ms": r["rtt_p99_ms"],
+        "stall_rtt_p50_ms": r["rtt_p50_ms"],
+        "stall_rtt_p99_ms_runs": [x["rtt_p99_ms"] for x in r["runs"]],
+        "stall_rtt_p50_ms_runs": [x["rtt_p50_ms"] for x in r["runs"]],
+        "stall_blocks": r["blocks"],
+        "stall_expected_blocks": r["expected_blocks"],
+        "stall_late_blocks": r["late_blocks"],
+        "stall_hold_ticks": r["hold_ticks"],
+        "stall_faults": r["faults"],
+        "stall_rejected": r["rejected"],
+        "stall_aborted": r["aborted"],
+        "stall_errors": r["errors"],
+        "stall_client_cpu_cores": r["client_cpu_cores"],
+        "stall_budget_ms": fleet.CONTROL_TICK_MS,
+        "stall_within_tick": r["stall_within_tick"],
+        "stall_definition": fleet.STALL_DEFINITION,
     }
 
 
@@ -224,7 +249,10 @@ def run_bench(args: BenchServeOptions) -> int:
         "<path>_p50_us: our path with a no-op model (zmq; grpc = the client's default method, the Stream; "
         "grpc_unary); <path>_idle<N>_p50_us: the same with N idle sessions open; <path>_model_*: the real "
         "model, overhead = round trip - server model time; <path>_rerun_p50_us: the no-op paths again with the "
-        "server recording every session to a temporary .rrd (--rerun-save). Capacity levels: median of `repeats` runs.",
+        "server recording every session to a temporary .rrd (--rerun-save). Capacity levels: median of `repeats` runs. "
+        "stall_*: `stall_robots` synthetic robots (no physics) in this process, each running the real "
+        "ControlLoop(realtime=True) at 30 Hz over ZeroMQ for `stall_seconds`; stall = the loop's EpisodeStats.stall_s "
+        "(see stall_definition), stall_rtt_* = its rtt_s, pooled over robots; medians of `repeats` runs.",
     }
     _log("floors (echo servers) ...")
     result.update(_floors(opt, tactile))
