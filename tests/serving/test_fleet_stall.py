@@ -32,7 +32,7 @@ def test_two_robots_play_their_blocks_without_faults(server):
     assert 0 <= r["late_blocks"] <= r["blocks"]
     # the reply has a whole tick before it is late: the stall never exceeds the round trip
     assert r["rtt_p50_ms"] >= r["stall_p50_ms"] and r["rtt_p99_ms"] >= r["stall_p99_ms"]
-    assert r["rtt_p50_ms"] > 0
+    assert r["rtt_p50_ms"] > 0 and r["rtt_p99_ms"] >= r["server_p99_ms"] > 0  # the server's part
 
 
 def test_repeats_report_each_run(server):

@@ -195,6 +195,7 @@ def summarize(
     """Pooled over every robot's blocks: stall and round-trip percentiles, counts, the verdict."""
     stall = [s for e in stats for s in e.stall_s]
     rtt = [s for e in stats for s in e.rtt_s]
+    server = [ms / 1e3 for e in stats for ms in e.server_ms]  # the reply's server time (no transport)
     faults = sum(sum(e.faults.values()) for e in stats)
     rejected = sum(sum(e.rejected.values()) for e in stats)
     aborted = sum(e.aborted is not None for e in stats)
@@ -208,6 +209,8 @@ def summarize(
         "stall_max_ms": _ms(stall, 100),
         "rtt_p50_ms": _ms(rtt, 50),
         "rtt_p99_ms": _ms(rtt, 99),
+        "server_p50_ms": _ms(server, 50),
+        "server_p99_ms": _ms(server, 99),
         "late_blocks": sum(s > 0 for s in stall),
         "hold_ticks": sum(e.hold_ticks for e in stats),
         "max_command_gap_ms": max((e.max_gap_s for e in stats), default=0.0) * 1e3,
@@ -255,7 +258,8 @@ def repeated_fleet(
     """``fleet_stall`` ``repeats`` times: the medians of the per-run percentiles (as
     ``sustained.repeated_level``), the largest stall, the counts summed, and every run."""
     runs = [fleet_stall(address, transport, robots, seconds, inputs) for _ in range(max(1, repeats))]
-    medians = ("stall_p50_ms", "stall_p99_ms", "rtt_p50_ms", "rtt_p99_ms", "client_cpu_cores")
+    medians = ("stall_p50_ms", "stall_p99_ms", "rtt_p50_ms", "rtt_p99_ms", "server_p50_ms", "server_p99_ms")
+    medians += ("client_cpu_cores",)
     sums = (
         "blocks",
         "expected_blocks",

@@ -187,7 +187,8 @@ def _stall(server: procs.Child, opt: BenchServeOptions, obs: dict, tactile: np.n
     _log(
         f"  stall p50 {r['stall_p50_ms']:.1f} ms  p99 {r['stall_p99_ms']:.1f} ms  (runs "
         + ", ".join(f"{x['stall_p99_ms']:.1f}" for x in r["runs"])
-        + f"); rtt p50 {r['rtt_p50_ms']:.1f} p99 {r['rtt_p99_ms']:.1f} ms; late {r['late_blocks']}"
+        + f"); rtt p50 {r['rtt_p50_ms']:.1f} p99 {r['rtt_p99_ms']:.1f} ms (server "
+        f"{r['server_p50_ms']:.1f} / {r['server_p99_ms']:.1f}); late {r['late_blocks']}"
         f"/{r['blocks']} blocks, faults {r['faults']}"
     )
     return {
@@ -202,6 +203,8 @@ def _stall(server: procs.Child, opt: BenchServeOptions, obs: dict, tactile: np.n
         "stall_rtt_p50_ms": r["rtt_p50_ms"],
         "stall_rtt_p99_ms_runs": [x["rtt_p99_ms"] for x in r["runs"]],
         "stall_rtt_p50_ms_runs": [x["rtt_p50_ms"] for x in r["runs"]],
+        "stall_server_p99_ms": r["server_p99_ms"],
+        "stall_server_p50_ms": r["server_p50_ms"],
         "stall_blocks": r["blocks"],
         "stall_expected_blocks": r["expected_blocks"],
         "stall_late_blocks": r["late_blocks"],
