@@ -17,11 +17,9 @@ or follows for each in turn, so they share a model call with each other and with
 
 from __future__ import annotations
 
-import contextlib
 import logging
 import threading
 import time
-from collections.abc import Iterator
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -70,6 +68,26 @@ class Job:
         return self.result is not None or self.error is not None
 
 
+class _Arriving:
+    """The ``with`` block of :meth:`MicroBatcher.arriving` (a class: it is on every request's path,
+    where a generator-based context manager costs several microseconds more)."""
+
+    __slots__ = ("_batcher",)
+
+    def __init__(self, batcher: MicroBatcher) -> None:
+        self._batcher = batcher
+
+    def __enter__(self) -> None:
+        with self._batcher._cond:
+            self._batcher._arriving += 1
+
+    def __exit__(self, kind: type | None, *_: object) -> None:
+        with self._batcher._cond:
+            self._batcher._arriving -= 1
+            if kind is not None:
+                self._batcher._cond.notify_all()  # it will not come: a lingering leader stops waiting
+
+
 class MicroBatcher:
     def __init__(
         self,
@@ -101,21 +119,11 @@ class MicroBatcher:
         assert job.result is not None
         return job.result
 
-    @contextlib.contextmanager
-    def arriving(self) -> Iterator[None]:
-        """Mark a request received but not yet submitted (decoding, validating): a leader may wait
-        up to ``max_wait_s`` for it to join its call. Leave the block before taking a session lock."""
-        with self._cond:
-            self._arriving += 1
-        try:
-            yield
-        except BaseException:
-            with self._cond:
-                self._arriving -= 1
-                self._cond.notify_all()  # it will not come: a lingering leader stops waiting
-            raise
-        with self._cond:
-            self._arriving -= 1
+    def arriving(self) -> _Arriving:
+        """Mark a request received but not yet submitted (decoding, validating) for a ``with``
+        block: a leader may wait up to ``max_wait_s`` for it to join its call. Leave the block
+        before taking a session lock."""
+        return _Arriving(self)
 
     def run_all(self, jobs: list[Job]) -> list[Job]:
         """Run ``jobs`` (one caller's, in order) and return them, each with its result or error;

@@ -14,13 +14,12 @@ session exactly as it was.
 
 from __future__ import annotations
 
-import contextlib
 import logging
 import secrets
 import socket
 import threading
 import time
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -164,7 +163,7 @@ class PolicyCore:
         releases the session's lock (on failure the session is as before, a new one discarded)."""
         session, job = pending.session, pending.job
         try:
-            with _released(session.lock):
+            try:
                 if job.error is not None:
                     raise job.error
                 if job.result is None:
@@ -173,6 +172,8 @@ class PolicyCore:
                 self._commit(session, pending.sequence, pending.kind, reply, job.result[0])
                 if pending.kind == "start":
                     session.chunk_id, session.seed = reply.chunk_id, reply.seed
+            finally:
+                session.lock.release()
         except BaseException:
             if pending.opened:  # the client never learnt this id: do not leave it behind
                 self.store.discard(session.id)
@@ -221,28 +222,38 @@ class PolicyCore:
         received: float,
         opened: bool,
     ) -> Block | Pending:
-        with _held_unless_pending(session.lock) as hold:
+        session.lock.acquire()  # held by the Pending until finish; released here otherwise
+        try:
             replay = self._replay_or_check(session, req.sequence, "start")
             if replay is not None:
+                session.lock.release()
                 return replay
             seed = secrets.randbits(63) if req.seed is None else req.seed
             if "last_action" not in obs and session.last_reply is not None:  # unsaid: what we sent last
                 obs = {**obs, "last_action": session.last_reply.actions[-1]}
             job = Job("start", (obs, tactile, seed), ctx.deadline)
-            return hold(Pending("start", session, req.sequence, job, received, opened, seed))
+            return Pending("start", session, req.sequence, job, received, opened, seed)
+        except BaseException:
+            session.lock.release()
+            raise
 
     def _prepare_push(self, req: PushTactile, ctx: CallContext) -> Block | Pending:
         received = time.perf_counter()
         with self.batcher.arriving():
             tactile = validation.validate_push(self.config, req)
             session = self.store.get(req.session_id, ctx.principal)
-        with _held_unless_pending(session.lock) as hold:
+        session.lock.acquire()  # held by the Pending until finish; released here otherwise
+        try:
             replay = self._replay_or_check(session, req.sequence, "push")
             if replay is not None:
+                session.lock.release()
                 return replay
             state = self._current_state(session, req.chunk_id)
             job = Job("step", (state, tactile), ctx.deadline)
-            return hold(Pending("push", session, req.sequence, job, received, False, session.seed))
+            return Pending("push", session, req.sequence, job, received, False, session.seed)
+        except BaseException:
+            session.lock.release()
+            raise
 
     def _block_reply(self, pending: Pending, state: StreamState, block: np.ndarray, timing: Timing) -> Block:
         session, cfg = pending.session, self.config
@@ -338,32 +349,6 @@ class Pending:
     received: float  # when the request reached the core (a reply's total_us counts from here)
     opened: bool  # this request opened the session: it is discarded if the request fails
     seed: int
-
-
-@contextlib.contextmanager
-def _held_unless_pending(lock: threading.Lock) -> Iterator[Callable[[Pending], Pending]]:
-    """Hold ``lock`` for the block; a :class:`Pending` passed through ``hold`` keeps it held (its
-    ``finish`` releases it), anything else (a replay, an error) releases it on the way out."""
-    kept: list[Pending] = []
-
-    def hold(pending: Pending) -> Pending:
-        kept.append(pending)
-        return pending
-
-    lock.acquire()
-    try:
-        yield hold
-    finally:
-        if not kept:
-            lock.release()
-
-
-@contextlib.contextmanager
-def _released(lock: threading.Lock) -> Iterator[None]:
-    try:
-        yield
-    finally:
-        lock.release()
 
 
 def _session_key(request: Request) -> str | None:

@@ -31,13 +31,16 @@ class NoopPolicy:
     def __init__(self, config: ModelConfig) -> None:
         self.config, self.model_id, self.device = config, f"noop-{config.mode}", "cpu"
         self._zeros = np.zeros((config.block_size, config.action_dim), np.float32)
+        self._stacks: dict[int, np.ndarray] = {}  # batch size -> its (read-only) zero blocks
 
     def session_bytes(self) -> int:
         """What a session retains: the last block sent (the state holds nothing)."""
         return self._zeros.nbytes
 
     def _blocks(self, n: int) -> np.ndarray:
-        return np.broadcast_to(self._zeros, (n, *self._zeros.shape))
+        if n not in self._stacks:
+            self._stacks[n] = np.broadcast_to(self._zeros, (n, *self._zeros.shape))
+        return self._stacks[n]
 
     def start_batch(
         self, observations: Sequence[object], tactiles: object, seeds: Sequence[int]
