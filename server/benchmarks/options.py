@@ -48,7 +48,11 @@ class BenchServeOptions:
     size: str = field(
         default=MODEL_SIZES[-1], metadata={"choices": MODEL_SIZES, "help": "model size of the served policy"}
     )
-    rounds: int = field(default=400, metadata={"help": "round trips per path and floor"})
+    rounds: int = field(default=400, metadata={"help": "round trips per path and floor, each time"})
+    interleave: int = field(
+        default=5,
+        metadata={"help": "rounds in which every floor and no-op path runs in turn (medians reported)"},
+    )
     idle_levels: str = field(
         default="1,8,32", metadata={"help": "idle sessions open beside the measured one"}
     )
@@ -81,6 +85,7 @@ class BenchServeOptions:
             self,
             size="tiny",
             rounds=min(self.rounds, 30),
+            interleave=min(self.interleave, 2),
             level_seconds=min(self.level_seconds, 0.3),
             stall_seconds=min(self.stall_seconds, 1.0),
             max_level=min(self.max_level, 2),

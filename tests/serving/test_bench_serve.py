@@ -19,6 +19,9 @@ KEYS = (
     "grpc_idle32_p50_us",
     "capacity_ratio",
     "zmq_to_echo",
+    "zmq_idle32_to_echo",
+    "grpc_idle32_to_echo",
+    "zmq_echo_at_idle32_p50_us",
     "grpc_to_echo",
     "grpc_unary_to_echo",
 )

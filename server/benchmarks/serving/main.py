@@ -2,7 +2,8 @@
 
 For one payload (the benchmark's PushTactile): bare echo servers of each transport (raw TCP, pyzmq
 ROUTER + msgpack, grpcio unary and bidirectional stream); our ZeroMQ and gRPC paths with a no-op
-model (the serving cost itself), alone and with 1, 8 and 32 idle sessions open; the same paths with
+model (the serving cost itself), alone and with 1, 8 and 32 idle sessions open, interleaved with
+the floors (:mod:`.side_by_side`); the same paths with
 the real model (round trip − the server's model time); the no-op paths again with the server's
 Rerun recording on (``--rerun-save`` to a temporary file; ``--no-rerun-cost`` skips it); sustained
 sessions at 6 Hz under a p99 budget with batching on and off (each level repeated, medians); the
@@ -24,7 +25,7 @@ from tacforcing.client.grpc_transport import GrpcTransport
 from tacforcing.client.transports import open_transport
 from tacforcing.client.zmq_transport import ZmqTransport
 from tacforcing.server.benchmarks.options import BenchServeOptions
-from tacforcing.server.benchmarks.serving import echo, fleet, latency, procs, sustained
+from tacforcing.server.benchmarks.serving import fleet, latency, procs, side_by_side, sustained
 
 CONTROL_TICK_MS = 1000 / 30  # one control tick of the simulated robots (30 Hz)
 
@@ -52,25 +53,6 @@ def _p50(samples: list[float]) -> float:
     return latency.percentiles(samples)["p50"]
 
 
-def _floors(opt: BenchServeOptions, tactile: np.ndarray) -> dict:
-    proto = latency.push_proto(tactile)
-    payload = proto.SerializeToString()
-    child = procs.start_echo()
-    ports: dict = child.hello  # type: ignore[assignment]
-    try:
-        return {
-            "payload_bytes": len(payload),
-            "tcp_p50_us": _p50(echo.tcp_round_trips(ports["tcp"], payload, opt.rounds)),
-            "zmq_echo_p50_us": _p50(
-                echo.zmq_round_trips(ports["zmq"], latency.push_map(tactile), opt.rounds)
-            ),
-            "grpc_unary_echo_p50_us": _p50(echo.grpc_unary_round_trips(ports["grpc"], proto, opt.rounds)),
-            "grpc_stream_echo_p50_us": _p50(echo.grpc_stream_round_trips(ports["grpc"], proto, opt.rounds)),
-        }
-    finally:
-        child.close()
-
-
 def _clients(addresses: dict) -> dict:
     """Our paths by name: ZeroMQ, gRPC over the client's default method (the stream), gRPC unary."""
     return {
@@ -78,30 +60,6 @@ def _clients(addresses: dict) -> dict:
         "grpc": lambda: open_transport("grpc", addresses["grpc"]),
         "grpc_unary": lambda: GrpcTransport(addresses["grpc"], stream=False),
     }
-
-
-def _noop_paths(opt: BenchServeOptions, obs: dict, tactile: np.ndarray) -> dict:
-    """Round trips with a no-op model, alone and beside idle sessions (opened, then silent)."""
-    out: dict = {}
-    server = procs.start_server(opt.size, batching=True, noop=True)
-    try:
-        for name, make in _clients(server.hello).items():  # type: ignore[arg-type]
-            client, idler = make(), make()
-            out[f"{name}_p50_us"] = _p50(latency.push_round_trips(client, obs, tactile, opt.rounds)[0])
-            idle: list[str] = []
-            for level in opt.idle:
-                idle += latency.open_idle(idler, obs, tactile, level - len(idle))
-                full = latency.push_round_trips(client, obs, tactile, opt.rounds)[0]
-                out[f"{name}_idle{level}_p50_us"] = _p50(full)
-            latency.end_all(idler, idle)
-            client.close(), idler.close()
-            _log(
-                f"  {name}: no-op model p50 {out[f'{name}_p50_us']:.0f} us, idle {opt.idle}: "
-                + ", ".join(f"{out[f'{name}_idle{n}_p50_us']:.0f}" for n in opt.idle)
-            )
-    finally:
-        server.close()
-    return out
 
 
 def _rerun_paths(opt: BenchServeOptions, obs: dict, tactile: np.ndarray) -> dict:
@@ -220,7 +178,7 @@ def _stall(server: procs.Child, opt: BenchServeOptions, obs: dict, tactile: np.n
     }
 
 
-def _ratios(r: dict) -> dict:
+def _ratios(r: dict, idle_levels: tuple[int, ...]) -> dict:
     def ratio(a: str, b: str) -> float | None:  # None where a figure was not measured (--idle-levels …)
         return r[a] / r[b] if r.get(a) is not None and r.get(b) else None
 
@@ -231,6 +189,12 @@ def _ratios(r: dict) -> dict:
         "zmq_model_to_echo": ratio("zmq_model_overhead_p50_us", "zmq_echo_p50_us"),
         "grpc_model_to_echo": ratio("grpc_model_overhead_p50_us", "grpc_stream_echo_p50_us"),
     }
+    floor = {"zmq": "zmq_echo", "grpc": "grpc_stream_echo", "grpc_unary": "grpc_unary_echo"}
+    for name, echo_name in floor.items():  # beside idle sessions, against the floor of those rounds
+        for level in idle_levels:
+            out[f"{name}_idle{level}_to_echo"] = ratio(
+                f"{name}_idle{level}_p50_us", f"{echo_name}_at_idle{level}_p50_us"
+            )
     for name in ("zmq", "grpc"):
         out[f"{name}_idle32_to_alone"] = ratio(f"{name}_idle32_p50_us", f"{name}_p50_us")
         out[f"{name}_rerun_to_off"] = ratio(f"{name}_rerun_p50_us", f"{name}_p50_us")
@@ -250,17 +214,17 @@ def run_bench(args: BenchServeOptions) -> int:
         "notes": "loopback, one client process. *_echo_*: bare transports echoing the same PushTactile "
         "(TCP raw bytes; ZeroMQ ROUTER/DEALER + our msgpack codec; grpcio unary / bidi stream + protobuf). "
         "<path>_p50_us: our path with a no-op model (zmq; grpc = the client's default method, the Stream; "
-        "grpc_unary); <path>_idle<N>_p50_us: the same with N idle sessions open; <path>_model_*: the real "
+        "grpc_unary); <path>_idle<N>_p50_us: the same with N idle sessions open, <floor>_at_idle<N>_p50_us "
+        "the floors of those rounds; floors and no-op paths interleaved (`interleave` rounds, medians of "
+        "their p50s), <path>_to_echo and <path>_idle<N>_to_echo their ratios; <path>_model_*: the real "
         "model, overhead = round trip - server model time; <path>_rerun_p50_us: the no-op paths again with the "
         "server recording every session to a temporary .rrd (--rerun-save). Capacity levels: median of `repeats` runs. "
         "stall_*: `stall_robots` synthetic robots (no physics) in this process, each running the real "
         "ControlLoop(realtime=True) at 30 Hz over ZeroMQ for `stall_seconds`; stall = the loop's EpisodeStats.stall_s "
         "(see stall_definition), stall_rtt_* = its rtt_s, pooled over robots; medians of `repeats` runs.",
     }
-    _log("floors (echo servers) ...")
-    result.update(_floors(opt, tactile))
-    _log("our paths, no-op model ...")
-    result.update(_noop_paths(opt, obs, tactile))
+    _log(f"floors (echo servers) and our paths (no-op model), interleaved {opt.interleave}x ...")
+    result.update(side_by_side.measure(opt, obs, tactile, _clients, _log))
     if opt.rerun_cost:
         _log("our paths, no-op model, Rerun recording on ...")
         result.update(_rerun_paths(opt, obs, tactile))
@@ -285,7 +249,7 @@ def run_bench(args: BenchServeOptions) -> int:
     result["budget_ms"], result["repeats"] = opt.budget_ms, opt.repeats
     on, off = (result[k]["max_sessions_under_budget"] for k in ("batching_on", "batching_off"))
     result["capacity_ratio"] = on / off if off else None
-    result.update(_ratios(result))
+    result.update(_ratios(result, opt.idle))
     result["seconds"] = time.perf_counter() - began
     text = json.dumps(result, indent=2)
     print(text)
