@@ -244,6 +244,9 @@ def fleet_stall(
         sys.setswitchinterval(interval)
         if gc_was_on:
             gc.enable()
+            # The loops ran with the collector off: collect their garbage now, not in the middle of
+            # whatever this process measures next (a full pass over it takes tens of ms).
+            gc.collect()
     return {**summarize(stats, errors, robots, seconds, info), "client_cpu_cores": cores}
 
 

@@ -233,11 +233,11 @@ def run_bench(args: BenchServeOptions) -> int:
     try:
         result.update(_model_paths(server, opt, obs, tactile))
         result["memory"] = _memory(server, server.hello["zmq"], obs, tactile, 20 if opt.quick else 200)  # type: ignore[index]
+        _log(f"sustained sessions at {sustained.BLOCK_HZ:g} Hz, batching on:")
+        result["batching_on"] = _capacity(server, opt, obs, tactile)
         if opt.stall_robots:
             _log(f"stall of {opt.stall_robots} robots ...")
             result.update(_stall(server, opt, obs, tactile))
-        _log(f"sustained sessions at {sustained.BLOCK_HZ:g} Hz, batching on:")
-        result["batching_on"] = _capacity(server, opt, obs, tactile)
     finally:
         server.close()
     _log(f"sustained sessions at {sustained.BLOCK_HZ:g} Hz, batching off:")
