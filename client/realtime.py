@@ -12,6 +12,10 @@ past one 33 ms tick. Three causes, three settings:
 - other processes on the same cores delay the wake-up: with ``priority`` > 0 the loop's thread runs
   under SCHED_FIFO at that priority (Linux; needs CAP_SYS_NICE or root — without it a warning, and
   the episode runs at normal priority).
+
+The collector and the switch interval belong to the process: when several loops run in one process
+(several robots, a benchmark's fleet), the first section to begin saves them and the last to end
+restores them, whatever order the sections end in.
 """
 
 from __future__ import annotations
@@ -21,11 +25,15 @@ import gc
 import logging
 import os
 import sys
+import threading
 from collections.abc import Iterator
 
 log = logging.getLogger(__name__)
 SWITCH_INTERVAL_S = 0.0005
 MAX_PRIORITY = 99  # SCHED_FIFO's range on Linux is 1..99
+_lock = threading.Lock()
+_open = 0  # realtime sections running in this process
+_saved: tuple[bool, float] = (True, 0.005)  # collector on?, switch interval: before the first one
 
 
 @contextlib.contextmanager
@@ -34,18 +42,34 @@ def realtime_section(priority: int = 0) -> Iterator[None]:
     scheduler as it is."""
     if not 0 <= priority <= MAX_PRIORITY:
         raise ValueError(f"realtime priority must be in 0..{MAX_PRIORITY}, got {priority}")
-    was_enabled, interval = gc.isenabled(), sys.getswitchinterval()
     scheduler = _raise_priority(priority) if priority else None
-    gc.disable()
-    sys.setswitchinterval(min(interval, SWITCH_INTERVAL_S))
+    _enter()
     try:
         yield
     finally:
-        sys.setswitchinterval(interval)
-        if was_enabled:
-            gc.enable()
+        _leave()
         if scheduler is not None:
             os.sched_setscheduler(0, *scheduler)
+
+
+def _enter() -> None:
+    global _open, _saved
+    with _lock:
+        if _open == 0:
+            _saved = (gc.isenabled(), sys.getswitchinterval())
+            gc.disable()
+            sys.setswitchinterval(min(_saved[1], SWITCH_INTERVAL_S))
+        _open += 1
+
+
+def _leave() -> None:
+    global _open
+    with _lock:
+        _open -= 1
+        if _open == 0:
+            sys.setswitchinterval(_saved[1])
+            if _saved[0]:
+                gc.enable()
 
 
 def collect_young() -> None:

@@ -25,6 +25,20 @@ def test_the_section_sets_and_restores_the_process_settings():
     assert gc.isenabled() and sys.getswitchinterval() == pytest.approx(interval)
 
 
+def test_overlapping_sections_restore_the_settings_only_when_the_last_ends():
+    # Several loops in one process (a fleet benchmark, two arms): the first section to end must not
+    # turn the collector back on under the others, nor leave the short interval behind.
+    interval = sys.getswitchinterval()
+    first, second = realtime_section(), realtime_section()
+    first.__enter__()
+    second.__enter__()
+    first.__exit__(None, None, None)  # ends before the second: the second still runs realtime
+    assert not gc.isenabled()
+    assert sys.getswitchinterval() == pytest.approx(min(interval, SWITCH_INTERVAL_S))
+    second.__exit__(None, None, None)
+    assert gc.isenabled() and sys.getswitchinterval() == pytest.approx(interval)
+
+
 @pytest.mark.skipif(not fifo_allowed(), reason="this machine refuses SCHED_FIFO")
 def test_a_priority_runs_the_thread_under_fifo_and_gives_it_back():
     policy = os.sched_getscheduler(0)

@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import gc
 import resource
-import sys
 import threading
 import time
 from dataclasses import dataclass, field
@@ -235,18 +234,10 @@ def fleet_stall(
     """``robots`` realtime control loops against the server at ``address`` for ``seconds`` each
     (``seconds`` × 30 ticks), started staggered over one block period; their pooled stall, round
     trips and faults. ``inputs``: the fixed observation and touch (default: of the served shapes)."""
-    # Each loop's realtime section sets process-wide state (GC off, a short switch interval) and the
-    # overlapping sections restore it out of order: keep this process's own settings afterwards.
-    gc_was_on, interval = gc.isenabled(), sys.getswitchinterval()
-    try:
-        stats, errors, info, cores = _run_loops(address, transport, robots, seconds, inputs)
-    finally:
-        sys.setswitchinterval(interval)
-        if gc_was_on:
-            gc.enable()
-            # The loops ran with the collector off: collect their garbage now, not in the middle of
-            # whatever this process measures next (a full pass over it takes tens of ms).
-            gc.collect()
+    stats, errors, info, cores = _run_loops(address, transport, robots, seconds, inputs)
+    # The loops ran with the collector off (their realtime sections): collect their garbage now,
+    # not in the middle of whatever this process measures next (a full pass takes tens of ms).
+    gc.collect()
     return {**summarize(stats, errors, robots, seconds, info), "client_cpu_cores": cores}
 
 
