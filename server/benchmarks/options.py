@@ -61,6 +61,13 @@ class BenchServeOptions:
     max_level: int = field(default=64, metadata={"help": "largest number of sessions tried"})
     repeats: int = field(default=3, metadata={"help": "runs of each capacity level (the median is reported)"})
     stall_robots: int = field(default=16, metadata={"help": "robots of the stall-budget run (0 = skip it)"})
+    stall_replicas: int = field(
+        default=2,
+        metadata={
+            "help": "also run the stall fleet against this many server processes of the same model, "
+            "robot i on replica i mod N (one per core on a CPU box; 0 or 1 = skip)"
+        },
+    )
     stall_seconds: float = field(
         default=10.0, metadata={"help": "run time of each stall-budget run (the robots' episode length)"}
     )

@@ -60,5 +60,8 @@ def test_quick_bench_writes_every_key(tmp_path):
     assert all(result[k] >= 0 for k in STALL_KEYS)
     assert result["stall_robots"] == 2 and result["stall_blocks"] > 0 and result["stall_faults"] == 0
     assert len(result["stall_p99_ms_runs"]) == result["repeats"]
+    # the same fleet against two server processes, robot i on replica i mod 2
+    assert result["stall_replicas"] == 2 and result["stall_replicas_blocks"] > 0
+    assert result["stall_replicas_faults"] == 0 and result["stall_replicas_p99_ms"] >= 0
     assert result["stall_rtt_p99_ms"] >= result["stall_p99_ms"]
     assert "ControlLoop(realtime=True)" in result["stall_definition"]

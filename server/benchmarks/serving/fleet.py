@@ -139,15 +139,21 @@ def _server_info(address: str, transport: str) -> ServerInfo:
 
 
 def _run_loops(
-    address: str, transport: str, robots: int, seconds: float, inputs: tuple[Observation, np.ndarray] | None
+    address: str | list[str],
+    transport: str,
+    robots: int,
+    seconds: float,
+    inputs: tuple[Observation, np.ndarray] | None,
 ) -> tuple[list[EpisodeStats], list[str], ServerInfo, float]:
-    """Every robot's episode stats, the errors raised, the server info and the client CPU cores used."""
-    info = _server_info(address, transport)
+    """Every robot's episode stats, the errors raised, the server info and the client CPU cores
+    used. Several addresses: replicas of one server, robot i on replica i mod n."""
+    replicas = [address] if isinstance(address, str) else list(address)
+    info = _server_info(replicas[0], transport)
     spec = robot_spec(info)
     observation, tactile = inputs or fake_inputs(info)
     options = LoopOptions(max_steps=round(seconds * spec.control_hz), realtime=True)
     block_period = info.block_size / spec.control_hz
-    clients = [connect(address, transport) for _ in range(robots)]
+    clients = [connect(replicas[i % len(replicas)], transport) for i in range(robots)]
     gate, stats, errors = threading.Barrier(robots), [], []
     threads = [
         threading.Thread(
@@ -225,7 +231,7 @@ def summarize(
 
 
 def fleet_stall(
-    address: str,
+    address: str | list[str],
     transport: str,
     robots: int,
     seconds: float,
@@ -242,7 +248,7 @@ def fleet_stall(
 
 
 def repeated_fleet(
-    address: str,
+    address: str | list[str],
     transport: str,
     robots: int,
     seconds: float,

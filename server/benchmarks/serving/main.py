@@ -130,52 +130,58 @@ def _capacity(server: procs.Child, opt: BenchServeOptions, obs: dict, tactile: n
     )
 
 
-def _stall(server: procs.Child, opt: BenchServeOptions, obs: dict, tactile: np.ndarray) -> dict:
+def _stall(addresses: list[str], opt: BenchServeOptions, obs: dict, tactile: np.ndarray, prefix: str) -> dict:
     """``stall_robots`` robots at once, each running the real control loop (realtime, 30 Hz) over
-    ZeroMQ: the loop's own stall, its p99 against one control tick (medians of ``repeats`` runs)."""
+    ZeroMQ against ``addresses`` (robot i on replica i mod n): the loop's own stall, its p99 against
+    one control tick (medians of ``repeats`` runs), as keys ``<prefix>…``."""
     inputs = (fleet.as_observation(obs), tactile)
-    r = fleet.repeated_fleet(
-        server.hello["zmq"],  # type: ignore[index]
-        "zmq",
-        opt.stall_robots,
-        opt.stall_seconds,
-        opt.repeats,
-        inputs,
-    )
+    r = fleet.repeated_fleet(addresses, "zmq", opt.stall_robots, opt.stall_seconds, opt.repeats, inputs)
     _log(
-        f"  stall p50 {r['stall_p50_ms']:.1f} ms  p99 {r['stall_p99_ms']:.1f} ms  (runs "
+        f"  {len(addresses)} server(s): stall p50 {r['stall_p50_ms']:.1f} ms  p99 {r['stall_p99_ms']:.1f} ms  (runs "
         + ", ".join(f"{x['stall_p99_ms']:.1f}" for x in r["runs"])
         + f"); rtt p50 {r['rtt_p50_ms']:.1f} p99 {r['rtt_p99_ms']:.1f} ms (server "
         f"{r['server_p50_ms']:.1f} / {r['server_p99_ms']:.1f}); late {r['late_blocks']}"
         f"/{r['blocks']} blocks, faults {r['faults']}"
     )
-    return {
-        "stall_robots": opt.stall_robots,
-        "stall_seconds": opt.stall_seconds,
-        "stall_p99_ms": r["stall_p99_ms"],
-        "stall_p50_ms": r["stall_p50_ms"],
-        "stall_max_ms": r["stall_max_ms"],
-        "stall_p99_ms_runs": [x["stall_p99_ms"] for x in r["runs"]],
-        "stall_p50_ms_runs": [x["stall_p50_ms"] for x in r["runs"]],
-        "stall_rtt_p99_ms": r["rtt_p99_ms"],
-        "stall_rtt_p50_ms": r["rtt_p50_ms"],
-        "stall_rtt_p99_ms_runs": [x["rtt_p99_ms"] for x in r["runs"]],
-        "stall_rtt_p50_ms_runs": [x["rtt_p50_ms"] for x in r["runs"]],
-        "stall_server_p99_ms": r["server_p99_ms"],
-        "stall_server_p50_ms": r["server_p50_ms"],
-        "stall_blocks": r["blocks"],
-        "stall_expected_blocks": r["expected_blocks"],
-        "stall_late_blocks": r["late_blocks"],
-        "stall_hold_ticks": r["hold_ticks"],
-        "stall_faults": r["faults"],
-        "stall_rejected": r["rejected"],
-        "stall_aborted": r["aborted"],
-        "stall_errors": r["errors"],
-        "stall_client_cpu_cores": r["client_cpu_cores"],
-        "stall_budget_ms": fleet.CONTROL_TICK_MS,
-        "stall_within_tick": r["stall_within_tick"],
-        "stall_definition": fleet.STALL_DEFINITION,
+    figures = {
+        "p99_ms": r["stall_p99_ms"],
+        "p50_ms": r["stall_p50_ms"],
+        "max_ms": r["stall_max_ms"],
+        "p99_ms_runs": [x["stall_p99_ms"] for x in r["runs"]],
+        "p50_ms_runs": [x["stall_p50_ms"] for x in r["runs"]],
+        "rtt_p99_ms": r["rtt_p99_ms"],
+        "rtt_p50_ms": r["rtt_p50_ms"],
+        "rtt_p99_ms_runs": [x["rtt_p99_ms"] for x in r["runs"]],
+        "rtt_p50_ms_runs": [x["rtt_p50_ms"] for x in r["runs"]],
+        "server_p99_ms": r["server_p99_ms"],
+        "server_p50_ms": r["server_p50_ms"],
+        "blocks": r["blocks"],
+        "expected_blocks": r["expected_blocks"],
+        "late_blocks": r["late_blocks"],
+        "hold_ticks": r["hold_ticks"],
+        "faults": r["faults"],
+        "rejected": r["rejected"],
+        "aborted": r["aborted"],
+        "errors": r["errors"],
+        "client_cpu_cores": r["client_cpu_cores"],
+        "within_tick": r["stall_within_tick"],
     }
+    return {f"{prefix}{key}": value for key, value in figures.items()}
+
+
+def _replica_stall(server: procs.Child, opt: BenchServeOptions, obs: dict, tactile: np.ndarray) -> dict:
+    """The same fleet against ``stall_replicas`` server processes of the same model (this one and
+    fresh ones, one model thread each): what a CPU box serves with one replica per core."""
+    extra = [procs.start_server(opt.size, batching=True) for _ in range(opt.stall_replicas - 1)]
+    try:
+        addresses = [server.hello["zmq"]] + [child.hello["zmq"] for child in extra]  # type: ignore[index]
+        return {
+            "stall_replicas": opt.stall_replicas,
+            **_stall(addresses, opt, obs, tactile, "stall_replicas_"),
+        }
+    finally:
+        for child in extra:
+            child.close()
 
 
 def _ratios(r: dict, idle_levels: tuple[int, ...]) -> dict:
@@ -237,7 +243,14 @@ def run_bench(args: BenchServeOptions) -> int:
         result["batching_on"] = _capacity(server, opt, obs, tactile)
         if opt.stall_robots:
             _log(f"stall of {opt.stall_robots} robots ...")
-            result.update(_stall(server, opt, obs, tactile))
+            result.update(
+                {"stall_robots": opt.stall_robots, "stall_seconds": opt.stall_seconds},
+                stall_budget_ms=fleet.CONTROL_TICK_MS,
+                stall_definition=fleet.STALL_DEFINITION,
+            )
+            result.update(_stall([server.hello["zmq"]], opt, obs, tactile, "stall_"))  # type: ignore[index]
+            if opt.stall_replicas > 1:
+                result.update(_replica_stall(server, opt, obs, tactile))
     finally:
         server.close()
     _log(f"sustained sessions at {sustained.BLOCK_HZ:g} Hz, batching off:")
