@@ -110,11 +110,9 @@ class ZmqServer:
     def _read_waiting(self) -> list[list[zmq.Frame]]:
         """The requests waiting on the socket, at most one model batch of them."""
         waiting: list[list[zmq.Frame]] = []
-        while len(waiting) < self.core.batcher.max_batch:
-            try:
-                waiting.append(self.sock.recv_multipart(zmq.NOBLOCK, copy=False))
-            except zmq.Again:
-                break
+        # ZMQ_EVENTS says whether a message waits: cheaper than a receive that raises zmq.Again.
+        while len(waiting) < self.core.batcher.max_batch and self.sock.get(zmq.EVENTS) & zmq.POLLIN:
+            waiting.append(self.sock.recv_multipart(zmq.NOBLOCK, copy=False))
         return waiting
 
     def _serve(self, requests: list[list[zmq.Frame]]) -> None:
