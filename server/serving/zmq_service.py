@@ -62,7 +62,6 @@ class ZmqServer:
         self.ctx = context or zmq.Context()
         self._auth = self._setup_curve()
         self.sock = self._router()
-        self.serving = threading.Event()  # set while this thread serves requests it has read
         self._closing = threading.Event()
         self._thread = threading.Thread(target=self._loop, name="zmq-io", daemon=True)
         self._thread.start()
@@ -116,19 +115,11 @@ class ZmqServer:
         return waiting
 
     def _serve(self, requests: list[list[zmq.Frame]]) -> None:
-        self.serving.set()
-        try:
-            calls: list[tuple[list[bytes], dict, Request, CallContext]] = []
-            for frames in requests:
-                call = self._receive(frames)
-                if call is not None:
-                    calls.append(call)
-            if calls:
-                outcomes = self.core.handle_many([(request, ctx) for _, _, request, ctx in calls])
-                for (envelope, head, _, _), outcome in zip(calls, outcomes, strict=True):
-                    self._send(envelope, self._reply(head, outcome))
-        finally:
-            self.serving.clear()
+        calls = [call for frames in requests if (call := self._receive(frames)) is not None]
+        if calls:
+            outcomes = self.core.handle_many([(request, ctx) for _, _, request, ctx in calls])
+            for (envelope, head, _, _), outcome in zip(calls, outcomes, strict=True):
+                self._send(envelope, self._reply(head, outcome))
 
     def _receive(self, frames: list[zmq.Frame]) -> tuple[list[bytes], dict, Request, CallContext] | None:
         """A start, push or end for the core; anything else is answered here (None)."""

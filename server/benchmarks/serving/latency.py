@@ -17,6 +17,10 @@ def percentiles(samples_us: list[float]) -> dict[str, float]:
     return {"p50": float(np.percentile(a, 50)), "p99": float(np.percentile(a, 99))}
 
 
+def p50(samples_us: list[float]) -> float:
+    return percentiles(samples_us)["p50"]
+
+
 def push_message(tactile: np.ndarray) -> PushTactile:
     """The benchmark's PushTactile: what every floor echoes and every path sends."""
     return PushTactile("0" * 32, 12345, 1, tactile)

@@ -27,8 +27,6 @@ from tacforcing.client.zmq_transport import ZmqTransport
 from tacforcing.server.benchmarks.options import BenchServeOptions
 from tacforcing.server.benchmarks.serving import fleet, latency, procs, side_by_side, sustained
 
-CONTROL_TICK_MS = 1000 / 30  # one control tick of the simulated robots (30 Hz)
-
 
 def _log(msg: str) -> None:
     print(msg, file=sys.stderr, flush=True)
@@ -47,10 +45,6 @@ def _inputs(config_name: str) -> tuple[dict, np.ndarray, dict]:
         "tactile_shape": list(tactile.shape),
     }
     return obs, tactile, shape
-
-
-def _p50(samples: list[float]) -> float:
-    return latency.percentiles(samples)["p50"]
 
 
 def _clients(addresses: dict) -> dict:
@@ -74,7 +68,7 @@ def _rerun_paths(opt: BenchServeOptions, obs: dict, tactile: np.ndarray) -> dict
         try:
             for name, make in _clients(server.hello).items():  # type: ignore[arg-type]
                 client = make()
-                out[f"{name}_rerun_p50_us"] = _p50(
+                out[f"{name}_rerun_p50_us"] = latency.p50(
                     latency.push_round_trips(client, obs, tactile, opt.rounds)[0]
                 )
                 client.close()

@@ -18,19 +18,15 @@ from tacforcing.server.benchmarks.serving import echo, latency, procs
 Log = Callable[[str], None]
 
 
-def _p50(samples: list[float]) -> float:
-    return latency.percentiles(samples)["p50"]
-
-
 def _floor_runs(ports: dict, tactile: np.ndarray, rounds: int) -> dict[str, Callable[[], float]]:
     """One p50 of each bare echo, by its JSON name (without ``_p50_us``)."""
     proto = latency.push_proto(tactile)
     payload, request = proto.SerializeToString(), latency.push_map(tactile)
     return {
-        "tcp": lambda: _p50(echo.tcp_round_trips(ports["tcp"], payload, rounds)),
-        "zmq_echo": lambda: _p50(echo.zmq_round_trips(ports["zmq"], request, rounds)),
-        "grpc_unary_echo": lambda: _p50(echo.grpc_unary_round_trips(ports["grpc"], proto, rounds)),
-        "grpc_stream_echo": lambda: _p50(echo.grpc_stream_round_trips(ports["grpc"], proto, rounds)),
+        "tcp": lambda: latency.p50(echo.tcp_round_trips(ports["tcp"], payload, rounds)),
+        "zmq_echo": lambda: latency.p50(echo.zmq_round_trips(ports["zmq"], request, rounds)),
+        "grpc_unary_echo": lambda: latency.p50(echo.grpc_unary_round_trips(ports["grpc"], proto, rounds)),
+        "grpc_stream_echo": lambda: latency.p50(echo.grpc_stream_round_trips(ports["grpc"], proto, rounds)),
     }
 
 
@@ -61,7 +57,7 @@ def measure(
                     samples[f"{name}_at_idle{level}" if level else name].append(run())
                 for name, client in ours.items():
                     full = latency.push_round_trips(client, obs, tactile, opt.rounds)[0]
-                    samples[f"{name}{suffix}"].append(_p50(full))
+                    samples[f"{name}{suffix}"].append(latency.p50(full))
             log(
                 f"  {level:2d} idle: "
                 + ", ".join(f"{n} {np.median(samples[n + suffix]):.0f} us" for n in ours)
