@@ -13,6 +13,10 @@ from tacforcing.server.model.config import MODES, ModelConfig
 from tacforcing.server.serving.options import MODEL_SIZES
 from tacforcing.server.training.options import PRESET_NAMES, TrainOptions
 
+# p99 round-trip budgets (ms) the capacity figures are reported under: one and two 30 Hz control
+# ticks, and round numbers either side.
+CAPACITY_BUDGETS_MS = (33.3, 50.0, 66.7, 100.0)
+
 
 @dataclass(frozen=True)
 class BenchModelOptions:
@@ -56,8 +60,15 @@ class BenchServeOptions:
     idle_levels: str = field(
         default="1,8,32", metadata={"help": "idle sessions open beside the measured one"}
     )
-    budget_ms: float = field(default=50.0, metadata={"help": "p99 next-block budget for capacity"})
-    level_seconds: float = field(default=3.0, metadata={"help": "run time of each sustained-load level"})
+    budget_ms: float = field(
+        default=round(2 * 1000 / 30, 1),
+        metadata={
+            "help": "p99 round-trip budget of `capacity_ratio` (default: two 30 Hz control ticks, the "
+            "round trip within which the control loop's stall stays under one tick); capacities under "
+            f"{', '.join(f'{b:g}' for b in CAPACITY_BUDGETS_MS)} ms are reported too"
+        },
+    )
+    level_seconds: float = field(default=5.0, metadata={"help": "run time of each sustained-load level"})
     max_level: int = field(default=64, metadata={"help": "largest number of sessions tried"})
     repeats: int = field(default=3, metadata={"help": "runs of each capacity level (the median is reported)"})
     stall_robots: int = field(default=16, metadata={"help": "robots of the stall-budget run (0 = skip it)"})

@@ -13,6 +13,12 @@ at once however many idle sessions are open. ``max_batch=1`` is plain serial ser
 One caller may bring several jobs at once (:meth:`MicroBatcher.run_all`: the ZeroMQ listener's
 thread, with every request it read since its last call): they queue together, and the caller leads
 or follows for each in turn, so they share a model call with each other and with anyone pending.
+
+A lead makes one model call over the pending pushes (``step_batch``) and, when the leader's own
+job is a chunk start, a second over the pending starts (``start_batch``): pushes never wait for a
+start's call. Each job is handed over as soon as its own call ends: a follower is woken then, and
+a job of the leading thread itself goes to its ``on_done`` callback (the ZeroMQ listener sends the
+reply there).
 """
 
 from __future__ import annotations
@@ -20,6 +26,7 @@ from __future__ import annotations
 import logging
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -62,6 +69,9 @@ class Job:
     lead: bool = False
     result: Result | None = None
     error: BaseException | None = None
+    owner: int = 0  # the thread that submitted it (run_all)
+    on_done: Callable[[Job], None] | None = None  # run on the owner's thread, once, when done
+    reported: bool = False
 
     @property
     def done(self) -> bool:
@@ -125,15 +135,21 @@ class MicroBatcher:
         before taking a session lock."""
         return _Arriving(self)
 
-    def run_all(self, jobs: list[Job]) -> list[Job]:
+    def run_all(self, jobs: list[Job], on_done: Callable[[Job], None] | None = None) -> list[Job]:
         """Run ``jobs`` (one caller's, in order) and return them, each with its result or error;
-        a stopped batcher gives each the UNAVAILABLE error."""
+        a stopped batcher gives each the UNAVAILABLE error. ``on_done(job)`` runs on this thread for
+        each job as soon as this thread learns it is done (right after its model call when this
+        thread leads it), once per job; its exceptions are logged, never raised here."""
         if not jobs:
             return jobs
+        me = threading.get_ident()
+        for job in jobs:
+            job.owner, job.on_done = me, on_done
         with self._cond:
             if self._stopped:
                 for job in jobs:
                     job.error = PolicyError(Code.UNAVAILABLE, "server is shutting down")
+                _report(jobs)
                 return jobs
             self._pending.extend(jobs)
             lead = not self._leading
@@ -145,8 +161,10 @@ class MicroBatcher:
             if not (lead and i == 0):
                 job.wake.acquire()  # released: done by another call, or this job's turn to lead
                 job.lead = False
+            _report(jobs)  # what other leaders' calls finished meanwhile, before leading one
             if not job.done:
                 self._lead(job)
+                _report(jobs)
         return jobs
 
     def pending(self) -> int:
@@ -162,26 +180,39 @@ class MicroBatcher:
 
     # ---------------------------------------------------------------- the leader
     def _lead(self, own: Job) -> None:
-        """Run one model call over the pending jobs (``own`` is the oldest), then pass the lead on."""
-        batch: list[Job] = []
+        """Model calls until ``own`` is done: the pending pushes first, then (if ``own`` is a chunk
+        start) the pending starts; then the lead passes on. A thread whose push is done returns
+        at once: the starts left pending are led by one of their own threads."""
         try:
-            batch = self._take()
-            for kind in ("start", "step"):
-                jobs = [j for j in batch if j.kind == kind and self._alive(j)]
-                if jobs:
-                    self._execute(kind, jobs)
+            kinds = ("step",) if own.kind == "step" else ("step", own.kind)
+            for first, kind in enumerate(kinds):
+                if own.done:
+                    break
+                self._run_batch(kind, self._take(kind, linger=first == 0), own)
+        finally:
+            self._pass_lead()
+
+    def _run_batch(self, kind: str, batch: list[Job], own: Job) -> None:
+        """One model call over ``batch``; each job is handed over the moment it is done."""
+        try:
+            alive = [j for j in batch if self._alive(j)]
+            if alive:
+                self._execute(kind, alive)
         finally:
             for job in batch:
                 if not job.done:  # only if the model call itself was interrupted
                     job.error = PolicyError(Code.INTERNAL, "the model call was interrupted")
-            self._pass_lead()
+            me = threading.get_ident()
+            _report([j for j in batch if j.owner == me])  # the leading thread's own: on_done now
             for job in batch:
                 if job is not own:
                     job.wake.release()
 
-    def _take(self) -> list[Job]:
+    def _take(self, kind: str, linger: bool) -> list[Job]:
+        """Up to ``max_batch`` pending jobs of ``kind``, oldest first; with ``linger``, first wait
+        (at most ``max_wait_s``) for requests already received and still being decoded."""
         with self._cond:
-            if self.max_wait_s > 0 and len(self._pending) < self.max_batch and self._arriving:
+            if linger and self.max_wait_s > 0 and len(self._pending) < self.max_batch and self._arriving:
                 self.stats.lingers += 1
                 until = time.monotonic() + self.max_wait_s
                 while len(self._pending) < self.max_batch and self._arriving:
@@ -189,8 +220,10 @@ class MicroBatcher:
                     if remaining <= 0:
                         break
                     self._cond.wait(remaining)
-            batch = self._pending[: self.max_batch]
-            del self._pending[: self.max_batch]
+            batch, rest = [], []
+            for job in self._pending:
+                (batch if job.kind == kind and len(batch) < self.max_batch else rest).append(job)
+            self._pending = rest
         return batch
 
     def _pass_lead(self) -> None:
@@ -241,3 +274,14 @@ class MicroBatcher:
         if kind == "start":
             return self.policy.start_batch([j.args[0] for j in jobs], touch, [j.args[2] for j in jobs])
         return self.policy.step_batch([j.args[0] for j in jobs], touch)
+
+
+def _report(jobs: list[Job]) -> None:
+    """``on_done`` for each done job not reported yet, in order."""
+    for job in jobs:
+        if job.done and not job.reported and job.on_done is not None:
+            job.reported = True
+            try:
+                job.on_done(job)
+            except Exception:
+                log.exception("delivering a %s result failed", job.kind)

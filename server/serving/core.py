@@ -101,27 +101,57 @@ class PolicyCore:
         self.observer.replied(ctx.transport, request, reply)
         return reply
 
-    def handle_many(self, calls: Sequence[tuple[Request, CallContext]]) -> list[Reply | PolicyError]:
+    def handle_many(
+        self,
+        calls: Sequence[tuple[Request, CallContext]],
+        on_reply: Callable[[int, Reply | PolicyError], None] | None = None,
+    ) -> list[Reply | PolicyError]:
         """Serve several requests from one thread, their model work in shared calls: the reply or
-        the error of each, in order. Requests of one session are served one after the other (a
-        retry after the original, an end after the push), never in the same call."""
+        the error of each, in order. ``on_reply(i, outcome)`` gets each one as soon as it is ready
+        (a push's reply right after the pushes' model call, before any chunk start's), on this
+        thread. Requests of one session are served one after the other (a retry after the
+        original, an end after the push), never in the same call."""
         out: list[Reply | PolicyError | None] = [None] * len(calls)
+
+        def done(i: int, outcome: Reply | PolicyError) -> None:
+            out[i] = outcome
+            if on_reply is not None:
+                on_reply(i, outcome)
+
         todo = list(range(len(calls)))
         while todo:
             now, todo = _one_per_session([calls[i][0] for i in todo], todo)
-            pending: dict[int, Pending] = {}
-            for i in now:
-                reply = self._guarded(calls[i], self.prepare)
-                if isinstance(reply, Pending):
-                    pending[i] = reply
-                else:
-                    out[i] = reply
-            try:
-                self.batcher.run_all([p.job for p in pending.values()])
-            finally:  # whatever happened, every session's lock is released
-                for i, p in pending.items():
-                    out[i] = self._guarded(calls[i], lambda _r, _c, p=p: self.finish(p))
+            self._serve_round(calls, now, done)
         return out  # type: ignore[return-value]
+
+    def _serve_round(
+        self,
+        calls: Sequence[tuple[Request, CallContext]],
+        now: list[int],
+        done: Callable[[int, Reply | PolicyError], None],
+    ) -> None:
+        """``calls[i]`` for ``i`` in ``now`` (one per session): their model jobs in one ``run_all``."""
+        pending: dict[int, Pending] = {}
+        for i in now:
+            reply = self._guarded(calls[i], self.prepare)
+            if isinstance(reply, Pending):
+                pending[i] = reply
+            else:
+                done(i, reply)
+        index, finished = {id(p.job): i for i, p in pending.items()}, set()
+
+        def finish(i: int) -> None:
+            finished.add(i)
+            done(i, self._guarded(calls[i], lambda _r, _c: self.finish(pending[i])))
+
+        try:
+            self.batcher.run_all(
+                [p.job for p in pending.values()], on_done=lambda job: finish(index[id(job)])
+            )
+        finally:  # whatever happened, every session's lock is released
+            for i in pending:
+                if i not in finished:
+                    finish(i)
 
     def _guarded(self, call: tuple[Request, CallContext], step: Callable) -> Reply | Pending | PolicyError:
         """``step(request, ctx)``, with a failure as the error to send (and told to the observers)."""

@@ -116,10 +116,13 @@ class ZmqServer:
 
     def _serve(self, requests: list[list[zmq.Frame]]) -> None:
         calls = [call for frames in requests if (call := self._receive(frames)) is not None]
-        if calls:
-            outcomes = self.core.handle_many([(request, ctx) for _, _, request, ctx in calls])
-            for (envelope, head, _, _), outcome in zip(calls, outcomes, strict=True):
+        if calls:  # each reply goes out the moment it is ready, not after the whole batch
+
+            def send(i: int, outcome: object) -> None:
+                envelope, head, _, _ = calls[i]
                 self._send(envelope, self._reply(head, outcome))
+
+            self.core.handle_many([(request, ctx) for _, _, request, ctx in calls], on_reply=send)
 
     def _receive(self, frames: list[zmq.Frame]) -> tuple[list[bytes], dict, Request, CallContext] | None:
         """A start, push or end for the core; anything else is answered here (None)."""

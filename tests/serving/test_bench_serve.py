@@ -55,7 +55,11 @@ def test_quick_bench_writes_every_key(tmp_path):
     missing = [k for k in keys if k not in result]
     assert not missing
     assert all(result[k] > 0 for k in keys if k != "capacity_ratio")
-    assert result["batching_on"]["levels"][0]["repeats"] >= 3
+    # batching on and off measured by turns, each level repeated, capacities under every budget
+    for name in ("batching_on", "batching_off"):
+        assert result[name]["levels"][0]["repeats"] >= 3
+        assert set(result[name]["max_sessions_by_budget"]) == set(result["capacity_ratio_by_budget"])
+    assert f"{result['budget_ms']:g}" in result["capacity_ratio_by_budget"]
     assert not [k for k in STALL_KEYS + ("stall_within_tick", "stall_definition") if k not in result]
     assert all(result[k] >= 0 for k in STALL_KEYS)
     assert result["stall_robots"] == 2 and result["stall_blocks"] > 0 and result["stall_faults"] == 0

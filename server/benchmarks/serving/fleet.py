@@ -256,7 +256,7 @@ def repeated_fleet(
     inputs: tuple[Observation, np.ndarray] | None = None,
 ) -> dict:
     """``fleet_stall`` ``repeats`` times: the medians of the per-run percentiles (as
-    ``sustained.repeated_level``), the largest stall, the counts summed, and every run."""
+    the capacity levels of ``sustained``), the largest stall, the counts summed, and every run."""
     runs = [fleet_stall(address, transport, robots, seconds, inputs) for _ in range(max(1, repeats))]
     medians = ("stall_p50_ms", "stall_p99_ms", "rtt_p50_ms", "rtt_p99_ms", "server_p50_ms", "server_p99_ms")
     medians += ("client_cpu_cores",)

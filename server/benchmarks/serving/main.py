@@ -6,7 +6,7 @@ model (the serving cost itself), alone and with 1, 8 and 32 idle sessions open, 
 the floors (:mod:`.side_by_side`); the same paths with
 the real model (round trip − the server's model time); the no-op paths again with the server's
 Rerun recording on (``--rerun-save`` to a temporary file; ``--no-rerun-cost`` skips it); sustained
-sessions at 6 Hz under a p99 budget with batching on and off (each level repeated, medians); the
+sessions at 6 Hz under p99 budgets with batching on and off (two servers taking turns at each level, each level repeated, medians); the
 stall of 16 robots at once.
 """
 
@@ -24,7 +24,7 @@ import numpy as np
 from tacforcing.client.grpc_transport import GrpcTransport
 from tacforcing.client.transports import open_transport
 from tacforcing.client.zmq_transport import ZmqTransport
-from tacforcing.server.benchmarks.options import BenchServeOptions
+from tacforcing.server.benchmarks.options import CAPACITY_BUDGETS_MS, BenchServeOptions
 from tacforcing.server.benchmarks.serving import fleet, latency, procs, side_by_side, sustained
 
 
@@ -118,10 +118,31 @@ def _memory(server: procs.Child, address: str, obs: dict, tactile: np.ndarray, n
 
 
 def _capacity(server: procs.Child, opt: BenchServeOptions, obs: dict, tactile: np.ndarray) -> dict:
-    address = server.hello["zmq"]  # type: ignore[index]
-    return sustained.capacity(
-        address, obs, tactile, opt.budget_ms, opt.level_seconds, opt.max_level, _log, opt.repeats
-    )
+    """Sessions at 6 Hz with batching on (``server``) and off (a second server of the same model),
+    the two taking turns at every level: ``batching_on``, ``batching_off``, ``capacity_ratio`` (at
+    ``budget_ms``) and ``capacity_ratio_by_budget``."""
+    budgets = tuple(sorted({*CAPACITY_BUDGETS_MS, opt.budget_ms}))
+    off = procs.start_server(opt.size, batching=False)
+    try:
+        addresses = {"batching_on": server.hello["zmq"], "batching_off": off.hello["zmq"]}  # type: ignore[index]
+        found = sustained.capacity_side_by_side(
+            addresses, obs, tactile, budgets, opt.level_seconds, opt.max_level, _log, opt.repeats
+        )
+    finally:
+        off.close()
+    by_budget = {}
+    for key in found["batching_on"]["max_sessions_by_budget"]:
+        on, no = (found[name]["max_sessions_by_budget"][key] for name in addresses)
+        by_budget[key] = on / no if no else None
+    for name in addresses:
+        found[name]["max_sessions_under_budget"] = found[name]["max_sessions_by_budget"][f"{opt.budget_ms:g}"]
+    on, no = (found[name]["max_sessions_under_budget"] for name in addresses)
+    return {
+        **found,
+        "budget_ms": opt.budget_ms,
+        "capacity_ratio": on / no if no else None,
+        "capacity_ratio_by_budget": by_budget,
+    }
 
 
 def _stall(addresses: list[str], opt: BenchServeOptions, obs: dict, tactile: np.ndarray, prefix: str) -> dict:
@@ -218,7 +239,7 @@ def run_bench(args: BenchServeOptions) -> int:
         "the floors of those rounds; floors and no-op paths interleaved (`interleave` rounds, medians of "
         "their p50s), <path>_to_echo and <path>_idle<N>_to_echo their ratios; <path>_model_*: the real "
         "model, overhead = round trip - server model time; <path>_rerun_p50_us: the no-op paths again with the "
-        "server recording every session to a temporary .rrd (--rerun-save). Capacity levels: median of `repeats` runs. "
+        "server recording every session to a temporary .rrd (--rerun-save). Capacity: batching on and off, two servers taking turns at each level, a level's p99 the median of `repeats` runs; capacity_ratio under budget_ms, capacity_ratio_by_budget under each budget. "
         "stall_*: `stall_robots` synthetic robots (no physics) in this process, each running the real "
         "ControlLoop(realtime=True) at 30 Hz over ZeroMQ for `stall_seconds`; stall = the loop's EpisodeStats.stall_s "
         "(see stall_definition), stall_rtt_* = its rtt_s, pooled over robots; medians of `repeats` runs.",
@@ -233,8 +254,8 @@ def run_bench(args: BenchServeOptions) -> int:
     try:
         result.update(_model_paths(server, opt, obs, tactile))
         result["memory"] = _memory(server, server.hello["zmq"], obs, tactile, 20 if opt.quick else 200)  # type: ignore[index]
-        _log(f"sustained sessions at {sustained.BLOCK_HZ:g} Hz, batching on:")
-        result["batching_on"] = _capacity(server, opt, obs, tactile)
+        _log(f"sustained sessions at {sustained.BLOCK_HZ:g} Hz, batching on and off by turns:")
+        result.update(_capacity(server, opt, obs, tactile))
         if opt.stall_robots:
             _log(f"stall of {opt.stall_robots} robots ...")
             result.update(
@@ -247,15 +268,7 @@ def run_bench(args: BenchServeOptions) -> int:
                 result.update(_replica_stall(server, opt, obs, tactile))
     finally:
         server.close()
-    _log(f"sustained sessions at {sustained.BLOCK_HZ:g} Hz, batching off:")
-    server = procs.start_server(opt.size, batching=False)
-    try:
-        result["batching_off"] = _capacity(server, opt, obs, tactile)
-    finally:
-        server.close()
-    result["budget_ms"], result["repeats"] = opt.budget_ms, opt.repeats
-    on, off = (result[k]["max_sessions_under_budget"] for k in ("batching_on", "batching_off"))
-    result["capacity_ratio"] = on / off if off else None
+    result["repeats"] = opt.repeats
     result.update(_ratios(result, opt.idle))
     result["seconds"] = time.perf_counter() - began
     text = json.dumps(result, indent=2)

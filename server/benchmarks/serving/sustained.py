@@ -21,7 +21,7 @@ def _robot(
     tactile: np.ndarray,
     phase: float,
     until: float,
-    out: list[float],
+    out: list[tuple[float, bool]],
     errors: list[str],
     start_gate: threading.Barrier,
 ) -> None:
@@ -33,12 +33,12 @@ def _robot(
         while tick < until:
             time.sleep(max(0.0, tick - time.perf_counter()))
             seq += 1
-            t0 = time.perf_counter()
-            if block.last_block:
+            t0, starting = time.perf_counter(), block.last_block
+            if starting:
                 block = start(client, obs, tactile, seq, session_id=block.session_id)
             else:
                 block = client.push_tactile(block.session_id, seq, block.chunk_id, tactile, TIMEOUT_S)
-            out.append((time.perf_counter() - t0) * 1e3)
+            out.append(((time.perf_counter() - t0) * 1e3, starting))
             tick += period
         client.end_session(block.session_id, TIMEOUT_S)
     except Exception as exc:  # noqa: BLE001 - counted, reported
@@ -77,7 +77,9 @@ def run_level(address: str, sessions: int, seconds: float, obs: dict, tactile: n
     for t in threads:
         t.join(timeout=seconds + 30)
     ctx.term()
-    a = np.asarray(latencies) if latencies else np.asarray([np.inf])
+    a = np.asarray([ms for ms, _ in latencies]) if latencies else np.asarray([np.inf])
+    starts = np.asarray([ms for ms, starting in latencies if starting] or [np.nan])
+    pushes = np.asarray([ms for ms, starting in latencies if not starting] or [np.nan])
     return {
         "sessions": sessions,
         "blocks": len(latencies),
@@ -85,51 +87,77 @@ def run_level(address: str, sessions: int, seconds: float, obs: dict, tactile: n
         "p50_ms": float(np.percentile(a, 50)),
         "p99_ms": float(np.percentile(a, 99)),
         "max_ms": float(a.max()),
+        "push_p99_ms": float(np.percentile(pushes, 99)),
+        "start_p50_ms": float(np.percentile(starts, 50)),
+        "start_p99_ms": float(np.percentile(starts, 99)),
         "late_blocks": int((a > 1e3 / BLOCK_HZ).sum()),  # waited longer than one block period
         "expected_blocks": int(sessions * seconds * BLOCK_HZ),
     }
 
 
-def repeated_level(
-    address: str, sessions: int, seconds: float, obs: dict, tactile: np.ndarray, repeats: int
-) -> dict:
-    """``run_level`` ``repeats`` times; the level's figures are the medians of the repeats."""
-    runs = [run_level(address, sessions, seconds, obs, tactile) for _ in range(max(1, repeats))]
-    median = {k: float(np.median([r[k] for r in runs])) for k in ("p50_ms", "p99_ms", "blocks", "errors")}
+def _median_level(runs: list[dict]) -> dict:
+    """One level's figures: the medians of its runs, and every run's p99."""
+    keys = ("p50_ms", "p99_ms", "push_p99_ms", "start_p50_ms", "start_p99_ms", "blocks", "errors")
     return {
-        "sessions": sessions,
+        "sessions": runs[0]["sessions"],
         "repeats": len(runs),
-        **median,
+        **{k: float(np.median([r[k] for r in runs])) for k in keys},
         "p99_ms_runs": [r["p99_ms"] for r in runs],
         "expected_blocks": runs[0]["expected_blocks"],
     }
 
 
-def capacity(
-    address: str,
+def _next_level(n: int) -> int:
+    return n * 2 if n < 8 else n + (4 if n < 32 else 8)
+
+
+def capacity_side_by_side(
+    addresses: dict[str, str],
     obs: dict,
     tactile: np.ndarray,
-    budget_ms: float,
+    budgets_ms: tuple[float, ...],
     seconds: float,
     max_level: int,
     log,  # noqa: ANN001 - print-like
     repeats: int = 3,
-) -> dict:
-    """Grow the session count until the median p99 (over ``repeats`` runs of each level) exceeds
-    the budget; the largest passing count is the capacity."""
-    levels, best, n = [], 0, 1
-    while n <= max_level:
-        result = repeated_level(address, n, seconds, obs, tactile, repeats)
-        ok = result["p99_ms"] <= budget_ms and result["errors"] == 0
-        result["ok"] = ok
-        levels.append(result)
-        log(
-            f"  {n:3d} sessions: p50 {result['p50_ms']:7.1f} ms  p99 {result['p99_ms']:7.1f} ms "
-            f"(median of {result['repeats']})  blocks {result['blocks']:.0f}/{result['expected_blocks']}  "
-            f"{'ok' if ok else 'over budget'}"
-        )
-        if not ok:
+) -> dict[str, dict]:
+    """Sessions at 6 Hz against each server of ``addresses`` (name -> ZeroMQ address), levels of
+    1, 2, 4, 8, 12, … sessions. Every level runs ``repeats`` times per server, the servers taking
+    turns (so a drift of the machine's speed falls on all of them alike); a level's p99 is the
+    median of its runs. A server leaves the search after its first level over the largest budget
+    (or with errors). Its capacity under a budget is the largest level below which every level
+    kept its median p99 within that budget and had no errors."""
+    levels: dict[str, list[dict]] = {name: [] for name in addresses}
+    active, n, top = list(addresses), 1, max(budgets_ms)
+    while active and n <= max_level:
+        runs: dict[str, list[dict]] = {name: [] for name in active}
+        for _ in range(max(1, repeats)):
+            for name in active:
+                runs[name].append(run_level(addresses[name], n, seconds, obs, tactile))
+        for name in list(active):
+            level = _median_level(runs[name])
+            levels[name].append(level)
+            log(
+                f"  {n:3d} sessions, {name:>12}: p50 {level['p50_ms']:6.1f}  p99 {level['p99_ms']:6.1f} ms "
+                f"(pushes {level['push_p99_ms']:.1f}, starts {level['start_p99_ms']:.1f}; median of "
+                f"{level['repeats']})  blocks {level['blocks']:.0f}/{level['expected_blocks']}"
+            )
+            if level["p99_ms"] > top or level["errors"]:
+                active.remove(name)
+        n = _next_level(n)
+    return {
+        name: {
+            "levels": found,
+            "max_sessions_by_budget": {f"{b:g}": _capacity_under(found, b) for b in budgets_ms},
+        }
+        for name, found in levels.items()
+    }
+
+
+def _capacity_under(levels: list[dict], budget_ms: float) -> int:
+    best = 0
+    for level in levels:
+        if level["p99_ms"] > budget_ms or level["errors"]:
             break
-        best = n
-        n = n * 2 if n < 8 else n + max(4, n // 4)
-    return {"max_sessions_under_budget": best, "levels": levels}
+        best = level["sessions"]
+    return best
