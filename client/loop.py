@@ -31,7 +31,7 @@ import numpy as np
 from tacforcing.client.api import Block, Code, PolicyError, ServerInfo
 from tacforcing.client.clock import SPIN_S, sleep_until
 from tacforcing.client.policy_client import PolicyClient
-from tacforcing.client.realtime import MAX_PRIORITY, collect_young, realtime_section
+from tacforcing.client.realtime import MAX_PRIORITY, collect_young, realtime_section, thread_usage
 from tacforcing.client.robots.base import Robot, RobotSpec
 from tacforcing.client.safety import SafetyLimits, check_block
 from tacforcing.client.stats import EpisodeStats
@@ -93,7 +93,7 @@ class ControlLoop:
         self._pool = ThreadPoolExecutor(1, thread_name_prefix="policy-rpc") if self.opt.realtime else None
         if self._pool is not None:  # its thread starts now, at normal priority, not inside the section
             self._pool.submit(lambda: None).result()
-        self._tick_started = time.monotonic()
+        self._tick_started, self._tick_usage = time.monotonic(), (0, 0)
         self._due = self._tick_started  # when the next command is due (realtime)
         self._consecutive = 0
         self._retries_before = client.retries
@@ -207,16 +207,18 @@ class ControlLoop:
         if self.opt.realtime:  # each command on its tick; a late tick is not made up by a burst
             sleep_until(self._due)
         now = time.monotonic()
+        usage = thread_usage() if self.opt.realtime else (0, 0)
         if self.stats.steps:
             gap = now - self._tick_started
-            self.stats.max_gap_s = max(self.stats.max_gap_s, gap)
+            if gap > self.stats.max_gap_s:
+                self._record_gap(gap, usage)
             if gap > 2 * self.period:
                 log.warning(
                     "step %d: %.0f ms since the last command (the process was late)",
                     self.stats.steps,
                     gap * 1e3,
                 )
-        self._tick_started = now
+        self._tick_started, self._tick_usage = now, usage
         # on the grid; after a long stall the grid restarts from this command
         nxt = self._due + self.period
         self._due = nxt if nxt > self._tick_started else self._tick_started + self.period
@@ -229,6 +231,13 @@ class ControlLoop:
         if self.observer is not None:
             self.observer.on_tick(self.stats.steps, self.robot, action, held)
         self.stats.steps += 1
+
+    def _record_gap(self, gap: float, usage: tuple[int, int]) -> None:
+        """The longest gap so far: when it ended, and what the loop's thread went through in it."""
+        s = self.stats
+        s.max_gap_s, s.max_gap_step = gap, s.steps
+        s.max_gap_preemptions = usage[0] - self._tick_usage[0]
+        s.max_gap_page_faults = usage[1] - self._tick_usage[1]
 
     # ---------------------------------------------------------------- faults
     def _fault(self, code: str, message: str, count: bool = True) -> bool:

@@ -24,6 +24,7 @@ import contextlib
 import gc
 import logging
 import os
+import resource
 import sys
 import threading
 from collections.abc import Iterator
@@ -77,6 +78,16 @@ def collect_young() -> None:
     the loop has time to spare, since automatic collection is off in a realtime section."""
     if not gc.isenabled():
         gc.collect(1)
+
+
+def thread_usage() -> tuple[int, int]:
+    """The calling thread's involuntary context switches and page faults (minor + major) so far;
+    (0, 0) where the system does not count per thread (RUSAGE_THREAD is Linux only)."""
+    who = getattr(resource, "RUSAGE_THREAD", None)
+    if who is None:
+        return 0, 0
+    usage = resource.getrusage(who)
+    return usage.ru_nivcsw, usage.ru_minflt + usage.ru_majflt
 
 
 def fifo_allowed() -> bool:

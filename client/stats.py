@@ -50,6 +50,11 @@ class EpisodeStats:
     server_ms: list[float] = field(default_factory=list)
     wall_s: float = 0.0
     max_gap_s: float = 0.0  # longest time between two commands (played or held), client clock
+    # where that longest gap ended, and what the loop's thread went through in it (realtime only,
+    # Linux): involuntary context switches (preempted) and page faults (minor + major)
+    max_gap_step: int = 0
+    max_gap_preemptions: int = 0
+    max_gap_page_faults: int = 0
 
     def summary(self) -> dict:
         """JSON-ready figures (latencies in ms)."""
@@ -76,4 +81,7 @@ class EpisodeStats:
             "server_ms": latency_summary(self.server_ms, 1.0),
             "wall_s": self.wall_s,
             "max_command_gap_ms": self.max_gap_s * 1e3,
+            "max_command_gap_step": self.max_gap_step,
+            "max_command_gap_preemptions": self.max_gap_preemptions,
+            "max_command_gap_page_faults": self.max_gap_page_faults,
         }

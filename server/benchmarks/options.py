@@ -61,11 +61,11 @@ class BenchServeOptions:
         default="1,8,32", metadata={"help": "idle sessions open beside the measured one"}
     )
     budget_ms: float = field(
-        default=round(2 * 1000 / 30, 1),
+        default=50.0,
         metadata={
-            "help": "p99 round-trip budget of `capacity_ratio` (default: two 30 Hz control ticks, the "
-            "round trip within which the control loop's stall stays under one tick); capacities under "
-            f"{', '.join(f'{b:g}' for b in CAPACITY_BUDGETS_MS)} ms are reported too"
+            "help": "p99 round-trip budget of `capacity_ratio`; capacities under "
+            f"{', '.join(f'{b:g}' for b in CAPACITY_BUDGETS_MS)} ms are reported too "
+            "(66.7 = two 30 Hz ticks, the round trip within which the control loop's stall stays under one tick)"
         },
     )
     level_seconds: float = field(default=5.0, metadata={"help": "run time of each sustained-load level"})

@@ -90,3 +90,23 @@ def test_jpeg_images(app, sim_robot, transport):
     client = connect(address(app, transport), transport, options=ClientOptions(image_encoding="jpeg"))
     stats = run_episode(sim_robot, client, LoopOptions(max_steps=B + 1, seed=0))
     assert stats.blocks_received == 2 and not stats.faults
+
+
+def test_realtime_reports_where_the_longest_gap_was(app, sim_robot):
+    """A tick held up on the loop's own thread (a 60 ms stop and 8 MB touched for the first time
+    after the 4th command) is the episode's longest gap: it ends at step 4, with its page faults."""
+
+    def stall(n: int) -> None:
+        if n == 4:
+            time.sleep(0.06)
+            np.ones(1 << 20)  # 8 MB, fresh pages: page faults on the loop's thread
+
+    sim_robot.reset(seed=0)
+    robot = RecordingRobot(sim_robot, on_apply=stall)
+    stats = run_episode(
+        robot, connect(address(app, "zmq"), "zmq"), LoopOptions(max_steps=B + 2, realtime=True)
+    )
+    summary = stats.summary()
+    assert summary["max_command_gap_ms"] > 60 and summary["max_command_gap_step"] == 4
+    assert summary["max_command_gap_page_faults"] > 100  # fresh memory: hundreds (the allocator, huge pages)
+    assert summary["max_command_gap_preemptions"] >= 0

@@ -138,7 +138,7 @@ def test_kill9_mid_chunk_under_tacforcing_run(sim_policy, tmp_path):
     # (measured 33.36 ms); where the priority is refused, the bound is for a loaded machine.
     tick_ms = 1e3 / 30
     bound = tick_ms + 1.0 if fifo_allowed() else 5 * tick_ms
-    assert episode["max_command_gap_ms"] < bound
+    assert episode["max_command_gap_ms"] < bound, {k: v for k, v in episode.items() if "gap" in k}
     assert episode["reconnects"] >= 1
     assert episode["chunks_started"] >= 2 and episode["blocks_played"] >= 2  # blocks flow again
 

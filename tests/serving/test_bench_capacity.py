@@ -8,7 +8,10 @@ import numpy as np
 from tacforcing.server.benchmarks.serving import sustained
 
 # p99 of every run by server and level: "slow" passes 100 ms at 8 sessions, "fast" never
-P99 = {"fast": {1: 20, 2: 20, 4: 30, 8: 40, 12: 60, 16: 90}, "slow": {1: 20, 2: 40, 4: 70, 8: 500}}
+P99 = {
+    "fast": {1: 20, 2: 20, 4: 30, 8: 40, 10: 45, 12: 60, 14: 70, 16: 90},
+    "slow": {1: 20, 2: 40, 4: 70, 8: 500},
+}
 
 
 def _fake_level(address, sessions, seconds, obs, tactile):  # noqa: ANN001, ANN202
@@ -39,8 +42,8 @@ def test_servers_take_turns_and_capacities_follow_the_median(monkeypatch):
     # both servers at each level, by turns, until "slow" went over the largest budget at 8
     assert calls[:6] == [("fast", 1), ("slow", 1)] * 3
     assert [n for a, n in calls if a == "slow"] == [1] * 3 + [2] * 3 + [4] * 3 + [8] * 3
-    assert [level["sessions"] for level in found["fast"]["levels"]] == [1, 2, 4, 8, 12, 16]
+    assert [level["sessions"] for level in found["fast"]["levels"]] == [1, 2, 4, 8, 10, 12, 14, 16]
     assert found["slow"]["levels"][-1]["p99_ms"] > 100
     # medians ignore the outlier runs; capacity = the last level of the passing prefix
-    assert found["fast"]["max_sessions_by_budget"] == {"50": 8, "100": 16}
+    assert found["fast"]["max_sessions_by_budget"] == {"50": 10, "100": 16}
     assert found["slow"]["max_sessions_by_budget"] == {"50": 2, "100": 4}
