@@ -92,10 +92,13 @@ class ZmqTransport:
         sock, deadline = self._socket(), time.monotonic() + timeout_s
         sock.send(codec.packb(msg))
         while (left := deadline - time.monotonic()) > 0:
-            if not sock.poll(int(left * 1000) + 1):
+            sock.setsockopt(zmq.RCVTIMEO, int(left * 1000) + 1)  # a timed receive: no poll first
+            try:
+                data = sock.recv()
+            except zmq.Again:
                 break
             try:
-                reply = codec.unpackb(sock.recv(), max_bytes=4 * self._max_bytes)
+                reply = codec.unpackb(data, max_bytes=4 * self._max_bytes)
             except codec.CodecError as exc:
                 raise PolicyError(Code.INTERNAL, f"undecodable reply: {exc}") from None
             if not isinstance(reply, dict):

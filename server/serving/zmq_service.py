@@ -61,6 +61,9 @@ class ZmqServer:
         self._owns_ctx = context is None
         self.ctx = context or zmq.Context()
         self._auth = self._setup_curve()
+        self._copy = (
+            self._auth is None
+        )  # frames as bytes; zmq.Frame objects only where CURVE names the caller
         self.sock = self._router()
         self._closing = threading.Event()
         self._thread = threading.Thread(target=self._loop, name="zmq-io", daemon=True)
@@ -99,22 +102,27 @@ class ZmqServer:
 
     # ---------------------------------------------------------------- the serving thread
     def _loop(self) -> None:
+        # A blocking receive that times out (to see _closing) wakes faster than a poll, and a
+        # request that is already waiting costs no poll at all.
+        self.sock.setsockopt(zmq.RCVTIMEO, 50)
         while not self._closing.is_set():
-            if self.sock.poll(50):
-                self._serve(self._read_waiting())
+            try:
+                first = self.sock.recv_multipart(copy=self._copy)
+            except zmq.Again:
+                continue
+            self._serve(self._read_waiting([first]))
         # Stopping: whatever already came gets an answer (UNAVAILABLE), never silence.
-        while waiting := self._read_waiting():
+        while waiting := self._read_waiting([]):
             self._serve(waiting)
 
-    def _read_waiting(self) -> list[list[zmq.Frame]]:
-        """The requests waiting on the socket, at most one model batch of them."""
-        waiting: list[list[zmq.Frame]] = []
+    def _read_waiting(self, waiting: list[list]) -> list[list]:
+        """``waiting`` and the requests waiting on the socket after it, at most one model batch."""
         # ZMQ_EVENTS says whether a message waits: cheaper than a receive that raises zmq.Again.
         while len(waiting) < self.core.batcher.max_batch and self.sock.get(zmq.EVENTS) & zmq.POLLIN:
-            waiting.append(self.sock.recv_multipart(zmq.NOBLOCK, copy=False))
+            waiting.append(self.sock.recv_multipart(zmq.NOBLOCK, copy=self._copy))
         return waiting
 
-    def _serve(self, requests: list[list[zmq.Frame]]) -> None:
+    def _serve(self, requests: list[list]) -> None:
         calls = [call for frames in requests if (call := self._receive(frames)) is not None]
         if calls:  # each reply goes out the moment it is ready, not after the whole batch
 
@@ -124,10 +132,15 @@ class ZmqServer:
 
             self.core.handle_many([(request, ctx) for _, _, request, ctx in calls], on_reply=send)
 
-    def _receive(self, frames: list[zmq.Frame]) -> tuple[list[bytes], dict, Request, CallContext] | None:
-        """A start, push or end for the core; anything else is answered here (None)."""
-        envelope, last = [f.bytes for f in frames[:-1]], frames[-1]
-        head, msg = _decode(last.bytes, self.opt.max_message_bytes)
+    def _receive(self, frames: list) -> tuple[list[bytes], dict, Request, CallContext] | None:
+        """A start, push or end for the core; anything else is answered here (None). ``frames``:
+        bytes, or zmq.Frame objects under CURVE (whose ``User-Id`` names the caller)."""
+        if self._copy:
+            envelope, last, payload = frames[:-1], None, frames[-1]
+        else:
+            envelope, last = [f.bytes for f in frames[:-1]], frames[-1]
+            payload = last.bytes
+        head, msg = _decode(payload, self.opt.max_message_bytes)
         if isinstance(msg, PolicyError):
             self.core.refused("zmq", msg.code)
             self._send(envelope, {**head, **error_map(msg.code, msg.message)})
@@ -160,12 +173,12 @@ class ZmqServer:
             log.exception("internal error encoding a zmq %s reply", head.get("op"))
             return {**head, **error_map(Code.INTERNAL, "internal server error")}
 
-    def _principal(self, msg: dict, frame: zmq.Frame) -> str | PolicyError:
+    def _principal(self, msg: dict, frame: zmq.Frame | None) -> str | PolicyError:
         """The caller: its token's principal, else its CURVE public key (Z85), else anonymous."""
         if self.tokens:
             found = self.tokens.principal(msg.get("token"))
             return PolicyError(Code.UNAUTHENTICATED, "missing or wrong 'token'") if found is None else found
-        if self._auth is not None:
+        if self._auth is not None and frame is not None:
             return frame.get("User-Id") or ANONYMOUS
         return ANONYMOUS
 
