@@ -151,12 +151,19 @@ class MicroBatcher:
                     job.error = PolicyError(Code.UNAVAILABLE, "server is shutting down")
                 _report(jobs)
                 return jobs
-            self._pending.extend(jobs)
-            lead = not self._leading
-            if lead:
+            solo = len(jobs) == 1 and not (self._leading or self._pending or self._arriving)
+            if solo:  # nobody to batch with, nobody to wait for: the call at once, no queue
                 self._leading = True
             else:
-                self._cond.notify_all()  # a lingering leader counts them
+                self._pending.extend(jobs)
+                lead = not self._leading
+                if lead:
+                    self._leading = True
+                else:
+                    self._cond.notify_all()  # a lingering leader counts them
+        if solo:
+            self._solo(jobs[0])
+            return jobs
         for i, job in enumerate(jobs):
             if not (lead and i == 0):
                 job.wake.acquire()  # released: done by another call, or this job's turn to lead
@@ -190,6 +197,18 @@ class MicroBatcher:
                     break
                 self._run_batch(kind, self._take(kind, linger=first == 0), own)
         finally:
+            self._pass_lead()
+
+    def _solo(self, job: Job) -> None:
+        """The model call of a lone job, led by its own thread; then the lead passes on to
+        whatever arrived meanwhile."""
+        try:
+            if self._alive(job):
+                self._execute(job.kind, [job])
+        finally:
+            if not job.done:
+                job.error = PolicyError(Code.INTERNAL, "the model call was interrupted")
+            _report([job])
             self._pass_lead()
 
     def _run_batch(self, kind: str, batch: list[Job], own: Job) -> None:
