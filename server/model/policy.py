@@ -132,6 +132,35 @@ class TacForcingPolicy:
         state = state.replace(reference=stacked.reference)
         return state.split(), self._actions(block, state)
 
+    @property
+    def mixes_starts_and_steps(self) -> bool:
+        """Whether :meth:`start_step_batch` can serve chunk starts and pushes in one expert pass."""
+        return not self.config.synchronous
+
+    def start_step_batch(
+        self,
+        observations: Sequence[Observation],
+        start_tactiles: Sequence[np.ndarray] | None,
+        seeds: Sequence[int],
+        states: Sequence[StreamState],
+        step_tactiles: Sequence[np.ndarray] | None,
+    ) -> tuple[list[StreamState], np.ndarray, list[StreamState], np.ndarray]:
+        """:meth:`start_batch` of some sessions and :meth:`step_batch` of others in one expert
+        pass (streaming modes): (start states, block 1 of each, push states, their next blocks)."""
+        noise = self.initial_noise(seeds)
+        opened = self.model.open_chunk(
+            self.context_inputs(observations),
+            self._touch(start_tactiles),
+            noise,
+            self.anchor(observations, noise),
+        )
+        opened = opened.replace(reference=self._references(observations))
+        state, block = self.model.start_and_step(
+            opened, StreamState.stack(list(states)), self._touch(step_tactiles)
+        )
+        actions, split, n = self._actions(block, state), state.split(), len(observations)
+        return split[:n], actions[:n], split[n:], actions[n:]
+
     def unfinished_flow_times(self, state: StreamState, block_index: int) -> tuple[float, ...]:
         """λ of blocks ``block_index + 1 … K`` of one session's ``state`` (what a block reply reports)."""
         steps = state.steps[:1].cpu()

@@ -137,8 +137,22 @@ class TacForcingModel(nn.Module):
         synchronous expert runs the whole schedule here; its later blocks are then already final.
         ``anchor``: chunk-start continuity (:mod:`.continuity`), kept for the chunk's later steps.
         """
-        cfg, b = self.config, noise.shape[0]
-        state = StreamState(
+        cfg = self.config
+        state = self.open_chunk(ctx, tactile, noise, anchor)
+        todo = cfg.total_steps if cfg.synchronous else cfg.steps_per_block
+        return self._finish_block(self.advance(state, todo))
+
+    @torch.no_grad()
+    def open_chunk(
+        self,
+        ctx: ContextInputs,
+        tactile: torch.Tensor | None,
+        noise: torch.Tensor,
+        anchor: Anchor | None = None,
+    ) -> StreamState:
+        """A chunk's state before its first sampling step: context and touch keys/values cached."""
+        b = noise.shape[0]
+        return StreamState(
             actions=noise,
             steps=torch.zeros(b, dtype=torch.long, device=noise.device),
             next_block=torch.ones(b, dtype=torch.long, device=noise.device),
@@ -146,8 +160,24 @@ class TacForcingModel(nn.Module):
             tactile_kv=self.tactile_kv(tactile),
             anchor=anchor,
         )
-        todo = cfg.total_steps if cfg.synchronous else cfg.steps_per_block
-        return self._finish_block(self.advance(state, todo))
+
+    @torch.no_grad()
+    def start_and_step(
+        self, opened: StreamState, running: StreamState, tactile: torch.Tensor | None
+    ) -> tuple[StreamState, torch.Tensor]:
+        """Chunk starts (``opened``, from :meth:`open_chunk`) and pushes (``running``, with their
+        fresh touch) of other sessions in one expert pass: the starts' state and block 1 first,
+        then the pushes' next blocks, as :meth:`start` and :meth:`step` give them one by one.
+        Streaming modes only: in them a start's first block takes the S steps a push takes."""
+        cfg = self.config
+        if cfg.synchronous:
+            raise ValueError("a synchronous expert starts with the whole schedule: start and step apart")
+        if bool((running.next_block > cfg.num_blocks).any()):
+            raise ValueError("chunk already finished: start a new chunk")
+        if cfg.tactile_source == "refreshed":
+            running = running.replace(tactile_kv=self.tactile_kv(tactile))
+        both = StreamState.stack([opened, running])
+        return self._finish_block(self.advance(both, cfg.steps_per_block))
 
     @torch.no_grad()
     def step(self, state: StreamState, tactile: torch.Tensor | None) -> tuple[StreamState, torch.Tensor]:

@@ -14,11 +14,13 @@ One caller may bring several jobs at once (:meth:`MicroBatcher.run_all`: the Zer
 thread, with every request it read since its last call): they queue together, and the caller leads
 or follows for each in turn, so they share a model call with each other and with anyone pending.
 
-A lead makes one model call over the pending pushes (``step_batch``) and, when the leader's own
-job is a chunk start, a second over the pending starts (``start_batch``): pushes never wait for a
-start's call. Each job is handed over as soon as its own call ends: a follower is woken then, and
-a job of the leading thread itself goes to its ``on_done`` callback (the ZeroMQ listener sends the
-reply there).
+In the streaming modes a lead makes one model call over every pending start and push
+(``start_step_batch``: a start's first block takes the same S sampling steps as a push, so both
+share one expert pass, bit-identical to serving each alone). Where they cannot mix (a synchronous
+expert), it calls the pending pushes first (``step_batch``) and, when the leader's own job is a
+chunk start, the pending starts after them (``start_batch``). Each job is handed over as soon as
+its own call ends: a follower is woken then, and a job of the leading thread itself goes to its
+``on_done`` callback (the ZeroMQ listener sends the reply there).
 """
 
 from __future__ import annotations
@@ -106,6 +108,7 @@ class MicroBatcher:
         max_wait_s: float = 0.002,
     ) -> None:
         self.policy, self.max_batch, self.max_wait_s = policy, max(1, max_batch), max_wait_s
+        self._mixes = bool(getattr(policy, "mixes_starts_and_steps", False))
         self.stats = BatchStats()
         self._cond = threading.Condition(threading.Lock())
         self._pending: list[Job] = []
@@ -187,15 +190,19 @@ class MicroBatcher:
 
     # ---------------------------------------------------------------- the leader
     def _lead(self, own: Job) -> None:
-        """Model calls until ``own`` is done: the pending pushes first, then (if ``own`` is a chunk
-        start) the pending starts; then the lead passes on. A thread whose push is done returns
-        at once: the starts left pending are led by one of their own threads."""
+        """Model calls until ``own`` is done, then the lead passes on. A policy that mixes them
+        (``mixes_starts_and_steps``) serves every pending start and push in one call. Otherwise the
+        pending pushes go first, then (if ``own`` is a chunk start) the pending starts; a thread
+        whose push is done returns at once, and the starts left are led by one of their threads."""
         try:
+            if self._mixes:
+                self._run_batch(self._take(None, linger=True), own)
+                return
             kinds = ("step",) if own.kind == "step" else ("step", own.kind)
             for first, kind in enumerate(kinds):
                 if own.done:
                     break
-                self._run_batch(kind, self._take(kind, linger=first == 0), own)
+                self._run_batch(self._take(kind, linger=first == 0), own)
         finally:
             self._pass_lead()
 
@@ -204,19 +211,19 @@ class MicroBatcher:
         whatever arrived meanwhile."""
         try:
             if self._alive(job):
-                self._execute(job.kind, [job])
+                self._execute([job])
         finally:
             if not job.done:
                 job.error = PolicyError(Code.INTERNAL, "the model call was interrupted")
             _report([job])
             self._pass_lead()
 
-    def _run_batch(self, kind: str, batch: list[Job], own: Job) -> None:
+    def _run_batch(self, batch: list[Job], own: Job) -> None:
         """One model call over ``batch``; each job is handed over the moment it is done."""
         try:
             alive = [j for j in batch if self._alive(j)]
             if alive:
-                self._execute(kind, alive)
+                self._execute(alive)
         finally:
             for job in batch:
                 if not job.done:  # only if the model call itself was interrupted
@@ -227,9 +234,10 @@ class MicroBatcher:
                 if job is not own:
                     job.wake.release()
 
-    def _take(self, kind: str, linger: bool) -> list[Job]:
-        """Up to ``max_batch`` pending jobs of ``kind``, oldest first; with ``linger``, first wait
-        (at most ``max_wait_s``) for requests already received and still being decoded."""
+    def _take(self, kind: str | None, linger: bool) -> list[Job]:
+        """Up to ``max_batch`` pending jobs of ``kind`` (None: of any kind), oldest first; with
+        ``linger``, first wait (at most ``max_wait_s``) for requests already received and still
+        being decoded."""
         with self._cond:
             if linger and self.max_wait_s > 0 and len(self._pending) < self.max_batch and self._arriving:
                 self.stats.lingers += 1
@@ -241,7 +249,8 @@ class MicroBatcher:
                     self._cond.wait(remaining)
             batch, rest = [], []
             for job in self._pending:
-                (batch if job.kind == kind and len(batch) < self.max_batch else rest).append(job)
+                ok = kind is None or job.kind == kind
+                (batch if ok and len(batch) < self.max_batch else rest).append(job)
             self._pending = rest
         return batch
 
@@ -263,16 +272,16 @@ class MicroBatcher:
             return False
         return True
 
-    def _execute(self, kind: str, jobs: list[Job]) -> None:
+    def _execute(self, jobs: list[Job]) -> None:
         began = time.perf_counter()
         try:
-            states, blocks = self._call(kind, jobs)
+            jobs, states, blocks = self._call(jobs)
         except Exception:
             if len(jobs) > 1:  # isolate the faulty session: the others must not pay for it
                 for job in jobs:
-                    self._execute(kind, [job])
+                    self._execute([job])
                 return
-            log.exception("model %s failed", kind)
+            log.exception("model %s failed", jobs[0].kind)
             jobs[0].error = PolicyError(Code.INTERNAL, "the model failed on this request")
             return
         done = time.perf_counter()
@@ -287,12 +296,29 @@ class MicroBatcher:
             queue_us = int((began - job.enqueued) * 1e6)
             job.result = (state, block, Timing(queue_us, compute_us, 0, len(jobs)))
 
-    def _call(self, kind: str, jobs: list[Job]) -> tuple[list[StreamState], np.ndarray]:
-        tactiles = [j.args[1] for j in jobs]
-        touch = None if any(t is None for t in tactiles) else tactiles
-        if kind == "start":
-            return self.policy.start_batch([j.args[0] for j in jobs], touch, [j.args[2] for j in jobs])
-        return self.policy.step_batch([j.args[0] for j in jobs], touch)
+    def _call(self, jobs: list[Job]) -> tuple[list[Job], list[StreamState], list[np.ndarray]]:
+        """One model call: (the jobs in the order of the results, their states, their blocks)."""
+        starts = [j for j in jobs if j.kind == "start"]
+        steps = [j for j in jobs if j.kind != "start"]
+        if starts and steps:  # only a mixing policy gets both (see _lead)
+            opened, first, stepped, nxt = self.policy.start_step_batch(
+                [j.args[0] for j in starts], _touch(starts), [j.args[2] for j in starts],
+                [j.args[0] for j in steps], _touch(steps),
+            )  # fmt: skip
+            return starts + steps, opened + stepped, [*first, *nxt]
+        if starts:
+            states, blocks = self.policy.start_batch(
+                [j.args[0] for j in starts], _touch(starts), [j.args[2] for j in starts]
+            )
+            return starts, states, list(blocks)
+        states, blocks = self.policy.step_batch([j.args[0] for j in steps], _touch(steps))
+        return steps, states, list(blocks)
+
+
+def _touch(jobs: list[Job]) -> list[np.ndarray] | None:
+    """The jobs' tactile frames, or None when any is missing (a mode that reads no touch)."""
+    tactiles = [j.args[1] for j in jobs]
+    return None if any(t is None for t in tactiles) else tactiles
 
 
 def _report(jobs: list[Job]) -> None:

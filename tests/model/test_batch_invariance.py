@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from tacforcing.server.model import ModelConfig, fake_observation, random_policy, tiny_config
+from tacforcing.server.model.config import MODES
 
 BATCHES = (2, 3, 5, 8)
 
@@ -45,3 +46,34 @@ def test_the_plain_batched_path_is_what_differed():
     # ever holds exactly, the invariant path is no longer needed on this platform (and costs time).
     policy = random_policy(ModelConfig(), seed=3)
     assert _worst_gap(policy, max(BATCHES)) > 0.0
+
+
+STREAMING = [m for m, (synchronous, _, _) in MODES.items() if not synchronous]
+
+
+@pytest.mark.parametrize("mode", STREAMING)
+@pytest.mark.parametrize(
+    "extra",
+    [{}, {"continuity_actions": 2}, {"relative_actions": True, "last_action_input": True}],
+    ids=["plain", "continuity", "relative"],
+)
+def test_starts_and_pushes_in_one_pass_equal_them_apart(mode, extra):
+    """What the batcher runs when chunk starts and pushes wait together: one expert pass over both
+    gives every session exactly its own start or push."""
+    config = tiny_config(mode=mode, **extra)
+    policy = random_policy(config, seed=5)
+    policy.model.batch_invariant = True
+    obs, touch = _inputs(config, 5)
+    for o in obs:
+        o["last_action"] = np.full(config.action_dim, 0.1, np.float32)
+    running, _ = policy.start_batch(obs[:3], touch[:3], [1, 2, 3])
+    running[1] = policy.step(running[1], touch[1])[0]  # pushes at different blocks
+    started, first, stepped, nxt = policy.start_step_batch(obs[3:], touch[3:], [4, 5], running, touch[:3])
+    for i in range(2):
+        state, block = policy.start(obs[3 + i], touch[3 + i], 4 + i)
+        np.testing.assert_array_equal(first[i], block)
+        np.testing.assert_array_equal(policy.step(started[i], touch[0])[1], policy.step(state, touch[0])[1])
+    for i in range(3):
+        state, block = policy.step(running[i], touch[i])
+        np.testing.assert_array_equal(nxt[i], block)
+        np.testing.assert_array_equal(policy.step(stepped[i], touch[i])[1], policy.step(state, touch[i])[1])

@@ -177,6 +177,32 @@ def test_one_threads_requests_share_a_call_and_a_sessions_retry_follows_its_orig
     np.testing.assert_allclose(out[1].actions, serial.actions, atol=1e-5)
 
 
+def test_a_chunk_start_and_a_push_read_together_share_one_model_call(policy):
+    # A start's first block takes the push's S sampling steps: both ride one expert pass, and each
+    # session gets exactly what serving it alone gives (the model is batch-invariant by default).
+    policy.model.batch_invariant = True
+    core = new_core(policy, SessionStore(max_sessions=4), max_batch=4, max_wait_s=0.0)
+    (a,) = _open(core, policy.config, 1)
+    obs, frames = episode_inputs(policy.config, 12)
+    _, frames_a = episode_inputs(policy.config, 10)
+    calls = [
+        (StartChunk("", 1, obs["images"], obs["proprio"], "", frames[0], 7), CallContext()),
+        (PushTactile(a.session_id, 2, 1, frames_a[1]), CallContext()),
+    ]
+    calls_before, sent = core.batcher.stats.calls, []
+    out = core.handle_many(calls, on_reply=lambda i, reply: sent.append(i))
+    core.batcher.stop()
+    assert core.batcher.stats.calls == calls_before + 1
+    assert out[0].timing.batch_size == out[1].timing.batch_size == 2 and sorted(sent) == [0, 1]
+    alone = new_core(policy, SessionStore(max_sessions=2), max_batch=1, max_wait_s=0.0)
+    start = alone.handle(calls[0][0])
+    np.testing.assert_array_equal(out[0].actions, start.actions)
+    (b,) = _open(alone, policy.config, 1)  # the same first chunk as session a (same inputs, seed 0)
+    np.testing.assert_array_equal(
+        out[1].actions, alone.handle(PushTactile(b.session_id, 2, 1, frames_a[1])).actions
+    )
+
+
 def test_a_failed_request_leaves_its_session_unlocked_and_unchanged(policy):
     core = new_core(policy, SessionStore(max_sessions=2), max_batch=2, max_wait_s=0.0)
     (a,) = _open(core, policy.config, 1)
