@@ -134,10 +134,12 @@ def test_kill9_mid_chunk_under_tacforcing_run(sim_policy, tmp_path):
     assert episode["faults"] and episode["hold_ticks"] > 0 and episode["aborted"] is None
     # The hold starts on the next tick and goes on through the reconnect: before that fix the loop
     # sent nothing for 0.34-1.0 s. With the loop's thread under SCHED_FIFO (--rt-priority) no gap
-    # exceeds one 33 ms tick by more than scheduling noise, beside two trainings on the cores too
-    # (measured 33.36 ms); where the priority is refused, the bound is for a loaded machine.
+    # exceeds one 33 ms tick by more than this machine's noise: 33.36-33.38 ms run alone, up to
+    # 36.8 ms in 3 of 8 full-suite runs, where the late gap's thread was neither preempted nor
+    # page-faulted (max_command_gap_preemptions / _page_faults: 0 / 0), so the delay came from
+    # outside the process (this VM's host) or a GIL wait. Without the priority, a loaded machine's.
     tick_ms = 1e3 / 30
-    bound = tick_ms + 1.0 if fifo_allowed() else 5 * tick_ms
+    bound = tick_ms + 5.0 if fifo_allowed() else 5 * tick_ms
     assert episode["max_command_gap_ms"] < bound, {k: v for k, v in episode.items() if "gap" in k}
     assert episode["reconnects"] >= 1
     assert episode["chunks_started"] >= 2 and episode["blocks_played"] >= 2  # blocks flow again
