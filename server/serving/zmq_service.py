@@ -4,8 +4,9 @@ One thread owns the ROUTER socket (ZeroMQ sockets are not thread-safe) and serve
 it without a thread hand-off: it reads every request waiting (up to the batcher's ``max_batch``),
 answers pings, server info and refusals at once, gives the starts and pushes to
 ``PolicyCore.handle_many`` (their model work in shared calls, with any gRPC requests pending, this
-thread leading or following in the batcher) and sends the replies. Requests that arrive during a
-model call wait in libzmq and are read, together, when it ends: the next call's batch.
+thread leading or following in the batcher) and sends each reply as soon as its model call ends.
+Requests that arrive during a model call wait in libzmq and are read, together, when it ends: the
+next call's batch.
 """
 
 from __future__ import annotations
