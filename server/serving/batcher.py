@@ -68,7 +68,6 @@ class Job:
     deadline: float | None
     enqueued: float = field(default_factory=time.perf_counter)
     wake: threading.Lock = field(default_factory=_locked)  # released: result ready, or lead
-    lead: bool = False
     result: Result | None = None
     error: BaseException | None = None
     owner: int = 0  # the thread that submitted it (run_all)
@@ -170,7 +169,6 @@ class MicroBatcher:
         for i, job in enumerate(jobs):
             if not (lead and i == 0):
                 job.wake.acquire()  # released: done by another call, or this job's turn to lead
-                job.lead = False
             _report(jobs)  # what other leaders' calls finished meanwhile, before leading one
             if not job.done:
                 self._lead(job)
@@ -210,12 +208,8 @@ class MicroBatcher:
         """The model call of a lone job, led by its own thread; then the lead passes on to
         whatever arrived meanwhile."""
         try:
-            if self._alive(job):
-                self._execute([job])
+            self._run_batch([job], job)
         finally:
-            if not job.done:
-                job.error = PolicyError(Code.INTERNAL, "the model call was interrupted")
-            _report([job])
             self._pass_lead()
 
     def _run_batch(self, batch: list[Job], own: Job) -> None:
@@ -262,7 +256,6 @@ class MicroBatcher:
                 return
             nxt = self._pending[0]
             self.stats.handoffs += 1
-        nxt.lead = True
         nxt.wake.release()
 
     @staticmethod

@@ -108,8 +108,9 @@ class PolicyCore:
     ) -> list[Reply | PolicyError]:
         """Serve several requests from one thread, their model work in shared calls: the reply or
         the error of each, in order. ``on_reply(i, outcome)`` gets each one as soon as it is ready
-        (when its own model call ends), on this thread. Requests of one session are served one after the other (a retry after the
-        original, an end after the push), never in the same call."""
+        (when its own model call ends), on this thread. Requests of one session are served one
+        after the other (a retry after the original, an end after the push), never in the same
+        call."""
         out: list[Reply | PolicyError | None] = [None] * len(calls)
 
         def done(i: int, outcome: Reply | PolicyError) -> None:

@@ -62,9 +62,8 @@ class ZmqServer:
         self._owns_ctx = context is None
         self.ctx = context or zmq.Context()
         self._auth = self._setup_curve()
-        self._copy = (
-            self._auth is None
-        )  # frames as bytes; zmq.Frame objects only where CURVE names the caller
+        # Frames as bytes; zmq.Frame objects only where CURVE's User-Id names the caller.
+        self._copy = self._auth is None
         self.sock = self._router()
         self._closing = threading.Event()
         self._thread = threading.Thread(target=self._loop, name="zmq-io", daemon=True)

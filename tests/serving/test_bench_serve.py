@@ -42,6 +42,10 @@ STALL_KEYS = (
 RERUN_KEYS = ("zmq_rerun_p50_us", "grpc_rerun_p50_us", "zmq_rerun_to_off")  # with the viz extra
 
 
+def _strict(name: str) -> None:
+    raise AssertionError(f"{name} in the bench JSON")
+
+
 def test_quick_bench_writes_every_key(tmp_path):
     parser = argparse.ArgumentParser()
     register_bench_serve(parser.add_subparsers())
@@ -50,7 +54,7 @@ def test_quick_bench_writes_every_key(tmp_path):
         ["serve", "--quick", "--json", str(out), "--max-level", "1", "--stall-robots", "2"]
     )
     assert args.func(args) == 0
-    result = json.loads(out.read_text())
+    result = json.loads(out.read_text(), parse_constant=_strict)  # standard JSON: no NaN, no Infinity
     keys = KEYS + (RERUN_KEYS if importlib.util.find_spec("rerun") else ())
     missing = [k for k in keys if k not in result]
     assert not missing

@@ -77,22 +77,37 @@ def run_level(address: str, sessions: int, seconds: float, obs: dict, tactile: n
     for t in threads:
         t.join(timeout=seconds + 30)
     ctx.term()
-    a = np.asarray([ms for ms, _ in latencies]) if latencies else np.asarray([np.inf])
-    starts = np.asarray([ms for ms, starting in latencies if starting] or [np.nan])
-    pushes = np.asarray([ms for ms, starting in latencies if not starting] or [np.nan])
+    every = [ms for ms, _ in latencies]
+    starts = [ms for ms, starting in latencies if starting]
+    pushes = [ms for ms, starting in latencies if not starting]
     return {
         "sessions": sessions,
         "blocks": len(latencies),
         "errors": len(errors),
-        "p50_ms": float(np.percentile(a, 50)),
-        "p99_ms": float(np.percentile(a, 99)),
-        "max_ms": float(a.max()),
-        "push_p99_ms": float(np.percentile(pushes, 99)),
-        "start_p50_ms": float(np.percentile(starts, 50)),
-        "start_p99_ms": float(np.percentile(starts, 99)),
-        "late_blocks": int((a > 1e3 / BLOCK_HZ).sum()),  # waited longer than one block period
+        "p50_ms": _percentile(every, 50),
+        "p99_ms": _percentile(every, 99),  # None: no reply at all, over any budget
+        "max_ms": _percentile(every, 100),
+        "push_p99_ms": _percentile(pushes, 99),
+        "start_p50_ms": _percentile(starts, 50),
+        "start_p99_ms": _percentile(starts, 99),
+        "late_blocks": sum(ms > 1e3 / BLOCK_HZ for ms in every),  # waited longer than one block period
         "expected_blocks": int(sessions * seconds * BLOCK_HZ),
     }
+
+
+def _percentile(values: list[float], q: float) -> float | None:
+    """None where a level had none of that kind (a short level may see no chunk start): JSON
+    has no NaN."""
+    return float(np.percentile(values, q)) if values else None
+
+
+def _ms(value: float | None) -> str:
+    return "-" if value is None else f"{value:.1f}"
+
+
+def _median(values: list[float | None]) -> float | None:
+    present = [v for v in values if v is not None]
+    return float(np.median(present)) if present else None
 
 
 def _median_level(runs: list[dict]) -> dict:
@@ -101,7 +116,7 @@ def _median_level(runs: list[dict]) -> dict:
     return {
         "sessions": runs[0]["sessions"],
         "repeats": len(runs),
-        **{k: float(np.median([r[k] for r in runs])) for k in keys},
+        **{k: _median([r[k] for r in runs]) for k in keys},
         "p99_ms_runs": [r["p99_ms"] for r in runs],
         "expected_blocks": runs[0]["expected_blocks"],
     }
@@ -139,11 +154,11 @@ def capacity_side_by_side(
             level = _median_level(runs[name])
             levels[name].append(level)
             log(
-                f"  {n:3d} sessions, {name:>12}: p50 {level['p50_ms']:6.1f}  p99 {level['p99_ms']:6.1f} ms "
-                f"(pushes {level['push_p99_ms']:.1f}, starts {level['start_p99_ms']:.1f}; median of "
+                f"  {n:3d} sessions, {name:>12}: p50 {_ms(level['p50_ms']):>6}  p99 {_ms(level['p99_ms']):>6} ms "
+                f"(pushes {_ms(level['push_p99_ms'])}, starts {_ms(level['start_p99_ms'])}; median of "
                 f"{level['repeats']})  blocks {level['blocks']:.0f}/{level['expected_blocks']}"
             )
-            if level["p99_ms"] > top or level["errors"]:
+            if not _within(level, top):
                 active.remove(name)
         n = _next_level(n)
     return {
@@ -158,7 +173,12 @@ def capacity_side_by_side(
 def _capacity_under(levels: list[dict], budget_ms: float) -> int:
     best = 0
     for level in levels:
-        if level["p99_ms"] > budget_ms or level["errors"]:
+        if not _within(level, budget_ms):
             break
         best = level["sessions"]
     return best
+
+
+def _within(level: dict, budget_ms: float) -> bool:
+    """A level passes a budget: replies came, without errors, their median p99 within it."""
+    return level["p99_ms"] is not None and level["p99_ms"] <= budget_ms and not level["errors"]
