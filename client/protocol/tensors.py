@@ -71,8 +71,11 @@ def jpeg_to_proto(data: bytes, shape: tuple[int, int, int], out: pb.Tensor | Non
 
 def check_shape(shape: object) -> tuple[int, ...]:
     dims = tuple(map(int, shape))  # type: ignore[call-overload]
-    if len(dims) > MAX_DIMS or (dims and (min(dims) < 0 or max(dims) > 1 << 31)):
+    if len(dims) > MAX_DIMS:
         raise TensorError(f"bad tensor shape {dims}")
+    for d in dims:  # a loop over a few dims: cheaper than min() and max() on every tensor
+        if d < 0 or d > 1 << 31:
+            raise TensorError(f"bad tensor shape {dims}")
     return dims
 
 

@@ -89,11 +89,11 @@ class _Arriving:
         self._batcher = batcher
 
     def __enter__(self) -> None:
-        with self._batcher._cond:
+        with self._batcher._lock:
             self._batcher._arriving += 1
 
     def __exit__(self, kind: type | None, *_: object) -> None:
-        with self._batcher._cond:
+        with self._batcher._lock:
             self._batcher._arriving -= 1
             if kind is not None:
                 self._batcher._cond.notify_all()  # it will not come: a lingering leader stops waiting
@@ -109,7 +109,10 @@ class MicroBatcher:
         self.policy, self.max_batch, self.max_wait_s = policy, max(1, max_batch), max_wait_s
         self._mixes = bool(getattr(policy, "mixes_starts_and_steps", False))
         self.stats = BatchStats()
-        self._cond = threading.Condition(threading.Lock())
+        # One lock: ``with self._lock`` to hold it (C code; the Condition's ``with`` runs Python on
+        # every request), ``self._cond`` over the same lock to wait and wake.
+        self._lock = threading.Lock()
+        self._cond = threading.Condition(self._lock)
         self._pending: list[Job] = []
         self._leading = False
         self._arriving = 0
@@ -147,7 +150,7 @@ class MicroBatcher:
         me = threading.get_ident()
         for job in jobs:
             job.owner, job.on_done = me, on_done
-        with self._cond:
+        with self._lock:
             if self._stopped:
                 for job in jobs:
                     job.error = PolicyError(Code.UNAVAILABLE, "server is shutting down")
@@ -177,7 +180,7 @@ class MicroBatcher:
 
     def pending(self) -> int:
         """Requests queued for the next model call (not counting one running now)."""
-        with self._cond:
+        with self._lock:
             return len(self._pending)
 
     def stop(self, timeout_s: float = 30.0) -> None:
@@ -249,10 +252,11 @@ class MicroBatcher:
         return batch
 
     def _pass_lead(self) -> None:
-        with self._cond:
+        with self._lock:
             if not self._pending:
                 self._leading = False
-                self._cond.notify_all()  # stop() may be waiting
+                if self._stopped:
+                    self._cond.notify_all()  # stop() waits for the last call to end
                 return
             nxt = self._pending[0]
             self.stats.handoffs += 1
@@ -278,16 +282,13 @@ class MicroBatcher:
             jobs[0].error = PolicyError(Code.INTERNAL, "the model failed on this request")
             return
         done = time.perf_counter()
-        stats = self.stats
-        stats.calls, stats.jobs, stats.largest = (
-            stats.calls + 1,
-            stats.jobs + len(jobs),
-            max(stats.largest, len(jobs)),
-        )
+        n, stats = len(jobs), self.stats
+        stats.calls += 1
+        stats.jobs += n
+        stats.largest = max(stats.largest, n)
         compute_us = int((done - began) * 1e6)
         for job, state, block in zip(jobs, states, blocks, strict=True):
-            queue_us = int((began - job.enqueued) * 1e6)
-            job.result = (state, block, Timing(queue_us, compute_us, 0, len(jobs)))
+            job.result = (state, block, Timing(int((began - job.enqueued) * 1e6), compute_us, 0, n))
 
     def _call(self, jobs: list[Job]) -> tuple[list[Job], list[StreamState], list[np.ndarray]]:
         """One model call: (the jobs in the order of the results, their states, their blocks)."""
@@ -311,7 +312,10 @@ class MicroBatcher:
 def _touch(jobs: list[Job]) -> list[np.ndarray] | None:
     """The jobs' tactile frames, or None when any is missing (a mode that reads no touch)."""
     tactiles = [j.args[1] for j in jobs]
-    return None if any(t is None for t in tactiles) else tactiles
+    for tactile in tactiles:  # a loop: any() over a generator costs more on every request
+        if tactile is None:
+            return None
+    return tactiles
 
 
 def _report(jobs: list[Job]) -> None:

@@ -85,13 +85,7 @@ class PolicyCore:
         """Serve one request on the caller's thread (it leads or follows in the batcher)."""
         ctx = ctx or CallContext()
         try:
-            reply = self.prepare(request, ctx)
-            if isinstance(reply, Pending):
-                pending = reply
-                try:
-                    self.batcher.run_all([pending.job])
-                finally:  # whatever happened, the session's lock is released
-                    reply = self.finish(pending)
+            reply = self._serve(request, ctx)
         except PolicyError as exc:
             self.observer.failed(ctx.transport, request, exc.code)
             raise
@@ -99,6 +93,16 @@ class PolicyCore:
             self.observer.failed(ctx.transport, request, Code.INTERNAL)
             raise
         self.observer.replied(ctx.transport, request, reply)
+        return reply
+
+    def _serve(self, request: Request, ctx: CallContext) -> Reply:
+        """One request's reply: prepared, its model job run, finished (the observers not told)."""
+        reply = self.prepare(request, ctx)
+        if isinstance(reply, Pending):
+            try:
+                self.batcher.run_all([reply.job])
+            finally:  # whatever happened, the session's lock is released
+                reply = self.finish(reply)
         return reply
 
     def handle_many(
@@ -118,6 +122,9 @@ class PolicyCore:
             if on_reply is not None:
                 on_reply(i, outcome)
 
+        if len(calls) == 1:  # the common case, without the rounds' bookkeeping
+            done(0, self._guarded(calls[0], self._serve))
+            return out  # type: ignore[return-value]
         todo = list(range(len(calls)))
         while todo:
             now, todo = _one_per_session([calls[i][0] for i in todo], todo)

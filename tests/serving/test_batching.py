@@ -245,3 +245,33 @@ def test_zmq_requests_read_during_a_model_call_share_the_next_one(make_app, poli
     assert results[0].timing.batch_size == 1
     assert results[1].timing.batch_size == results[2].timing.batch_size == 2
     assert len(set(gated.threads)) == 1  # every model call ran on the listener's one thread
+
+
+def test_stop_waits_for_the_running_call_and_returns_when_it_ends(policy):
+    # stop() is woken by the end of the call it waits for, not by its own timeout; the request
+    # that was running gets its block, one after stop() gets UNAVAILABLE.
+    gated = GatedPolicy(policy)
+    core = new_core(gated, SessionStore(max_sessions=2), max_batch=2, max_wait_s=0.0)
+    obs, frames = episode_inputs(policy.config, 1)
+    a = core.handle(StartChunk("", 1, obs["images"], obs["proprio"], "", frames[0], 1))
+    gated.gate.clear()
+    gated.entered.clear()
+    results: dict = {}
+    pusher = _push_thread(core, results, "a", a.session_id, 2, frames[1])
+    assert gated.entered.wait(60)
+    stopped = threading.Event()
+    stopper = threading.Thread(target=lambda: (core.batcher.stop(timeout_s=60), stopped.set()))
+    stopper.start()
+    wait_until(lambda: core.batcher._stopped)
+    assert not stopped.wait(0.2)  # the call still runs: stop() waits for it
+    gated.gate.set()
+    assert stopped.wait(30), "stop() was not woken when the call ended"
+    pusher.join(60)
+    stopper.join(60)
+    assert results["a"].block_index == 2
+    try:
+        core.handle(PushTactile(a.session_id, 3, 1, frames[2]))
+    except PolicyError as exc:
+        assert exc.code.name == "UNAVAILABLE"
+    else:
+        raise AssertionError("a request after stop() was served")

@@ -7,10 +7,10 @@ import numpy as np
 
 from tacforcing.server.benchmarks.serving import sustained
 
-# p99 of every run by server and level: "slow" passes 100 ms at 8 sessions, "fast" never
+# p99 of every run by server and level: "slow" passes 100 ms at 6 sessions, "fast" never
 P99 = {
-    "fast": {1: 20, 2: 20, 4: 30, 8: 40, 10: 45, 12: 60, 14: 70, 16: 90},
-    "slow": {1: 20, 2: 40, 4: 70, 8: 500},
+    "fast": {1: 20, 2: 20, 4: 30, 6: 35, 8: 40, 10: 45, 12: 60, 14: 70, 16: 90},
+    "slow": {1: 20, 2: 40, 4: 70, 6: 500},
 }
 
 
@@ -39,10 +39,10 @@ def test_servers_take_turns_and_capacities_follow_the_median(monkeypatch):
     found = sustained.capacity_side_by_side(
         {"fast": "fast", "slow": "slow"}, {}, np.zeros(1), (50.0, 100.0), 1.0, 16, lambda _m: None, repeats=3
     )
-    # both servers at each level, by turns, until "slow" went over the largest budget at 8
+    # both servers at each level, by turns, until "slow" went over the largest budget at 6
     assert calls[:6] == [("fast", 1), ("slow", 1)] * 3
-    assert [n for a, n in calls if a == "slow"] == [1] * 3 + [2] * 3 + [4] * 3 + [8] * 3
-    assert [level["sessions"] for level in found["fast"]["levels"]] == [1, 2, 4, 8, 10, 12, 14, 16]
+    assert [n for a, n in calls if a == "slow"] == [1] * 3 + [2] * 3 + [4] * 3 + [6] * 3
+    assert [level["sessions"] for level in found["fast"]["levels"]] == [1, 2, 4, 6, 8, 10, 12, 14, 16]
     assert found["slow"]["levels"][-1]["p99_ms"] > 100
     # medians ignore the outlier runs; capacity = the last level of the passing prefix
     assert found["fast"]["max_sessions_by_budget"] == {"50": 10, "100": 16}

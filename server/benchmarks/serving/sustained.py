@@ -123,8 +123,9 @@ def _median_level(runs: list[dict]) -> dict:
 
 
 def _next_level(n: int) -> int:
-    """1, 2, 4, 8, then steps of 2 to 24 (where the capacities of this CPU lie), 4 to 48, then 8."""
-    return n * 2 if n < 8 else n + (2 if n < 24 else 4 if n < 48 else 8)
+    """1, 2, 4, then steps of 2 to 32 (where the capacities of this CPU lie: a gap from 4 to 8 made
+    a capacity of 6 or 7 read as 4), 4 to 48, then 8."""
+    return n * 2 if n < 4 else n + (2 if n < 32 else 4 if n < 48 else 8)
 
 
 def capacity_side_by_side(
@@ -138,7 +139,7 @@ def capacity_side_by_side(
     repeats: int = 3,
 ) -> dict[str, dict]:
     """Sessions at 6 Hz against each server of ``addresses`` (name -> ZeroMQ address), levels of
-    1, 2, 4, 8, 10, 12, … sessions (:func:`_next_level`). Every level runs ``repeats`` times per server, the servers taking
+    1, 2, 4, 6, 8, 10, … sessions (:func:`_next_level`). Every level runs ``repeats`` times per server, the servers taking
     turns (so a drift of the machine's speed falls on all of them alike); a level's p99 is the
     median of its runs. A server leaves the search after its first level over the largest budget
     (or with errors). Its capacity under a budget is the largest level below which every level
