@@ -52,10 +52,13 @@ class BenchServeOptions:
     size: str = field(
         default=MODEL_SIZES[-1], metadata={"choices": MODEL_SIZES, "help": "model size of the served policy"}
     )
-    rounds: int = field(default=400, metadata={"help": "round trips per path and floor, each time"})
+    rounds: int = field(default=200, metadata={"help": "round trips per path and floor, each time"})
     interleave: int = field(
-        default=5,
-        metadata={"help": "rounds in which every floor and no-op path runs in turn (medians reported)"},
+        default=9,
+        metadata={
+            "help": "rounds in which every floor and no-op path runs in turn (medians reported; a "
+            "ratio to a floor is the median of the rounds' own ratios)"
+        },
     )
     idle_levels: str = field(
         default="1,8,32", metadata={"help": "idle sessions open beside the measured one"}

@@ -6,6 +6,7 @@ import argparse
 import importlib.util
 import json
 
+from tacforcing.server.benchmarks.serving import side_by_side
 from tacforcing.server.commands import register_bench_serve
 
 KEYS = (
@@ -73,3 +74,21 @@ def test_quick_bench_writes_every_key(tmp_path):
     assert result["stall_replicas_faults"] == 0 and result["stall_replicas_p99_ms"] >= 0
     assert result["stall_rtt_p99_ms"] >= result["stall_p99_ms"]
     assert "ControlLoop(realtime=True)" in result["stall_definition"]
+    # each ratio to a floor is paired by round: the median of the rounds' own ratios
+    rounds = result["rounds_p50_us"]
+    assert len(rounds["zmq"]) == len(rounds["zmq_echo"]) == result["interleave"]
+    assert result["zmq_to_echo_rounds"] == [
+        round(a / b, 3) for a, b in zip(rounds["zmq"], rounds["zmq_echo"], strict=True)
+    ]
+
+
+def test_a_ratio_to_its_floor_is_the_median_of_the_rounds_own_ratios():
+    # a slow spell of the floor alone in round 2 must not move the ratio: the ratio of the
+    # medians would say 150 / 100 = 1.5, the rounds say 1.5, 1.1, 1.4
+    samples = {"zmq": [150.0, 330.0, 140.0], "zmq_echo": [100.0, 300.0, 100.0]}
+    samples |= {"zmq_idle32": [120.0, 120.0, 130.0], "zmq_echo_at_idle32": [100.0, 100.0, 100.0]}
+    ratios = side_by_side.paired_ratios(samples, (0, 32))
+    assert ratios["zmq_to_echo"] == 1.4
+    assert ratios["zmq_to_echo_rounds"] == [1.5, 1.1, 1.4]
+    assert ratios["zmq_idle32_to_echo"] == 1.2
+    assert "grpc_to_echo" not in ratios  # not measured: not reported

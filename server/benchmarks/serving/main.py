@@ -199,23 +199,16 @@ def _replica_stall(server: procs.Child, opt: BenchServeOptions, obs: dict, tacti
             child.close()
 
 
-def _ratios(r: dict, idle_levels: tuple[int, ...]) -> dict:
+def _ratios(r: dict) -> dict:
     def ratio(a: str, b: str) -> float | None:  # None where a figure was not measured (--idle-levels …)
         return r[a] / r[b] if r.get(a) is not None and r.get(b) else None
 
+    # The no-op paths' ratios to their floors come paired by round from side_by_side; these are
+    # the figures measured apart from the floors.
     out = {
-        "zmq_to_echo": ratio("zmq_p50_us", "zmq_echo_p50_us"),
-        "grpc_to_echo": ratio("grpc_p50_us", "grpc_stream_echo_p50_us"),
-        "grpc_unary_to_echo": ratio("grpc_unary_p50_us", "grpc_unary_echo_p50_us"),
         "zmq_model_to_echo": ratio("zmq_model_overhead_p50_us", "zmq_echo_p50_us"),
         "grpc_model_to_echo": ratio("grpc_model_overhead_p50_us", "grpc_stream_echo_p50_us"),
     }
-    floor = {"zmq": "zmq_echo", "grpc": "grpc_stream_echo", "grpc_unary": "grpc_unary_echo"}
-    for name, echo_name in floor.items():  # beside idle sessions, against the floor of those rounds
-        for level in idle_levels:
-            out[f"{name}_idle{level}_to_echo"] = ratio(
-                f"{name}_idle{level}_p50_us", f"{echo_name}_at_idle{level}_p50_us"
-            )
     for name in ("zmq", "grpc"):
         out[f"{name}_idle32_to_alone"] = ratio(f"{name}_idle32_p50_us", f"{name}_p50_us")
         out[f"{name}_rerun_to_off"] = ratio(f"{name}_rerun_p50_us", f"{name}_p50_us")
@@ -237,7 +230,8 @@ def run_bench(args: BenchServeOptions) -> int:
         "<path>_p50_us: our path with a no-op model (zmq; grpc = the client's default method, the Stream; "
         "grpc_unary); <path>_idle<N>_p50_us: the same with N idle sessions open, <floor>_at_idle<N>_p50_us "
         "the floors of those rounds; floors and no-op paths interleaved (`interleave` rounds, medians of "
-        "their p50s), <path>_to_echo and <path>_idle<N>_to_echo their ratios; <path>_model_*: the real "
+        "their p50s, every round's p50 in rounds_p50_us), <path>_to_echo and <path>_idle<N>_to_echo the "
+        "medians of each round's ratio of the path to its floor (<path>_to_echo_rounds); <path>_model_*: the real "
         "model, overhead = round trip - server model time; <path>_rerun_p50_us: the no-op paths again with the "
         "server recording every session to a temporary .rrd (--rerun-save). Capacity: batching on and off, two servers taking turns at each level, a level's p99 the median of `repeats` runs; capacity_ratio under budget_ms, capacity_ratio_by_budget under each budget. "
         "stall_*: `stall_robots` synthetic robots (no physics) in this process, each running the real "
@@ -269,7 +263,7 @@ def run_bench(args: BenchServeOptions) -> int:
     finally:
         server.close()
     result["repeats"] = opt.repeats
-    result.update(_ratios(result, opt.idle))
+    result.update(_ratios(result))
     result["seconds"] = time.perf_counter() - began
     text = json.dumps(result, indent=2)
     print(text)

@@ -1,8 +1,10 @@
 """The transports' bare echoes and our no-op paths, interleaved: at each idle level (0 = none, then
 each of ``--idle-levels`` idle sessions open beside the measured one), ``--interleave`` rounds in
 which every floor and every path runs ``--rounds`` round trips in turn. Each figure is the median of
-its rounds' p50s, so a floor and the path judged against it saw the same machine (a shared machine
-drifts by tens of percent within a minute; measured one after the other, ratios drift with it).
+its rounds' p50s, and each ratio of a path to its floor the median of the rounds' own ratios (the
+path's p50 over the floor's p50 of the same round, seconds apart), so a floor and the path judged
+against it saw the same machine: a shared machine drifts by tens of percent within a minute, and the
+ratio of two medians taken over a minute drifts with it.
 """
 
 from __future__ import annotations
@@ -16,6 +18,8 @@ from tacforcing.server.benchmarks.options import BenchServeOptions
 from tacforcing.server.benchmarks.serving import echo, latency, procs
 
 Log = Callable[[str], None]
+# Our no-op path -> the bare echo of its transport it is judged against.
+FLOOR_OF = {"zmq": "zmq_echo", "grpc": "grpc_stream_echo", "grpc_unary": "grpc_unary_echo"}
 
 
 def _floor_runs(ports: dict, tactile: np.ndarray, rounds: int) -> dict[str, Callable[[], float]]:
@@ -68,7 +72,27 @@ def measure(
     finally:
         server.close()
         child.close()
-    out = {f"{key}_p50_us": float(np.median(values)) for key, values in samples.items()}
+    out: dict = {f"{key}_p50_us": float(np.median(values)) for key, values in samples.items()}
+    out.update(paired_ratios(samples, (0, *opt.idle)))
+    out["rounds_p50_us"] = {key: [round(v, 1) for v in values] for key, values in samples.items()}
     out["payload_bytes"] = len(latency.push_proto(tactile).SerializeToString())
     out["interleave"] = opt.interleave
+    return out
+
+
+def paired_ratios(samples: dict[str, list[float]], levels: tuple[int, ...]) -> dict[str, float]:
+    """``<path>_to_echo`` (no idle sessions) and ``<path>_idle<N>_to_echo``: the median over rounds
+    of the path's p50 over its floor's p50 in the same round; ``<path>_to_echo_rounds``: each
+    round's ratio, nothing idle."""
+    out: dict = {}
+    for path, floor in FLOOR_OF.items():
+        for level in levels:
+            ours = samples.get(f"{path}_idle{level}" if level else path)
+            base = samples.get(f"{floor}_at_idle{level}" if level else floor)
+            if not ours or not base:
+                continue
+            ratios = [a / b for a, b in zip(ours, base, strict=True)]
+            out[f"{path}_idle{level}_to_echo" if level else f"{path}_to_echo"] = float(np.median(ratios))
+            if not level:
+                out[f"{path}_to_echo_rounds"] = [round(r, 3) for r in ratios]
     return out
