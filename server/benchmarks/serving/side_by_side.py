@@ -80,7 +80,7 @@ def measure(
     return out
 
 
-def paired_ratios(samples: dict[str, list[float]], levels: tuple[int, ...]) -> dict[str, float]:
+def paired_ratios(samples: dict[str, list[float]], levels: tuple[int, ...]) -> dict[str, float | list[float]]:
     """``<path>_to_echo`` (no idle sessions) and ``<path>_idle<N>_to_echo``: the median over rounds
     of the path's p50 over its floor's p50 in the same round; ``<path>_to_echo_rounds``: each
     round's ratio, nothing idle."""
