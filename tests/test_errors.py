@@ -85,6 +85,7 @@ def _cpu_only_torch() -> bool:
         ["serve", "--random-init", "--size", "tiny", "--grpc-port", "-1", "--zmq-port", "-1"],
         ["eval", "--task", "lift_can", "--episodes", "1"],
         ["train", "--data", "."],
+        ["bench", "serve", "--quick", "--max-level", "1"],  # before any server process starts
     ],
 )
 def test_cuda_on_a_cpu_only_torch_says_what_to_install(argv, capsys, tmp_path, run_folder):

@@ -49,6 +49,7 @@ class BenchTrainOptions:
 @dataclass(frozen=True)
 class BenchServeOptions:
     json: Path | None = json_field("write the figures here")
+    device: str = device_field()  # the real model's servers; the no-op paths do no model work
     size: str = field(
         default=MODEL_SIZES[-1], metadata={"choices": MODEL_SIZES, "help": "model size of the served policy"}
     )

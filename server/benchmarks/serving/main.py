@@ -122,7 +122,7 @@ def _capacity(server: procs.Child, opt: BenchServeOptions, obs: dict, tactile: n
     the two taking turns at every level: ``batching_on``, ``batching_off``, ``capacity_ratio`` (at
     ``budget_ms``) and ``capacity_ratio_by_budget``."""
     budgets = tuple(sorted({*CAPACITY_BUDGETS_MS, opt.budget_ms}))
-    off = procs.start_server(opt.size, batching=False)
+    off = procs.start_server(opt.size, batching=False, device=opt.device)
     try:
         addresses = {"batching_on": server.hello["zmq"], "batching_off": off.hello["zmq"]}  # type: ignore[index]
         found = sustained.capacity_side_by_side(
@@ -187,7 +187,9 @@ def _stall(addresses: list[str], opt: BenchServeOptions, obs: dict, tactile: np.
 def _replica_stall(server: procs.Child, opt: BenchServeOptions, obs: dict, tactile: np.ndarray) -> dict:
     """The same fleet against ``stall_replicas`` server processes of the same model (this one and
     fresh ones, one model thread each): what a CPU box serves with one replica per core."""
-    extra = [procs.start_server(opt.size, batching=True) for _ in range(opt.stall_replicas - 1)]
+    extra = [
+        procs.start_server(opt.size, batching=True, device=opt.device) for _ in range(opt.stall_replicas - 1)
+    ]
     try:
         addresses = [server.hello["zmq"]] + [child.hello["zmq"] for child in extra]  # type: ignore[index]
         return {
@@ -217,6 +219,10 @@ def _ratios(r: dict) -> dict:
 
 def run_bench(args: BenchServeOptions) -> int:
     opt = args.effective()
+    if opt.device != "cpu":  # one line with the fix before any server starts (torch loads only here)
+        from tacforcing.server.model.device import check_device
+
+        check_device(opt.device)
     began = time.perf_counter()
     obs, tactile, shape = _inputs(opt.size)
     result: dict = {
@@ -224,6 +230,7 @@ def run_bench(args: BenchServeOptions) -> int:
         "quick": opt.quick,
         "model": shape,
         "machine": platform.processor() or platform.machine(),
+        "device": opt.device,
         "server_torch_threads": 1,
         "notes": "loopback, one client process. *_echo_*: bare transports echoing the same PushTactile "
         "(TCP raw bytes; ZeroMQ ROUTER/DEALER + our msgpack codec; grpcio unary / bidi stream + protobuf). "
@@ -244,7 +251,7 @@ def run_bench(args: BenchServeOptions) -> int:
         _log("our paths, no-op model, Rerun recording on ...")
         result.update(_rerun_paths(opt, obs, tactile))
     _log("our paths, real model ...")
-    server = procs.start_server(opt.size, batching=True)
+    server = procs.start_server(opt.size, batching=True, device=opt.device)
     try:
         result.update(_model_paths(server, opt, obs, tactile))
         result["memory"] = _memory(server, server.hello["zmq"], obs, tactile, 20 if opt.quick else 200)  # type: ignore[index]

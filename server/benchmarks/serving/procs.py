@@ -27,6 +27,7 @@ def _server_main(
     max_sessions: int,
     noop: bool,
     rerun_save: str | None,
+    device: str,
 ) -> None:
     import logging
 
@@ -42,7 +43,7 @@ def _server_main(
     logging.basicConfig(level=logging.WARNING)
     torch.set_num_threads(torch_threads)
     config = tiny_config() if config_name == "tiny" else ModelConfig()
-    policy = NoopPolicy(config) if noop else random_policy(config)
+    policy = NoopPolicy(config) if noop else random_policy(config, device=device)
     opts = AppOptions(
         grpc=GrpcOptions(port=0, max_workers=128),
         zmq=ZmqOptions(port=0),
@@ -101,10 +102,11 @@ def start_server(
     max_sessions: int = 512,
     noop: bool = False,
     rerun_save: str | None = None,
+    device: str = "cpu",
 ) -> Child:
-    """A serving app over the real (random-weight) model, or a :class:`NoopPolicy` of its shapes;
-    with ``rerun_save``, recording every session to that .rrd file."""
-    return spawn(_server_main, config_name, batching, torch_threads, max_sessions, noop, rerun_save)
+    """A serving app over the real (random-weight) model on ``device``, or a :class:`NoopPolicy` of
+    its shapes; with ``rerun_save``, recording every session to that .rrd file."""
+    return spawn(_server_main, config_name, batching, torch_threads, max_sessions, noop, rerun_save, device)
 
 
 def start_echo() -> Child:
