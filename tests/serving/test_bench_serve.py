@@ -5,8 +5,9 @@ from __future__ import annotations
 import argparse
 import importlib.util
 import json
+import os
 
-from tacforcing.server.benchmarks.serving import side_by_side
+from tacforcing.server.benchmarks.serving import procs, side_by_side
 from tacforcing.server.commands import register_bench_serve
 
 KEYS = (
@@ -74,6 +75,7 @@ def test_quick_bench_writes_every_key(tmp_path):
     assert result["stall_replicas_faults"] == 0 and result["stall_replicas_p99_ms"] >= 0
     assert result["stall_rtt_p99_ms"] >= result["stall_p99_ms"]
     assert "ControlLoop(realtime=True)" in result["stall_definition"]
+    assert isinstance(result["abnormal_child_exits"], list)  # children that did not exit cleanly
     # each ratio to a floor is paired by round: the median of the rounds' own ratios
     rounds = result["rounds_p50_us"]
     assert len(rounds["zmq"]) == len(rounds["zmq_echo"]) == result["interleave"]
@@ -92,3 +94,18 @@ def test_a_ratio_to_its_floor_is_the_median_of_the_rounds_own_ratios():
     assert ratios["zmq_to_echo_rounds"] == [1.5, 1.1, 1.4]
     assert ratios["zmq_idle32_to_echo"] == 1.2
     assert "grpc_to_echo" not in ratios  # not measured: not reported
+
+
+def _exits_with_3(conn) -> None:  # noqa: ANN001 - a bench child: hello, then stop, then a bad exit
+    conn.send("hello")
+    conn.recv()
+    conn.send("stopped")
+    os._exit(3)
+
+
+def test_a_bench_child_that_exits_badly_is_reported(monkeypatch):
+    monkeypatch.setattr(procs, "ABNORMAL_EXITS", [])
+    child = procs.spawn(_exits_with_3, what="test child")
+    assert child.hello == "hello"
+    child.close()
+    assert procs.ABNORMAL_EXITS == ["test child: exit code 3"]

@@ -270,6 +270,7 @@ def run_bench(args: BenchServeOptions) -> int:
     finally:
         server.close()
     result["repeats"] = opt.repeats
+    result["abnormal_child_exits"] = list(procs.ABNORMAL_EXITS)  # normally []
     result.update(_ratios(result))
     result["seconds"] = time.perf_counter() - began
     text = json.dumps(result, indent=2)

@@ -10,6 +10,10 @@ from pathlib import Path
 
 from tacforcing.server.benchmarks.serving.echo import echo_main
 
+# Children that did not exit cleanly once stopped (a line each: what, exit code; -6 = SIGABRT, as
+# a C++ runtime's "terminate called …" at interpreter exit ends): the bench reports them.
+ABNORMAL_EXITS: list[str] = []
+
 
 def _rss_bytes() -> int:
     with open("/proc/self/status") as f:
@@ -73,6 +77,7 @@ class Child:
     process: mp.Process
     conn: Connection
     hello: object
+    what: str = "child"
 
     def ask(self, cmd: str) -> object:
         self.conn.send(cmd)
@@ -85,14 +90,18 @@ class Child:
             self.process.join(timeout=20)
         if self.process.is_alive():
             self.process.terminate()
+            self.process.join(timeout=5)
+            ABNORMAL_EXITS.append(f"{self.what}: did not stop within 20 s, terminated")
+        elif self.process.exitcode:
+            ABNORMAL_EXITS.append(f"{self.what}: exit code {self.process.exitcode}")
 
 
-def spawn(target, *args) -> Child:  # noqa: ANN001 - a module-level function
+def spawn(target, *args, what: str = "child") -> Child:  # noqa: ANN001 - a module-level function
     ctx = mp.get_context("spawn")
     parent, child = ctx.Pipe()
     proc = ctx.Process(target=target, args=(child, *args), daemon=True)
     proc.start()
-    return Child(proc, parent, parent.recv())
+    return Child(proc, parent, parent.recv(), what)
 
 
 def start_server(
@@ -106,9 +115,11 @@ def start_server(
 ) -> Child:
     """A serving app over the real (random-weight) model on ``device``, or a :class:`NoopPolicy` of
     its shapes; with ``rerun_save``, recording every session to that .rrd file."""
-    return spawn(_server_main, config_name, batching, torch_threads, max_sessions, noop, rerun_save, device)
+    what = f"server ({config_name}, {'no-op' if noop else 'model'}, batching {'on' if batching else 'off'})"
+    args = (config_name, batching, torch_threads, max_sessions, noop, rerun_save, device)
+    return spawn(_server_main, *args, what=what)
 
 
 def start_echo() -> Child:
     """Every echo floor in one child; ``hello`` = {"tcp": port, "zmq": port, "grpc": port}."""
-    return spawn(echo_main)
+    return spawn(echo_main, what="echo servers")
