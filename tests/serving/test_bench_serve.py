@@ -7,6 +7,8 @@ import importlib.util
 import json
 import os
 
+import pytest
+
 from tacforcing.server.benchmarks.serving import procs, side_by_side
 from tacforcing.server.commands import register_bench_serve
 
@@ -79,9 +81,10 @@ def test_quick_bench_writes_every_key(tmp_path):
     # each ratio to a floor is paired by round: the median of the rounds' own ratios
     rounds = result["rounds_p50_us"]
     assert len(rounds["zmq"]) == len(rounds["zmq_echo"]) == result["interleave"]
-    assert result["zmq_to_echo_rounds"] == [
-        round(a / b, 3) for a, b in zip(rounds["zmq"], rounds["zmq_echo"], strict=True)
-    ]
+    # (the JSON keeps each p50 to 0.1 us and each ratio to 0.001: equal within that rounding)
+    assert result["zmq_to_echo_rounds"] == pytest.approx(
+        [a / b for a, b in zip(rounds["zmq"], rounds["zmq_echo"], strict=True)], abs=0.01
+    )
 
 
 def test_a_ratio_to_its_floor_is_the_median_of_the_rounds_own_ratios():
