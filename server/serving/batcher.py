@@ -294,19 +294,17 @@ class MicroBatcher:
         """One model call: (the jobs in the order of the results, their states, their blocks)."""
         starts = [j for j in jobs if j.kind == "start"]
         steps = [j for j in jobs if j.kind != "start"]
-        if starts and steps:  # only a mixing policy gets both (see _lead)
-            opened, first, stepped, nxt = self.policy.start_step_batch(
-                [j.args[0] for j in starts], _touch(starts), [j.args[2] for j in starts],
-                [j.args[0] for j in steps], _touch(steps),
-            )  # fmt: skip
-            return starts + steps, opened + stepped, [*first, *nxt]
-        if starts:
-            states, blocks = self.policy.start_batch(
-                [j.args[0] for j in starts], _touch(starts), [j.args[2] for j in starts]
-            )
+        step_args = ([j.args[0] for j in steps], _touch(steps))
+        if not starts:
+            states, blocks = self.policy.step_batch(*step_args)
+            return steps, states, list(blocks)
+        start_args = ([j.args[0] for j in starts], _touch(starts), [j.args[2] for j in starts])
+        if not steps:
+            states, blocks = self.policy.start_batch(*start_args)
             return starts, states, list(blocks)
-        states, blocks = self.policy.step_batch([j.args[0] for j in steps], _touch(steps))
-        return steps, states, list(blocks)
+        # both: only a mixing policy gets them (see _lead)
+        opened, first, stepped, nxt = self.policy.start_step_batch(*start_args, *step_args)
+        return starts + steps, opened + stepped, [*first, *nxt]
 
 
 def _touch(jobs: list[Job]) -> list[np.ndarray] | None:
