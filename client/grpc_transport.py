@@ -150,10 +150,10 @@ class GrpcTransport:
         except StopIteration:
             self._drop_stream()
             raise PolicyError(Code.UNAVAILABLE, "the server closed the stream") from None
-        error = stream_codec.error_from_proto(reply)
-        if error is not None:
-            raise error
-        return _decoded(stream_codec.block_from_proto, reply)
+        outcome = _decoded(stream_codec.reply_from_proto, reply)
+        if isinstance(outcome, PolicyError):  # the server's in-band answer: as the unary call's
+            raise outcome
+        return outcome
 
     def _drop_stream(self) -> None:
         if self._stream is not None:

@@ -47,15 +47,13 @@ def error_reply(code: Code, message: str) -> pb.StreamReply:
     return pb.StreamReply(error=pb.StreamError(code=code.value, message=message))
 
 
-def error_from_proto(msg: pb.StreamReply) -> PolicyError | None:
-    """The in-band error of a reply, as the ``PolicyError`` the unary method would have raised."""
-    if msg.WhichOneof("reply") != "error":
-        return None
-    return PolicyError(Code.parse(msg.error.code), msg.error.message)
-
-
-def block_from_proto(msg: pb.StreamReply) -> Block:
-    """The block of a reply that is not an error."""
-    if msg.WhichOneof("reply") != "block":
-        raise invalid("stream reply: no block")
-    return codec.block_from_proto(msg.block)
+def reply_from_proto(msg: pb.StreamReply) -> Block | PolicyError:
+    """A reply's block, or its in-band error as the ``PolicyError`` the unary method would have
+    raised (returned, not raised: a reply that does not decode raises, and a transport tells the
+    two apart). One ``WhichOneof``: this is on every request's path."""
+    which = msg.WhichOneof("reply")
+    if which == "block":
+        return codec.block_from_proto(msg.block)
+    if which == "error":
+        return PolicyError(Code.parse(msg.error.code), msg.error.message)
+    raise invalid("stream reply: neither block nor error is set")

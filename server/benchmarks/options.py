@@ -10,7 +10,7 @@ from pathlib import Path
 from tacforcing.client.options import default_of
 from tacforcing.server.fields import device_field, json_field
 from tacforcing.server.model.config import MODES, ModelConfig
-from tacforcing.server.serving.options import MODEL_SIZES
+from tacforcing.server.serving.options import MODEL_SIZES, AppOptions
 from tacforcing.server.training.options import PRESET_NAMES, TrainOptions
 
 # p99 round-trip budgets (ms) the capacity figures are reported under: one and two 30 Hz control
@@ -75,6 +75,17 @@ class BenchServeOptions:
     level_seconds: float = field(default=5.0, metadata={"help": "run time of each sustained-load level"})
     max_level: int = field(default=64, metadata={"help": "largest number of sessions tried"})
     repeats: int = field(default=3, metadata={"help": "runs of each capacity level (the median is reported)"})
+    server_threads: int = field(
+        default=0,
+        metadata={
+            "help": "torch threads of the real model's servers, batching on and off (0 = one per core, "
+            "as `serve`); the extra stall replicas get one each"
+        },
+    )
+    parallel_from: int = field(
+        default=AppOptions.parallel_from,
+        metadata={"help": "those servers' --parallel-from: calls over fewer sessions run on one thread"},
+    )
     stall_robots: int = field(default=16, metadata={"help": "robots of the stall-budget run (0 = skip it)"})
     stall_replicas: int = field(
         default=2,

@@ -39,7 +39,17 @@ def _transposed(layer: nn.Linear) -> torch.Tensor:
 
 
 def per_sample(fn: Callable[..., torch.Tensor], *inputs: torch.Tensor) -> torch.Tensor:
-    """``fn`` over the batch one sample at a time, concatenated (the result a lone sample gets)."""
-    if inputs[0].shape[0] == 1:
-        return fn(*inputs)
-    return torch.cat([fn(*(x[i : i + 1] for x in inputs)) for i in range(inputs[0].shape[0])])
+    """``fn`` over the batch one sample at a time, concatenated (the result a lone sample gets), on
+    one torch thread: the server runs large calls on several (serving/threads.py), and the context
+    encoder's products on one sample came out up to 4.8e-7 apart at 2 threads (the expert's
+    per-sample ``baddbmm`` and the convolutions did not move)."""
+    threads = torch.get_num_threads()
+    if threads != 1:
+        torch.set_num_threads(1)
+    try:
+        if inputs[0].shape[0] == 1:
+            return fn(*inputs)
+        return torch.cat([fn(*(x[i : i + 1] for x in inputs)) for i in range(inputs[0].shape[0])])
+    finally:
+        if threads != 1:
+            torch.set_num_threads(threads)

@@ -62,6 +62,7 @@ class ServingApp:
             opt.max_wait_s,
             CoreLimits(opt.max_message_bytes),
             opt.replica_id,
+            opt.parallel_from,
         )
         self.metrics: MetricsEndpoint | None = None
         self.rerun: RerunObserver | None = None

@@ -29,13 +29,14 @@ import logging
 import threading
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
 from tacforcing.client.protocol.errors import Code, PolicyError
 from tacforcing.client.protocol.messages import Timing
 from tacforcing.server.model import StreamState, TacForcingPolicy
+from tacforcing.server.serving.threads import CallThreads
 
 log = logging.getLogger(__name__)
 Result = tuple[StreamState, np.ndarray, Timing]
@@ -58,21 +59,36 @@ def _locked() -> threading.Lock:
     return lock
 
 
-@dataclass(eq=False)
 class Job:
     """One model request: ``start`` (obs, tactile, seed) or ``step`` (state, tactile). After
-    :meth:`MicroBatcher.run_all` it holds either ``result`` or ``error``."""
+    :meth:`MicroBatcher.run_all` it holds either ``result`` or ``error``. A plain class with slots,
+    not a dataclass: one is built for every request, and a lone one never needs its ``wake`` lock
+    (made when the job queues)."""
 
-    kind: str  # "start" | "step"
-    args: tuple
-    deadline: float | None
-    enqueued: float = field(default_factory=time.perf_counter)
-    wake: threading.Lock = field(default_factory=_locked)  # released: result ready, or lead
-    result: Result | None = None
-    error: BaseException | None = None
-    owner: int = 0  # the thread that submitted it (run_all)
-    on_done: Callable[[Job], None] | None = None  # run on the owner's thread, once, when done
-    reported: bool = False
+    __slots__ = (
+        "kind",
+        "args",
+        "deadline",
+        "enqueued",
+        "wake",
+        "result",
+        "error",
+        "owner",
+        "on_done",
+        "reported",
+    )
+
+    def __init__(self, kind: str, args: tuple, deadline: float | None) -> None:
+        self.kind = kind  # "start" | "step"
+        self.args = args
+        self.deadline = deadline
+        self.enqueued = time.perf_counter()
+        self.wake: threading.Lock | None = None  # locked while queued; released: result ready, or lead
+        self.result: Result | None = None
+        self.error: BaseException | None = None
+        self.owner = 0  # the thread that submitted it (run_all)
+        self.on_done: Callable[[Job], None] | None = None  # run on the owner's thread, once, when done
+        self.reported = False
 
     @property
     def done(self) -> bool:
@@ -105,8 +121,10 @@ class MicroBatcher:
         policy: TacForcingPolicy,
         max_batch: int = 32,
         max_wait_s: float = 0.002,
+        threads: CallThreads | None = None,
     ) -> None:
         self.policy, self.max_batch, self.max_wait_s = policy, max(1, max_batch), max_wait_s
+        self.threads = threads  # None: the calling thread's torch threads, whatever the batch
         self._mixes = bool(getattr(policy, "mixes_starts_and_steps", False))
         self.stats = BatchStats()
         # One lock: ``with self._lock`` to hold it (C code; the Condition's ``with`` runs Python on
@@ -160,6 +178,8 @@ class MicroBatcher:
             if solo:  # nobody to batch with, nobody to wait for: the call at once, no queue
                 self._leading = True
             else:
+                for job in jobs:
+                    job.wake = _locked()
                 self._pending.extend(jobs)
                 lead = not self._leading
                 if lead:
@@ -171,7 +191,7 @@ class MicroBatcher:
             return jobs
         for i, job in enumerate(jobs):
             if not (lead and i == 0):
-                job.wake.acquire()  # released: done by another call, or this job's turn to lead
+                job.wake.acquire()  # type: ignore[union-attr]  # released: done elsewhere, or lead
             _report(jobs)  # what other leaders' calls finished meanwhile, before leading one
             if not job.done:
                 self._lead(job)
@@ -209,10 +229,16 @@ class MicroBatcher:
 
     def _solo(self, job: Job) -> None:
         """The model call of a lone job, led by its own thread; then the lead passes on to
-        whatever arrived meanwhile."""
+        whatever arrived meanwhile. (:meth:`_run_batch` for a batch of one, written out: it is
+        the path of most requests.)"""
         try:
-            self._run_batch([job], job)
+            if self._alive(job):
+                self._execute([job])
         finally:
+            if not job.done:  # only if the model call itself was interrupted
+                job.error = PolicyError(Code.INTERNAL, "the model call was interrupted")
+            if job.on_done is not None:
+                _report([job])
             self._pass_lead()
 
     def _run_batch(self, batch: list[Job], own: Job) -> None:
@@ -229,7 +255,7 @@ class MicroBatcher:
             _report([j for j in batch if j.owner == me])  # the leading thread's own: on_done now
             for job in batch:
                 if job is not own:
-                    job.wake.release()
+                    job.wake.release()  # type: ignore[union-attr]  # queued: it has one
 
     def _take(self, kind: str | None, linger: bool) -> list[Job]:
         """Up to ``max_batch`` pending jobs of ``kind`` (None: of any kind), oldest first; with
@@ -260,7 +286,7 @@ class MicroBatcher:
                 return
             nxt = self._pending[0]
             self.stats.handoffs += 1
-        nxt.wake.release()
+        nxt.wake.release()  # type: ignore[union-attr]
 
     @staticmethod
     def _alive(job: Job) -> bool:
@@ -270,6 +296,8 @@ class MicroBatcher:
         return True
 
     def _execute(self, jobs: list[Job]) -> None:
+        if self.threads is not None:
+            self.threads.apply(len(jobs))
         began = time.perf_counter()
         try:
             jobs, states, blocks = self._call(jobs)
@@ -292,6 +320,10 @@ class MicroBatcher:
 
     def _call(self, jobs: list[Job]) -> tuple[list[Job], list[StreamState], list[np.ndarray]]:
         """One model call: (the jobs in the order of the results, their states, their blocks)."""
+        if len(jobs) == 1 and jobs[0].kind == "step":  # a lone push: no lists to sort it into
+            state, tactile = jobs[0].args
+            states, blocks = self.policy.step_batch([state], None if tactile is None else [tactile])
+            return jobs, states, list(blocks)
         starts = [j for j in jobs if j.kind == "start"]
         steps = [j for j in jobs if j.kind != "start"]
         step_args = ([j.args[0] for j in steps], _touch(steps))

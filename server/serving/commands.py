@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 
 from tacforcing.client.options import add_options, options_from
-from tacforcing.server.serving.options import AppOptions, ModelSource, ServeOptions
+from tacforcing.server.serving.options import AppOptions, ModelSource, ServeOptions, prefer_passive_openmp
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -19,6 +19,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _serve(args: argparse.Namespace) -> int:
+    prefer_passive_openmp()  # before serve_main imports torch
     from tacforcing.server.serving.serve_main import serve
 
     return serve(

@@ -48,6 +48,7 @@ from tacforcing.server.serving.messages import CallContext
 from tacforcing.server.serving.observe import NO_OBSERVER, Observer
 from tacforcing.server.serving.options import AppOptions
 from tacforcing.server.serving.sessions import Session, SessionStore
+from tacforcing.server.serving.threads import CallThreads
 
 log = logging.getLogger(__name__)
 
@@ -374,7 +375,7 @@ class PolicyCore:
         )
 
 
-@dataclass(eq=False)
+@dataclass(eq=False, slots=True)
 class Pending:
     """A start or push that needs its model call: prepared under its session's lock, which it
     holds until :meth:`PolicyCore.finish`."""
@@ -418,7 +419,12 @@ def new_core(
     max_wait_s: float = AppOptions.max_wait_s,
     limits: CoreLimits | None = None,
     replica_id: str = "",
+    parallel_from: int | None = AppOptions.parallel_from,
 ) -> PolicyCore:
-    """A core with its leader/follower batcher (serial when ``batching`` is off)."""
-    batcher = MicroBatcher(policy, max_batch if batching else 1, max_wait_s if batching else 0.0)
+    """A core with its leader/follower batcher (serial when ``batching`` is off); model calls
+    over fewer than ``parallel_from`` sessions run on one torch thread (None: threads untouched)."""
+    threads = None if parallel_from is None else CallThreads(parallel_from)
+    if threads is not None and threads.most == 1:
+        threads = None  # one thread for every call: nothing to set
+    batcher = MicroBatcher(policy, max_batch if batching else 1, max_wait_s if batching else 0.0, threads)
     return PolicyCore(policy, store, batcher, limits, replica_id=replica_id)

@@ -5,6 +5,7 @@ Light: plain dataclasses, importable by the CLI without grpc servers, zmq socket
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -17,6 +18,14 @@ BIND_HOST = "127.0.0.1"  # every listener binds loopback unless told otherwise
 # gRPC: each in-flight unary call, and each open Stream (one per robot), holds a thread. ZeroMQ
 # needs none: one thread serves every request (server/serving/zmq_service.py).
 MAX_WORKERS = 96
+
+
+def prefer_passive_openmp() -> None:
+    """Idle OpenMP threads sleep at once instead of spinning (unless OMP_WAIT_POLICY is set): a
+    server's large calls run on several torch threads (``--parallel-from``), and between them a
+    spinning worker takes a core from the listeners and the robots' replies. Call it before torch
+    is imported: OpenMP reads the variable once, when it loads."""
+    os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 
 @dataclass(frozen=True)
@@ -102,6 +111,14 @@ class AppOptions:
         default=True, metadata={"help": "batch pushes of different sessions (--no-batching: one at a time)"}
     )
     max_batch: int = field(default=32, metadata={"help": "largest cross-session batch"})
+    # A lone session's small matrices run slower split over threads (server/serving/threads.py).
+    parallel_from: int = field(
+        default=6,
+        metadata={
+            "help": "model calls over fewer sessions than this run on one torch thread, larger ones "
+            "on all of --torch-threads (0: every call on all)"
+        },
+    )
     # Longest wait of a model call for requests already received (decoding, validating); never for
     # idle sessions (flag: --max-wait-ms).
     max_wait_s: float = 0.002

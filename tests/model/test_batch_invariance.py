@@ -77,3 +77,28 @@ def test_starts_and_pushes_in_one_pass_equal_them_apart(mode, extra):
         state, block = policy.step(running[i], touch[i])
         np.testing.assert_array_equal(nxt[i], block)
         np.testing.assert_array_equal(policy.step(stepped[i], touch[i])[1], policy.step(state, touch[i])[1])
+
+
+@pytest.mark.parametrize("config", [tiny_config(), ModelConfig()], ids=["tiny", "default"])
+def test_a_lone_session_on_one_thread_equals_it_in_a_batch_on_two(config):
+    # The server runs small calls on one torch thread and large ones on all (serving/threads.py):
+    # a session's numbers must not depend on which it got.
+    import torch
+
+    policy = random_policy(config, seed=3)
+    policy.model.batch_invariant = True
+    obs, touch = _inputs(config, 8)
+    seeds = list(range(100, 108))
+    before = torch.get_num_threads()
+    try:
+        torch.set_num_threads(1)
+        alone = [policy.start_batch([obs[i]], [touch[i]], [seeds[i]]) for i in range(8)]
+        pushed = [policy.step_batch(alone[i][0], [touch[i]])[1][0] for i in range(8)]
+        torch.set_num_threads(2)
+        states, blocks = policy.start_batch(obs, touch, seeds)
+        _, together = policy.step_batch(states, touch)
+    finally:
+        torch.set_num_threads(before)
+    for i in range(8):
+        np.testing.assert_array_equal(alone[i][1][0], blocks[i])
+        np.testing.assert_array_equal(pushed[i], together[i])

@@ -14,6 +14,7 @@ import pytest
 
 from tacforcing.client.protocol import policy_pb2 as pb
 from tacforcing.client.protocol import proto_codec, stream_codec
+from tacforcing.client.protocol.errors import Code, PolicyError
 from tacforcing.client.protocol.messages import Block, PushTactile, StartChunk, Timing
 from tacforcing.client.protocol.tensors import Jpeg
 
@@ -102,8 +103,17 @@ def test_block_reply_bytes_are_those_of_the_plain_message(timing, flow_times):
 def test_block_reply_decodes_to_what_was_sent():
     block = Block("s" * 32, 9, 3, 2, 5, ACTIONS, True, 11, False, Timing(10, 20, 30, 2), (0.5, 0.25))
     reply = _wire(stream_codec.block_reply(block), pb.StreamReply)
-    assert stream_codec.error_from_proto(reply) is None
-    got = stream_codec.block_from_proto(reply)
+    got = stream_codec.reply_from_proto(reply)
     assert replace(got, actions=None) == replace(block, actions=None)
     assert all(type(x) is float for x in got.flow_times) and isinstance(got.flow_times, tuple)
     _assert_received(got.actions, ACTIONS)
+
+
+def test_an_error_reply_decodes_to_the_error_and_an_empty_reply_is_refused():
+    reply = _wire(stream_codec.error_reply(Code.NOT_FOUND, "session 'x' is unknown"), pb.StreamReply)
+    got = stream_codec.reply_from_proto(reply)
+    assert isinstance(got, PolicyError)
+    assert (got.code, got.message) == (Code.NOT_FOUND, "session 'x' is unknown")
+    with pytest.raises(PolicyError, match="neither block nor error") as exc:
+        stream_codec.reply_from_proto(pb.StreamReply())
+    assert exc.value.code == Code.INVALID_ARGUMENT

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import importlib.util
 import json
+import os
 import platform
 import sys
 import tempfile
@@ -117,12 +118,24 @@ def _memory(server: procs.Child, address: str, obs: dict, tactile: np.ndarray, n
     }
 
 
+def _threads(opt: BenchServeOptions) -> int:
+    return opt.server_threads or os.cpu_count() or 1
+
+
+def _model_server(opt: BenchServeOptions, batching: bool) -> procs.Child:
+    """A server of the real model, as `serve` runs one: ``server_threads`` torch threads, calls
+    under ``parallel_from`` sessions on one of them."""
+    return procs.start_server(
+        opt.size, batching, _threads(opt), device=opt.device, parallel_from=opt.parallel_from
+    )
+
+
 def _capacity(server: procs.Child, opt: BenchServeOptions, obs: dict, tactile: np.ndarray) -> dict:
     """Sessions at 6 Hz with batching on (``server``) and off (a second server of the same model),
     the two taking turns at every level: ``batching_on``, ``batching_off``, ``capacity_ratio`` (at
     ``budget_ms``) and ``capacity_ratio_by_budget``."""
     budgets = tuple(sorted({*CAPACITY_BUDGETS_MS, opt.budget_ms}))
-    off = procs.start_server(opt.size, batching=False, device=opt.device)
+    off = _model_server(opt, batching=False)
     try:
         addresses = {"batching_on": server.hello["zmq"], "batching_off": off.hello["zmq"]}  # type: ignore[index]
         found = sustained.capacity_side_by_side(
@@ -186,7 +199,8 @@ def _stall(addresses: list[str], opt: BenchServeOptions, obs: dict, tactile: np.
 
 def _replica_stall(server: procs.Child, opt: BenchServeOptions, obs: dict, tactile: np.ndarray) -> dict:
     """The same fleet against ``stall_replicas`` server processes of the same model (this one and
-    fresh ones, one model thread each): what a CPU box serves with one replica per core."""
+    fresh ones of one model thread each; this one's calls under ``parallel_from`` sessions use one
+    thread too): what a CPU box serves with one replica per core."""
     extra = [
         procs.start_server(opt.size, batching=True, device=opt.device) for _ in range(opt.stall_replicas - 1)
     ]
@@ -231,7 +245,8 @@ def run_bench(args: BenchServeOptions) -> int:
         "model": shape,
         "machine": platform.processor() or platform.machine(),
         "device": opt.device,
-        "server_torch_threads": 1,
+        "server_torch_threads": _threads(opt),
+        "parallel_from": opt.parallel_from,
         "notes": "loopback, one client process. *_echo_*: bare transports echoing the same PushTactile "
         "(TCP raw bytes; ZeroMQ ROUTER/DEALER + our msgpack codec; grpcio unary / bidi stream + protobuf). "
         "<path>_p50_us: our path with a no-op model (zmq; grpc = the client's default method, the Stream; "
@@ -240,7 +255,7 @@ def run_bench(args: BenchServeOptions) -> int:
         "their p50s, every round's p50 in rounds_p50_us), <path>_to_echo and <path>_idle<N>_to_echo the "
         "medians of each round's ratio of the path to its floor (<path>_to_echo_rounds); <path>_model_*: the real "
         "model, overhead = round trip - server model time; <path>_rerun_p50_us: the no-op paths again with the "
-        "server recording every session to a temporary .rrd (--rerun-save). Capacity: batching on and off, two servers taking turns at each level, a level's p99 the median of `repeats` runs; capacity_ratio under budget_ms, capacity_ratio_by_budget under each budget. "
+        "server recording every session to a temporary .rrd (--rerun-save). Capacity: batching on and off, two servers taking turns at each level, a level's p99 the median of `repeats` runs; capacity_ratio under budget_ms, capacity_ratio_by_budget under each budget. The real model's two servers run `server_torch_threads` torch threads (OMP_WAIT_POLICY=PASSIVE, as `serve`), a model call over fewer than `parallel_from` sessions on one of them. "
         "stall_*: `stall_robots` synthetic robots (no physics) in this process, each running the real "
         "ControlLoop(realtime=True) at 30 Hz over ZeroMQ for `stall_seconds`; stall = the loop's EpisodeStats.stall_s "
         "(see stall_definition), stall_rtt_* = its rtt_s, pooled over robots; medians of `repeats` runs.",
@@ -251,7 +266,7 @@ def run_bench(args: BenchServeOptions) -> int:
         _log("our paths, no-op model, Rerun recording on ...")
         result.update(_rerun_paths(opt, obs, tactile))
     _log("our paths, real model ...")
-    server = procs.start_server(opt.size, batching=True, device=opt.device)
+    server = _model_server(opt, batching=True)
     try:
         result.update(_model_paths(server, opt, obs, tactile))
         result["memory"] = _memory(server, server.hello["zmq"], obs, tactile, 20 if opt.quick else 200)  # type: ignore[index]

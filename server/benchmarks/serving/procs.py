@@ -32,9 +32,13 @@ def _server_main(
     noop: bool,
     rerun_save: str | None,
     device: str,
+    parallel_from: int,
 ) -> None:
     import logging
 
+    from tacforcing.server.serving.options import prefer_passive_openmp
+
+    prefer_passive_openmp()  # as `tacforcing serve`: before torch is imported
     import torch
 
     from tacforcing.server.benchmarks.serving.noop_policy import NoopPolicy
@@ -52,6 +56,7 @@ def _server_main(
         grpc=GrpcOptions(port=0, max_workers=128),
         zmq=ZmqOptions(port=0),
         batching=batching,
+        parallel_from=parallel_from,
         max_sessions=max_sessions,
         drain_s=0.0,
         grace_s=2.0,
@@ -112,11 +117,12 @@ def start_server(
     noop: bool = False,
     rerun_save: str | None = None,
     device: str = "cpu",
+    parallel_from: int = 6,
 ) -> Child:
     """A serving app over the real (random-weight) model on ``device``, or a :class:`NoopPolicy` of
     its shapes; with ``rerun_save``, recording every session to that .rrd file."""
     what = f"server ({config_name}, {'no-op' if noop else 'model'}, batching {'on' if batching else 'off'})"
-    args = (config_name, batching, torch_threads, max_sessions, noop, rerun_save, device)
+    args = (config_name, batching, torch_threads, max_sessions, noop, rerun_save, device, parallel_from)
     return spawn(_server_main, *args, what=what)
 
 

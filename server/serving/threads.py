@@ -1,0 +1,34 @@
+"""Torch intra-op threads by the size of a model call.
+
+A lone session's matrices are small: split over two threads they ran slower on our 2-core machine
+(0.75-0.81x as fast at 1-3 sessions), while calls over 8 to 16 sessions ran 1.3-1.4x faster
+(``/work/notes/exp/threads_cross.py`` in the issue 14 notes). So a call below ``parallel_from``
+sessions runs on one thread and a larger one on every thread the server was given. The count is
+set on the thread that runs the call: OpenMP keeps it per thread, and the batcher's leader can be
+any listener's thread.
+"""
+
+from __future__ import annotations
+
+import torch
+
+
+class CallThreads:
+    """``apply(n)`` before a model call over ``n`` sessions; ``most``: the server's torch threads
+    (default: what torch has now); ``parallel_from`` 0: every call uses ``most``."""
+
+    def __init__(self, parallel_from: int, most: int | None = None) -> None:
+        if parallel_from < 0:
+            raise ValueError(f"parallel_from must be >= 0, not {parallel_from}")
+        self.parallel_from = parallel_from
+        self.most = max(1, most or torch.get_num_threads())
+
+    def threads_for(self, sessions: int) -> int:
+        if self.parallel_from == 0 or sessions >= self.parallel_from:
+            return self.most
+        return 1
+
+    def apply(self, sessions: int) -> None:
+        wanted = self.threads_for(sessions)
+        if torch.get_num_threads() != wanted:
+            torch.set_num_threads(wanted)
