@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import statistics
 import tempfile
 import time
@@ -96,6 +97,33 @@ def _batched_step_ms(policy: TacForcingPolicy, sessions: int, repeats: int) -> d
     return {"batched_ms": batched, "invariant_ms": invariant, "invariant_over_batched": invariant / batched}
 
 
+THREAD_BATCHES = (1, 2, 4, 6, 8, 16)  # sessions per push in the one-thread / all-threads comparison
+
+
+def _threads_step_ms(policy: TacForcingPolicy, sessions: int, repeats: int, threads: int) -> dict[str, float]:
+    """Median cost of one batch-invariant push of ``sessions`` sessions on one torch thread and on
+    ``threads``, timed alternately on the same states: where the server's ``--parallel-from`` lies."""
+    rng = np.random.default_rng(2)
+    inputs = [fake_observation(policy.config, rng) for _ in range(sessions)]
+    obs, touch = [o for o, _ in inputs], [t for _, t in inputs]
+    policy.model.batch_invariant = True
+    states, _ = policy.start_batch(obs, touch, list(range(sessions)))
+    times: dict[int, list[float]] = {1: [], threads: []}
+    try:
+        for i in range(2 * repeats + 2):
+            count = threads if i % 2 else 1
+            torch.set_num_threads(count)
+            t0 = time.perf_counter()
+            policy.step_batch(states, touch)
+            if i >= 2:  # the first pair warms up
+                times[count].append((time.perf_counter() - t0) * 1e3)
+    finally:
+        torch.set_num_threads(threads)
+        policy.model.batch_invariant = False
+    one, many = statistics.median(times[1]), statistics.median(times[threads])
+    return {"one_thread_ms": one, "all_threads_ms": many, "speedup": one / many}
+
+
 def param_counts(policy: TacForcingPolicy) -> dict[str, int]:
     model = policy.model
     parts = {"context_encoder": model.context_encoder, "expert": model.expert}
@@ -148,6 +176,7 @@ def run_model_bench(
     result = {
         "device": device,
         "torch_threads": torch.get_num_threads(),
+        "omp_wait_policy": os.environ.get("OMP_WAIT_POLICY", "(unset: OpenMP's default, spinning a while)"),
         "config": config.to_dict(),
         "chunk_start_ms": _chunk_start_ms(policy, obs, touch, max(5, repeats // 3)),
         "streaming_ms_per_block": _streaming_ms(policy, obs, touch, repeats),
@@ -157,6 +186,11 @@ def run_model_bench(
     }
     result["streaming_over_replan"] = result["streaming_ms_per_block"] / result["replan_ms_per_block"]
     result["batched_step"] = {str(n): _batched_step_ms(policy, n, repeats) for n in BATCHES}
+    threads = torch.get_num_threads()
+    if dev.type == "cpu" and threads > 1:
+        result["threads_step"] = {
+            str(n): _threads_step_ms(policy, n, repeats, threads) for n in THREAD_BATCHES
+        }
     window_one = random_policy(config.replace(window=1), device=device)
     result["streaming_ms_per_block_window_1"] = _streaming_ms(window_one, obs, touch, repeats)
     if vlm is not None:
@@ -184,6 +218,11 @@ def print_report(r: dict) -> None:
         print(
             f"  push of {n:>2} sessions, batched / batch-invariant : {b['batched_ms']:8.2f} / "
             f"{b['invariant_ms']:.2f} ms (x{b['invariant_over_batched']:.3f}, goal <= 1.15)"
+        )
+    for n, t in r.get("threads_step", {}).items():
+        print(
+            f"  push of {n:>2} sessions, 1 / {r['torch_threads']} torch threads       : {t['one_thread_ms']:8.2f} / "
+            f"{t['all_threads_ms']:.2f} ms (x{t['speedup']:.2f} faster on {r['torch_threads']})"
         )
     if "vlm_path" in r:
         _print_side_by_side(r)

@@ -113,7 +113,7 @@ class AppOptions:
     max_batch: int = field(default=32, metadata={"help": "largest cross-session batch"})
     # A lone session's small matrices run slower split over threads (server/serving/threads.py).
     parallel_from: int = field(
-        default=6,
+        default=8,
         metadata={
             "help": "model calls over fewer sessions than this run on one torch thread, larger ones "
             "on all of --torch-threads (0: every call on all)"

@@ -1,11 +1,11 @@
 """Torch intra-op threads by the size of a model call.
 
-A lone session's matrices are small: split over two threads they ran slower on our 2-core machine
-(0.75-0.81x as fast at 1-3 sessions), while calls over 8 to 16 sessions ran 1.3-1.4x faster
-(``/work/notes/exp/threads_cross.py`` in the issue 14 notes). So a call below ``parallel_from``
-sessions runs on one thread and a larger one on every thread the server was given. The count is
-set on the thread that runs the call: OpenMP keeps it per thread, and the batcher's leader can be
-any listener's thread.
+A lone session's matrices are small: split over two threads a push of one session ran 0.87x as
+fast on our 2-core machine, one of 8 sessions 1.10x and one of 16 1.21x faster (``tacforcing bench
+model``, ``threads_step``, with ``OMP_WAIT_POLICY=PASSIVE`` as ``serve`` runs). So a call below
+``parallel_from`` sessions runs on one thread and a larger one on every thread the server was given.
+The count is set on the thread that runs the call: OpenMP keeps it per thread, and the batcher's
+leader can be any listener's thread.
 """
 
 from __future__ import annotations

@@ -9,6 +9,7 @@ from multiprocessing.connection import Connection
 from pathlib import Path
 
 from tacforcing.server.benchmarks.serving.echo import echo_main
+from tacforcing.server.serving.options import AppOptions
 
 # Children that did not exit cleanly once stopped (a line each: what, exit code; -6 = SIGABRT, as
 # a C++ runtime's "terminate called …" at interpreter exit ends): the bench reports them.
@@ -117,7 +118,7 @@ def start_server(
     noop: bool = False,
     rerun_save: str | None = None,
     device: str = "cpu",
-    parallel_from: int = 6,
+    parallel_from: int = AppOptions.parallel_from,
 ) -> Child:
     """A serving app over the real (random-weight) model on ``device``, or a :class:`NoopPolicy` of
     its shapes; with ``rerun_save``, recording every session to that .rrd file."""
