@@ -56,7 +56,9 @@ def to_proto(array: np.ndarray, out: pb.Tensor | None = None) -> pb.Tensor:
     msg = pb.Tensor() if out is None else out
     msg.dtype = code
     msg.shape[:] = array.shape
-    msg.data = np.ascontiguousarray(array, dtype=DTYPES[code]).tobytes()
+    wire = DTYPES[code]
+    # tobytes() writes C order whatever the layout; only another byte order needs a converted copy
+    msg.data = (array if array.dtype == wire else array.astype(wire)).tobytes()
     msg.encoding = pb.ENCODING_RAW
     return msg
 
