@@ -59,6 +59,9 @@ def _server_main(
         batching=batching,
         parallel_from=parallel_from,
         max_sessions=max_sessions,
+        # The idle levels hold sessions open untouched for as long as their rounds take: on a slow
+        # machine that passed the default 60 s and evicted them mid-measurement.
+        session_ttl_s=3600.0,
         drain_s=0.0,
         grace_s=2.0,
         rerun=None if rerun_save is None else RerunOptions(save=Path(rerun_save)),
