@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import logging
+import os
 import signal
 import threading
 from collections.abc import Iterable
@@ -122,6 +123,16 @@ class ServingApp:
             if self.opt.batching
             else "off",
         )
+        threads, wait = self.core.batcher.threads, os.environ.get("OMP_WAIT_POLICY", "unset")
+        if threads is not None and threads.parallel_from:
+            log.info(
+                "model calls of %d+ sessions on %d torch threads, smaller ones on 1 (OMP_WAIT_POLICY=%s)",
+                threads.parallel_from,
+                threads.most,
+                wait,
+            )
+        elif threads is not None:
+            log.info("every model call on %d torch threads (OMP_WAIT_POLICY=%s)", threads.most, wait)
 
     def _sweep(self) -> None:
         period = max(0.05, min(5.0, self.opt.session_ttl_s / 4))

@@ -78,3 +78,13 @@ def test_a_server_core_runs_a_lone_push_on_one_thread(policy, restore_threads):
     core.batcher.stop()
     assert seen and seen[0].block_index == 2
     assert counting.seen == [(1, 1)]
+
+
+def test_the_server_says_how_it_threads_its_model_calls(policy, restore_threads, caplog):
+    from tacforcing.server.serving.app import AppOptions, ServingApp
+
+    torch.set_num_threads(2)
+    with caplog.at_level("INFO", logger="tacforcing.serve"):
+        app = ServingApp(policy, AppOptions(grpc=None, zmq=None, parallel_from=8))
+    app.drain()
+    assert "model calls of 8+ sessions on 2 torch threads, smaller ones on 1" in caplog.text
