@@ -77,23 +77,38 @@ def _streaming_ms(policy: TacForcingPolicy, obs: dict, touch: np.ndarray, repeat
     return statistics.median(times)
 
 
-def _batched_step_ms(policy: TacForcingPolicy, sessions: int, repeats: int) -> dict[str, float]:
-    """Median cost of one cross-session push of ``sessions`` sessions, today's batched step and the
-    batch-invariant one, timed alternately on the same states (so machine load hits both alike)."""
+def _alternating_ms(
+    policy: TacForcingPolicy, sessions: int, repeats: int, setups: tuple[Callable[[], object], ...]
+) -> list[float]:
+    """Median cost of one cross-session push of ``sessions`` sessions after each of ``setups``
+    (each sets the policy or torch up), timed in turns on the same states, so machine load hits
+    every setup alike; the first turn of each warms up."""
     rng = np.random.default_rng(1)
     inputs = [fake_observation(policy.config, rng) for _ in range(sessions)]
     obs, touch = [o for o, _ in inputs], [t for _, t in inputs]
     states, _ = policy.start_batch(obs, touch, list(range(sessions)))
-    times: dict[bool, list[float]] = {False: [], True: []}
-    for i in range(2 * repeats + 2):
-        invariant = bool(i % 2)
-        policy.model.batch_invariant = invariant
-        t0 = time.perf_counter()
-        policy.step_batch(states, touch)
-        if i >= 2:  # the first pair warms up
-            times[invariant].append((time.perf_counter() - t0) * 1e3)
-    policy.model.batch_invariant = False
-    batched, invariant = statistics.median(times[False]), statistics.median(times[True])
+    times: list[list[float]] = [[] for _ in setups]
+    for turn in range(repeats + 1):
+        for i, setup in enumerate(setups):
+            setup()
+            t0 = time.perf_counter()
+            policy.step_batch(states, touch)
+            if turn:
+                times[i].append((time.perf_counter() - t0) * 1e3)
+    return [statistics.median(t) for t in times]
+
+
+def _set_invariant(policy: TacForcingPolicy, on: bool) -> Callable[[], None]:
+    return lambda: setattr(policy.model, "batch_invariant", on)
+
+
+def _batched_step_ms(policy: TacForcingPolicy, sessions: int, repeats: int) -> dict[str, float]:
+    """Today's batched step and the batch-invariant one, side by side."""
+    setups = (_set_invariant(policy, False), _set_invariant(policy, True))
+    try:
+        batched, invariant = _alternating_ms(policy, sessions, repeats, setups)
+    finally:
+        policy.model.batch_invariant = False
     return {"batched_ms": batched, "invariant_ms": invariant, "invariant_over_batched": invariant / batched}
 
 
@@ -101,26 +116,19 @@ THREAD_BATCHES = (1, 2, 4, 6, 8, 16)  # sessions per push in the one-thread / al
 
 
 def _threads_step_ms(policy: TacForcingPolicy, sessions: int, repeats: int, threads: int) -> dict[str, float]:
-    """Median cost of one batch-invariant push of ``sessions`` sessions on one torch thread and on
-    ``threads``, timed alternately on the same states: where the server's ``--parallel-from`` lies."""
-    rng = np.random.default_rng(2)
-    inputs = [fake_observation(policy.config, rng) for _ in range(sessions)]
-    obs, touch = [o for o, _ in inputs], [t for _, t in inputs]
+    """The batch-invariant push on one torch thread and on ``threads``, side by side: where the
+    server's ``--parallel-from`` lies."""
     policy.model.batch_invariant = True
-    states, _ = policy.start_batch(obs, touch, list(range(sessions)))
-    times: dict[int, list[float]] = {1: [], threads: []}
     try:
-        for i in range(2 * repeats + 2):
-            count = threads if i % 2 else 1
-            torch.set_num_threads(count)
-            t0 = time.perf_counter()
-            policy.step_batch(states, touch)
-            if i >= 2:  # the first pair warms up
-                times[count].append((time.perf_counter() - t0) * 1e3)
+        one, many = _alternating_ms(
+            policy,
+            sessions,
+            repeats,
+            (lambda: torch.set_num_threads(1), lambda: torch.set_num_threads(threads)),
+        )
     finally:
         torch.set_num_threads(threads)
         policy.model.batch_invariant = False
-    one, many = statistics.median(times[1]), statistics.median(times[threads])
     return {"one_thread_ms": one, "all_threads_ms": many, "speedup": one / many}
 
 

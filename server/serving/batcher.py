@@ -25,6 +25,7 @@ its own call ends: a follower is woken then, and a job of the leading thread its
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import threading
 import time
@@ -39,6 +40,7 @@ from tacforcing.server.model import StreamState, TacForcingPolicy
 from tacforcing.server.serving.threads import CallThreads
 
 log = logging.getLogger(__name__)
+_ANY_THREADS = contextlib.nullcontext()  # a batcher without CallThreads leaves them as they are
 Result = tuple[StreamState, np.ndarray, Timing]
 
 
@@ -296,11 +298,11 @@ class MicroBatcher:
         return True
 
     def _execute(self, jobs: list[Job]) -> None:
-        if self.threads is not None:
-            self.threads.apply(len(jobs))
+        threads = _ANY_THREADS if self.threads is None else self.threads.running(len(jobs))
         began = time.perf_counter()
         try:
-            jobs, states, blocks = self._call(jobs)
+            with threads:
+                jobs, states, blocks = self._call(jobs)
         except Exception:
             if len(jobs) > 1:  # isolate the faulty session: the others must not pay for it
                 for job in jobs:

@@ -10,12 +10,15 @@ leader can be any listener's thread.
 
 from __future__ import annotations
 
+import contextlib
+from collections.abc import Iterator
+
 import torch
 
 
 class CallThreads:
-    """``apply(n)`` before a model call over ``n`` sessions; ``most``: the server's torch threads
-    (default: what torch has now); ``parallel_from`` 0: every call uses ``most``."""
+    """``with threads.running(n):`` around a model call over ``n`` sessions; ``most``: the server's
+    torch threads (default: what torch has now); ``parallel_from`` 0: every call uses ``most``."""
 
     def __init__(self, parallel_from: int, most: int | None = None) -> None:
         if parallel_from < 0:
@@ -28,7 +31,17 @@ class CallThreads:
             return self.most
         return 1
 
-    def apply(self, sessions: int) -> None:
-        wanted = self.threads_for(sessions)
-        if torch.get_num_threads() != wanted:
-            torch.set_num_threads(wanted)
+    @contextlib.contextmanager
+    def running(self, sessions: int) -> Iterator[None]:
+        """The call's thread count on this thread, and the caller's back afterwards: the caller may
+        be user code (``tacforcing eval`` serves in process), whose later torch work must not be
+        left on one thread."""
+        before, wanted = torch.get_num_threads(), self.threads_for(sessions)
+        if before == wanted:
+            yield
+            return
+        torch.set_num_threads(wanted)
+        try:
+            yield
+        finally:
+            torch.set_num_threads(before)

@@ -31,12 +31,16 @@ def test_calls_below_the_threshold_get_one_thread_and_the_rest_all():
         CallThreads(parallel_from=-1)
 
 
-def test_apply_sets_the_calling_threads_count(restore_threads):
+def test_a_call_runs_at_its_count_and_the_caller_gets_its_own_back(restore_threads):
     threads = CallThreads(parallel_from=3, most=2)
-    threads.apply(1)
+    torch.set_num_threads(2)
+    with threads.running(1):
+        assert torch.get_num_threads() == 1
+    assert torch.get_num_threads() == 2  # e.g. `tacforcing eval`'s own thread, serving in process
+    torch.set_num_threads(1)
+    with threads.running(3):
+        assert torch.get_num_threads() == 2
     assert torch.get_num_threads() == 1
-    threads.apply(3)
-    assert torch.get_num_threads() == 2
 
 
 class _CountingPolicy:
@@ -58,9 +62,11 @@ def test_the_batcher_sets_each_calls_threads_by_its_size(policy, restore_threads
     obs, frames = episode_inputs(policy.config, seed=1)
     states = [policy.start(obs, frames[0], seed)[0] for seed in range(3)]
     batcher = MicroBatcher(counting, max_batch=8, max_wait_s=0.0, threads=CallThreads(3, most=2))
+    torch.set_num_threads(2)
     batcher.run_all([Job("step", (states[0], frames[1]), None)])
     batcher.run_all([Job("step", (s, frames[1]), None) for s in states])  # one caller, one call of 3
     assert counting.seen == [(1, 1), (3, 2)]
+    assert torch.get_num_threads() == 2  # the calling thread's own count, after the lone call too
 
 
 def test_a_server_core_runs_a_lone_push_on_one_thread(policy, restore_threads):
