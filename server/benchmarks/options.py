@@ -73,6 +73,13 @@ class BenchServeOptions:
         },
     )
     level_seconds: float = field(default=5.0, metadata={"help": "run time of each sustained-load level"})
+    level_samples: int = field(
+        default=100,
+        metadata={
+            "help": "replies each run of a level collects at least (small levels run longer than "
+            "--level-seconds): a p99 of fewer is little more than their largest"
+        },
+    )
     max_level: int = field(default=64, metadata={"help": "largest number of sessions tried"})
     repeats: int = field(default=3, metadata={"help": "runs of each capacity level (the median is reported)"})
     server_threads: int = field(
@@ -120,6 +127,7 @@ class BenchServeOptions:
             rounds=min(self.rounds, 30),
             interleave=min(self.interleave, 2),
             level_seconds=min(self.level_seconds, 0.3),
+            level_samples=0,
             stall_seconds=min(self.stall_seconds, 1.0),
             max_level=min(self.max_level, 2),
         )

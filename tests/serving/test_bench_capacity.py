@@ -47,3 +47,21 @@ def test_servers_take_turns_and_capacities_follow_the_median(monkeypatch):
     # medians ignore the outlier runs; capacity = the last level of the passing prefix
     assert found["fast"]["max_sessions_by_budget"] == {"50": 10, "100": 16}
     assert found["slow"]["max_sessions_by_budget"] == {"50": 2, "100": 4}
+
+
+def test_small_levels_run_long_enough_for_their_samples(monkeypatch):
+    seen: list[tuple[int, float]] = []
+
+    def level(address, sessions, seconds, obs, tactile):  # noqa: ANN001, ANN202
+        seen.append((sessions, seconds))
+        return {**_fake_level(address, sessions, seconds, obs, tactile), "seconds": seconds}
+
+    calls.clear()
+    monkeypatch.setattr(sustained, "run_level", level)
+    found = sustained.capacity_side_by_side(
+        {"slow": "slow"}, {}, np.zeros(1), (100.0,), 5.0, 16, lambda _m: None, repeats=1, samples=120
+    )
+    # 120 replies at 6 Hz: 20 s for one session, 10 s for two, 5 s (the floor) from four on
+    assert seen == [(1, 20.0), (2, 10.0), (4, 5.0), (6, 5.0)]
+    assert [level["seconds"] for level in found["slow"]["levels"]] == [20.0, 10.0, 5.0, 5.0]
+    assert sustained.level_seconds(3, 5.0, 0) == 5.0  # no sample floor: the level's own time

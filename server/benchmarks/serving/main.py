@@ -139,7 +139,15 @@ def _capacity(server: procs.Child, opt: BenchServeOptions, obs: dict, tactile: n
     try:
         addresses = {"batching_on": server.hello["zmq"], "batching_off": off.hello["zmq"]}  # type: ignore[index]
         found = sustained.capacity_side_by_side(
-            addresses, obs, tactile, budgets, opt.level_seconds, opt.max_level, _log, opt.repeats
+            addresses,
+            obs,
+            tactile,
+            budgets,
+            opt.level_seconds,
+            opt.max_level,
+            _log,
+            opt.repeats,
+            opt.level_samples,
         )
     finally:
         off.close()
@@ -153,6 +161,7 @@ def _capacity(server: procs.Child, opt: BenchServeOptions, obs: dict, tactile: n
     return {
         **found,
         "budget_ms": opt.budget_ms,
+        "level_samples": opt.level_samples,
         "capacity_ratio": on / no if no else None,
         "capacity_ratio_by_budget": by_budget,
     }
@@ -255,7 +264,7 @@ def run_bench(args: BenchServeOptions) -> int:
         "their p50s, every round's p50 in rounds_p50_us), <path>_to_echo and <path>_idle<N>_to_echo the "
         "medians of each round's ratio of the path to its floor (<path>_to_echo_rounds); <path>_model_*: the real "
         "model, overhead = round trip - server model time; <path>_rerun_p50_us: the no-op paths again with the "
-        "server recording every session to a temporary .rrd (--rerun-save). Capacity: batching on and off, two servers taking turns at each level, a level's p99 the median of `repeats` runs; capacity_ratio under budget_ms, capacity_ratio_by_budget under each budget. The real model's two servers run `server_torch_threads` torch threads (OMP_WAIT_POLICY=PASSIVE, as `serve`), a model call over fewer than `parallel_from` sessions on one of them. "
+        "server recording every session to a temporary .rrd (--rerun-save). Capacity: batching on and off, two servers taking turns at each level, a level's p99 the median of `repeats` runs, each run at least `level_seconds` long and long enough for `level_samples` replies (a level's `seconds`); capacity_ratio under budget_ms, capacity_ratio_by_budget under each budget. The real model's two servers run `server_torch_threads` torch threads (OMP_WAIT_POLICY=PASSIVE, as `serve`), a model call over fewer than `parallel_from` sessions on one of them. "
         "stall_*: `stall_robots` synthetic robots (no physics) in this process, each running the real "
         "ControlLoop(realtime=True) at 30 Hz over ZeroMQ for `stall_seconds`; stall = the loop's EpisodeStats.stall_s "
         "(see stall_definition), stall_rtt_* = its rtt_s, pooled over robots; medians of `repeats` runs.",

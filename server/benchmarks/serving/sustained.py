@@ -92,6 +92,7 @@ def run_level(address: str, sessions: int, seconds: float, obs: dict, tactile: n
         "start_p99_ms": _percentile(starts, 99),
         "late_blocks": sum(ms > 1e3 / BLOCK_HZ for ms in every),  # waited longer than one block period
         "expected_blocks": int(sessions * seconds * BLOCK_HZ),
+        "seconds": seconds,
     }
 
 
@@ -119,6 +120,7 @@ def _median_level(runs: list[dict]) -> dict:
         **{k: _median([r[k] for r in runs]) for k in keys},
         "p99_ms_runs": [r["p99_ms"] for r in runs],
         "expected_blocks": runs[0]["expected_blocks"],
+        "seconds": runs[0].get("seconds"),
     }
 
 
@@ -126,6 +128,13 @@ def _next_level(n: int) -> int:
     """1, 2, 4, then steps of 2 to 32 (where the capacities of this CPU lie: a gap from 4 to 8 made
     a capacity of 6 or 7 read as 4), 4 to 48, then 8."""
     return n * 2 if n < 4 else n + (2 if n < 32 else 4 if n < 48 else 8)
+
+
+def level_seconds(sessions: int, seconds: float, samples: int) -> float:
+    """How long one run of a level lasts: ``seconds``, or longer where that would give fewer than
+    ``samples`` replies. A p99 of 30 replies (one session for 5 s) is their largest: one hiccup of
+    a shared machine set a level's figure; of 100 replies it takes two."""
+    return max(seconds, samples / (sessions * BLOCK_HZ))
 
 
 def capacity_side_by_side(
@@ -137,20 +146,23 @@ def capacity_side_by_side(
     max_level: int,
     log,  # noqa: ANN001 - print-like
     repeats: int = 3,
+    samples: int = 0,
 ) -> dict[str, dict]:
     """Sessions at 6 Hz against each server of ``addresses`` (name -> ZeroMQ address), levels of
     1, 2, 4, 6, 8, 10, … sessions (:func:`_next_level`). Every level runs ``repeats`` times per server, the servers taking
     turns (so a drift of the machine's speed falls on all of them alike); a level's p99 is the
     median of its runs. A server leaves the search after its first level over the largest budget
     (or with errors). Its capacity under a budget is the largest level below which every level
-    kept its median p99 within that budget and had no errors."""
+    kept its median p99 within that budget and had no errors. Each run lasts ``seconds``, longer at
+    the small levels so that it collects ``samples`` replies (:func:`level_seconds`)."""
     levels: dict[str, list[dict]] = {name: [] for name in addresses}
     active, n, top = list(addresses), 1, max(budgets_ms)
     while active and n <= max_level:
         runs: dict[str, list[dict]] = {name: [] for name in active}
+        run_seconds = level_seconds(n, seconds, samples)
         for _ in range(max(1, repeats)):
             for name in active:
-                runs[name].append(run_level(addresses[name], n, seconds, obs, tactile))
+                runs[name].append(run_level(addresses[name], n, run_seconds, obs, tactile))
         for name in list(active):
             level = _median_level(runs[name])
             levels[name].append(level)
