@@ -81,7 +81,13 @@ class BenchServeOptions:
         },
     )
     max_level: int = field(default=64, metadata={"help": "largest number of sessions tried"})
-    repeats: int = field(default=3, metadata={"help": "runs of each capacity level (the median is reported)"})
+    repeats: int = field(
+        default=3,
+        metadata={
+            "help": "passes over the capacity levels (a level's p99: the median over passes) and "
+            "runs of the stall fleet (medians reported)"
+        },
+    )
     server_threads: int = field(
         default=0,
         metadata={

@@ -26,7 +26,7 @@ from tacforcing.client.grpc_transport import GrpcTransport
 from tacforcing.client.transports import open_transport
 from tacforcing.client.zmq_transport import ZmqTransport
 from tacforcing.server.benchmarks.options import CAPACITY_BUDGETS_MS, BenchServeOptions
-from tacforcing.server.benchmarks.serving import fleet, latency, procs, side_by_side, sustained
+from tacforcing.server.benchmarks.serving import capacity, fleet, latency, procs, side_by_side, sustained
 
 
 def _log(msg: str) -> None:
@@ -138,7 +138,7 @@ def _capacity(server: procs.Child, opt: BenchServeOptions, obs: dict, tactile: n
     off = _model_server(opt, batching=False)
     try:
         addresses = {"batching_on": server.hello["zmq"], "batching_off": off.hello["zmq"]}  # type: ignore[index]
-        found = sustained.capacity_side_by_side(
+        found = capacity.capacity_side_by_side(
             addresses,
             obs,
             tactile,
@@ -264,7 +264,7 @@ def run_bench(args: BenchServeOptions) -> int:
         "their p50s, every round's p50 in rounds_p50_us), <path>_to_echo and <path>_idle<N>_to_echo the "
         "medians of each round's ratio of the path to its floor (<path>_to_echo_rounds); <path>_model_*: the real "
         "model, overhead = round trip - server model time; <path>_rerun_p50_us: the no-op paths again with the "
-        "server recording every session to a temporary .rrd (--rerun-save). Capacity: batching on and off, two servers taking turns at each level, a level's p99 the median of `repeats` runs, each run at least `level_seconds` long and long enough for `level_samples` replies (a level's `seconds`); capacity_ratio under budget_ms, capacity_ratio_by_budget under each budget. The real model's two servers run `server_torch_threads` torch threads (OMP_WAIT_POLICY=PASSIVE, as `serve`), a model call over fewer than `parallel_from` sessions on one of them. "
+        "server recording every session to a temporary .rrd (--rerun-save). Capacity: batching on and off, two servers taking turns at each level, a level's p99 the median over `repeats` passes over the levels (minutes apart; a pass that stopped below a level counts as over budget there), each run at least `level_seconds` long and long enough for `level_samples` replies (a level's `seconds`); capacity_ratio under budget_ms, capacity_ratio_by_budget under each budget. The real model's two servers run `server_torch_threads` torch threads (OMP_WAIT_POLICY=PASSIVE, as `serve`), a model call over fewer than `parallel_from` sessions on one of them. "
         "stall_*: `stall_robots` synthetic robots (no physics) in this process, each running the real "
         "ControlLoop(realtime=True) at 30 Hz over ZeroMQ for `stall_seconds`; stall = the loop's EpisodeStats.stall_s "
         "(see stall_definition), stall_rtt_* = its rtt_s, pooled over robots; medians of `repeats` runs.",
@@ -279,7 +279,10 @@ def run_bench(args: BenchServeOptions) -> int:
     try:
         result.update(_model_paths(server, opt, obs, tactile))
         result["memory"] = _memory(server, server.hello["zmq"], obs, tactile, 20 if opt.quick else 200)  # type: ignore[index]
-        _log(f"sustained sessions at {sustained.BLOCK_HZ:g} Hz, batching on and off by turns:")
+        _log(
+            f"sustained sessions at {sustained.BLOCK_HZ:g} Hz, batching on and off by turns, "
+            f"{opt.repeats} passes over the levels:"
+        )
         result.update(_capacity(server, opt, obs, tactile))
         if opt.stall_robots:
             _log(f"stall of {opt.stall_robots} robots ...")
