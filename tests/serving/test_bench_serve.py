@@ -66,6 +66,9 @@ def test_quick_bench_writes_every_key(tmp_path):
     # batching on and off measured by turns, each level repeated, capacities under every budget
     for name in ("batching_on", "batching_off"):
         assert result[name]["levels"][0]["repeats"] >= 3
+        # the server process and the robots' side both spent CPU on every reply
+        assert result[name]["levels"][0]["server_cpu_ms_per_reply"] > 0
+        assert result[name]["levels"][0]["client_cpu_ms_per_reply"] > 0
         assert set(result[name]["max_sessions_by_budget"]) == set(result["capacity_ratio_by_budget"])
     assert f"{result['budget_ms']:g}" in result["capacity_ratio_by_budget"]
     assert not [k for k in STALL_KEYS + ("stall_within_tick", "stall_definition") if k not in result]

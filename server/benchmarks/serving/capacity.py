@@ -14,7 +14,16 @@ import numpy as np
 
 from tacforcing.server.benchmarks.serving import sustained
 
-_MEDIAN_KEYS = ("p50_ms", "push_p99_ms", "start_p50_ms", "start_p99_ms", "blocks", "errors")
+_MEDIAN_KEYS = (
+    "p50_ms",
+    "push_p99_ms",
+    "start_p50_ms",
+    "start_p99_ms",
+    "blocks",
+    "errors",
+    "server_cpu_ms_per_reply",
+    "client_cpu_ms_per_reply",
+)
 
 
 def next_level(n: int) -> int:
@@ -40,6 +49,7 @@ def capacity_side_by_side(
     log,  # noqa: ANN001 - print-like
     repeats: int = 3,
     samples: int = 0,
+    pids: dict[str, int] | None = None,
 ) -> dict[str, dict]:
     """Sessions at 6 Hz against each server of ``addresses`` (name -> ZeroMQ address), levels of
     1, 2, 4, 6, 8, 10, … sessions (:func:`next_level`), in ``repeats`` passes. In a pass the servers
@@ -48,21 +58,23 @@ def capacity_side_by_side(
     level's p99 is the median over the passes, a pass that left before it counting as over every
     budget. A server's capacity under a budget is the largest level below which every level kept
     that median within it, without errors. Each run lasts ``seconds``, longer at small levels so
-    that it collects ``samples`` replies (:func:`level_seconds`)."""
+    that it collects ``samples`` replies (:func:`level_seconds`). ``pids`` (name -> the server's
+    process id) adds each level's CPU milliseconds per reply, of the server and of this process."""
     top, passes = max(budgets_ms), max(1, repeats)
     runs: dict[str, dict[int, list[dict]]] = {name: {} for name in addresses}
     for k in range(passes):
         active, n = list(addresses), 1
         while active and n <= max_level:
             for name in list(active):
-                run = sustained.run_level(
-                    addresses[name], n, level_seconds(n, seconds, samples), obs, tactile
-                )
+                run_s = level_seconds(n, seconds, samples)
+                run = sustained.run_level(addresses[name], n, run_s, obs, tactile, (pids or {}).get(name))
                 runs[name].setdefault(n, []).append(run)
                 log(
                     f"  pass {k + 1}/{passes} {n:3d} sessions, {name:>12}: p50 {_ms(run['p50_ms']):>6}  "
                     f"p99 {_ms(run['p99_ms']):>6} ms (pushes {_ms(run['push_p99_ms'])}, starts "
-                    f"{_ms(run['start_p99_ms'])})  blocks {run['blocks']}/{run['expected_blocks']}"
+                    f"{_ms(run['start_p99_ms'])})  blocks {run['blocks']}/{run['expected_blocks']}  CPU ms "
+                    f"per reply: server {_ms(run.get('server_cpu_ms_per_reply'))}, robots "
+                    f"{_ms(run.get('client_cpu_ms_per_reply'))}"
                 )
                 if not _within(run, top):
                     active.remove(name)
@@ -95,7 +107,7 @@ def _median_level(runs: list[dict], passes: int) -> dict:
         "sessions": runs[0]["sessions"],
         "repeats": len(runs),
         "p99_ms": p99 if math.isfinite(p99) else None,
-        **{key: _median([r[key] for r in runs]) for key in _MEDIAN_KEYS},
+        **{key: _median([r.get(key) for r in runs]) for key in _MEDIAN_KEYS},
         "p99_ms_runs": [r["p99_ms"] for r in runs],
         "expected_blocks": runs[0]["expected_blocks"],
         "seconds": runs[0].get("seconds"),

@@ -148,6 +148,7 @@ def _capacity(server: procs.Child, opt: BenchServeOptions, obs: dict, tactile: n
             _log,
             opt.repeats,
             opt.level_samples,
+            {"batching_on": server.process.pid, "batching_off": off.process.pid},
         )
     finally:
         off.close()
@@ -264,7 +265,7 @@ def run_bench(args: BenchServeOptions) -> int:
         "their p50s, every round's p50 in rounds_p50_us), <path>_to_echo and <path>_idle<N>_to_echo the "
         "medians of each round's ratio of the path to its floor (<path>_to_echo_rounds); <path>_model_*: the real "
         "model, overhead = round trip - server model time; <path>_rerun_p50_us: the no-op paths again with the "
-        "server recording every session to a temporary .rrd (--rerun-save). Capacity: batching on and off, two servers taking turns at each level, a level's p99 the median over `repeats` passes over the levels (minutes apart; a pass that stopped below a level counts as over budget there), each run at least `level_seconds` long and long enough for `level_samples` replies (a level's `seconds`); capacity_ratio under budget_ms, capacity_ratio_by_budget under each budget. The real model's two servers run `server_torch_threads` torch threads (OMP_WAIT_POLICY=PASSIVE, as `serve`), a model call over fewer than `parallel_from` sessions on one of them. "
+        "server recording every session to a temporary .rrd (--rerun-save). Capacity: batching on and off, two servers taking turns at each level, a level's p99 the median over `repeats` passes over the levels (minutes apart; a pass that stopped below a level counts as over budget there), each run at least `level_seconds` long and long enough for `level_samples` replies (a level's `seconds`), its server_cpu_ms_per_reply and client_cpu_ms_per_reply the CPU time of the server process and of the bench process (the robots) over the level per reply; capacity_ratio under budget_ms, capacity_ratio_by_budget under each budget. The real model's two servers run `server_torch_threads` torch threads (OMP_WAIT_POLICY=PASSIVE, as `serve`), a model call over fewer than `parallel_from` sessions on one of them. "
         "stall_*: `stall_robots` synthetic robots (no physics) in this process, each running the real "
         "ControlLoop(realtime=True) at 30 Hz over ZeroMQ for `stall_seconds`; stall = the loop's EpisodeStats.stall_s "
         "(see stall_definition), stall_rtt_* = its rtt_s, pooled over robots; medians of `repeats` runs.",

@@ -9,6 +9,7 @@ import numpy as np
 import zmq
 
 from tacforcing.client.zmq_transport import ZmqTransport
+from tacforcing.server.benchmarks.serving.cpu_time import CpuMeter
 from tacforcing.server.benchmarks.serving.latency import TIMEOUT_S, start
 
 BLOCK_HZ = 6.0
@@ -47,8 +48,12 @@ def _robot(
         client.close()
 
 
-def run_level(address: str, sessions: int, seconds: float, obs: dict, tactile: np.ndarray) -> dict:
-    """``sessions`` robots for ``seconds``, ticks spread evenly over the period."""
+def run_level(
+    address: str, sessions: int, seconds: float, obs: dict, tactile: np.ndarray, server_pid: int | None = None
+) -> dict:
+    """``sessions`` robots for ``seconds``, ticks spread evenly over the period; with
+    ``server_pid``, also the CPU time the server process and this one used per reply."""
+    meter = CpuMeter(server_pid)
     ctx, latencies, errors = zmq.Context(), [], []
     gate = threading.Barrier(sessions + 1)
     warmup = min(1.0, max(0.3, seconds))  # for every robot to start its first chunk
@@ -77,6 +82,7 @@ def run_level(address: str, sessions: int, seconds: float, obs: dict, tactile: n
     for t in threads:
         t.join(timeout=seconds + 30)
     ctx.term()
+    client_cpu_s, server_cpu_s = meter.read()
     every = [ms for ms, _ in latencies]
     starts = [ms for ms, starting in latencies if starting]
     pushes = [ms for ms, starting in latencies if not starting]
@@ -93,7 +99,14 @@ def run_level(address: str, sessions: int, seconds: float, obs: dict, tactile: n
         "late_blocks": sum(ms > 1e3 / BLOCK_HZ for ms in every),  # waited longer than one block period
         "expected_blocks": int(sessions * seconds * BLOCK_HZ),
         "seconds": seconds,
+        # the whole level, its warm-up and chunk starts included; the robots' side is this process
+        "server_cpu_ms_per_reply": _per_reply(server_cpu_s, len(latencies)),
+        "client_cpu_ms_per_reply": _per_reply(client_cpu_s, len(latencies)),
     }
+
+
+def _per_reply(cpu_s: float | None, replies: int) -> float | None:
+    return None if cpu_s is None or not replies else cpu_s * 1e3 / replies
 
 
 def _percentile(values: list[float], q: float) -> float | None:
