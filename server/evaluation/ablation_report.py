@@ -112,6 +112,8 @@ PAIRS = [
     ("no_eata", "fixed_tactile"),
     ("fixed_tactile", "base"),
     ("tacforcing_strict", "tacforcing"),
+    ("tacforcing_w5", "tacforcing"),  # the window study: w = 5 against the paper's w = K
+    ("tacforcing_w5", "base"),
     ("tacforcing_la", "base_la"),
     ("tacforcing_la", "no_eata_la"),
     ("tacforcing_la", "fixed_tactile_la"),
