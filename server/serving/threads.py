@@ -10,9 +10,6 @@ leader can be any listener's thread.
 
 from __future__ import annotations
 
-import contextlib
-from collections.abc import Iterator
-
 import torch
 
 
@@ -31,17 +28,28 @@ class CallThreads:
             return self.most
         return 1
 
-    @contextlib.contextmanager
-    def running(self, sessions: int) -> Iterator[None]:
-        """The call's thread count on this thread, and the caller's back afterwards: the caller may
-        be user code (``tacforcing eval`` serves in process), whose later torch work must not be
-        left on one thread."""
-        before, wanted = torch.get_num_threads(), self.threads_for(sessions)
-        if before == wanted:
-            yield
-            return
-        torch.set_num_threads(wanted)
-        try:
-            yield
-        finally:
-            torch.set_num_threads(before)
+    def running(self, sessions: int) -> _Running:
+        """``with`` it around the call: the call's thread count on this thread, and the caller's
+        back afterwards. The caller may be user code (``tacforcing eval`` serves in process), whose
+        later torch work must not be left on one thread."""
+        return _Running(self.threads_for(sessions))
+
+
+class _Running:
+    """The ``with`` block of :meth:`CallThreads.running` (a class: it wraps every model call, where a
+    generator-based context manager measured 2.8 against 1.3 µs)."""
+
+    __slots__ = ("_wanted", "_before")
+
+    def __init__(self, wanted: int) -> None:
+        self._wanted, self._before = wanted, 0
+
+    def __enter__(self) -> None:
+        before = torch.get_num_threads()
+        if before != self._wanted:
+            torch.set_num_threads(self._wanted)
+            self._before = before
+
+    def __exit__(self, *_: object) -> None:
+        if self._before:
+            torch.set_num_threads(self._before)
