@@ -71,8 +71,10 @@ def jpeg_to_proto(data: bytes, shape: tuple[int, int, int], out: pb.Tensor | Non
     return msg
 
 
-def check_shape(shape: object) -> tuple[int, ...]:
-    dims = tuple(map(int, shape))  # type: ignore[call-overload]
+def check_shape(shape: list[int] | tuple[int, ...]) -> tuple[int, ...]:
+    """``shape`` as a tuple, after checking its rank and sizes; its items must already be ints (a
+    proto's repeated int64, a msgpack list checked by the caller)."""
+    dims = tuple(shape)
     if len(dims) > MAX_DIMS:
         raise TensorError(f"bad tensor shape {dims}")
     for d in dims:  # a loop over a few dims: cheaper than min() and max() on every tensor
@@ -96,7 +98,7 @@ def from_proto(msg: pb.Tensor) -> np.ndarray | Jpeg:
     """Decode a Tensor: an ndarray for RAW, a :class:`Jpeg` for JPEG (the server decodes those)."""
     if msg.dtype not in DTYPES:
         raise TensorError(f"unknown or unset tensor dtype {msg.dtype}")
-    shape = check_shape(msg.shape)
+    shape = check_shape(msg.shape[:])  # a slice copies in C; iterating the container is ~7x slower
     if msg.encoding == pb.ENCODING_JPEG:
         if msg.dtype != pb.DTYPE_UINT8:
             raise TensorError("a JPEG tensor must have dtype uint8")
