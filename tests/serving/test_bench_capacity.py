@@ -32,7 +32,7 @@ def _run(address: str, sessions: int, p99: float, seconds: float = 1.0) -> dict:
     }
 
 
-def _with_outliers(address, sessions, seconds, obs, tactile, server_pid=None):  # noqa: ANN001, ANN202
+def _with_outliers(address, sessions, seconds, obs, tactile, *_):  # noqa: ANN001, ANN202
     # every third run 30 ms slower: each level of these passes gets exactly one such run
     return _run(address, sessions, P99[address][sessions] + (30 if (len(calls) + 1) % 3 == 0 else 0))
 
@@ -70,7 +70,7 @@ def test_passes_take_turns_and_capacities_follow_the_median(monkeypatch):
 
 
 def test_a_pass_cut_short_counts_as_over_budget_where_it_did_not_reach(monkeypatch):
-    def level(address, sessions, seconds, obs, tactile, server_pid=None):  # noqa: ANN001, ANN202
+    def level(address, sessions, seconds, obs, tactile, *_):  # noqa: ANN001, ANN202
         first_pass = len(calls) < 2
         return _run(address, sessions, 500 if first_pass and sessions == 2 else P99[address][sessions])
 
@@ -85,7 +85,7 @@ def test_a_pass_cut_short_counts_as_over_budget_where_it_did_not_reach(monkeypat
 
 
 def test_a_level_most_passes_missed_has_no_median_within_any_budget(monkeypatch):
-    def level(address, sessions, seconds, obs, tactile, server_pid=None):  # noqa: ANN001, ANN202
+    def level(address, sessions, seconds, obs, tactile, *_):  # noqa: ANN001, ANN202
         return _run(address, sessions, 20 if len(calls) >= 4 or sessions == 1 else 900)
 
     found = _search(monkeypatch, level, addresses=("slow",), repeats=3)
@@ -98,7 +98,7 @@ def test_a_level_most_passes_missed_has_no_median_within_any_budget(monkeypatch)
 def test_small_levels_run_long_enough_for_their_samples(monkeypatch):
     seen: list[tuple[int, float]] = []
 
-    def level(address, sessions, seconds, obs, tactile, server_pid=None):  # noqa: ANN001, ANN202
+    def level(address, sessions, seconds, obs, tactile, *_):  # noqa: ANN001, ANN202
         seen.append((sessions, seconds))
         return _run(address, sessions, P99[address][sessions], seconds)
 
@@ -113,15 +113,24 @@ def test_small_levels_run_long_enough_for_their_samples(monkeypatch):
     assert capacity.level_seconds(3, 5.0, 0) == 5.0  # no sample floor: the level's own time
 
 
-def test_each_server_s_runs_are_given_its_pid_and_report_cpu_per_reply(monkeypatch):
-    seen: list[tuple[str, int | None]] = []
+def test_each_server_s_runs_are_given_its_pid_and_counts_and_report_cpu_and_batch(monkeypatch):
+    seen: list[tuple[str, int | None, object]] = []
 
-    def level(address, sessions, seconds, obs, tactile, server_pid=None):  # noqa: ANN001, ANN202
-        seen.append((address, server_pid))
+    def level(address, sessions, seconds, obs, tactile, server_pid, batch_counts):  # noqa: ANN001, ANN202
+        seen.append((address, server_pid, batch_counts()))
         cpu = {"fast": 2.0, "slow": 8.0}[address] + (50.0 if len(calls) % 3 == 2 else 0.0)
-        return {**_run(address, sessions, P99[address][sessions]), "server_cpu_ms_per_reply": cpu}
+        run = _run(address, sessions, P99[address][sessions])
+        return {**run, "server_cpu_ms_per_reply": cpu, "mean_batch": float(sessions)}
 
-    found = _search(monkeypatch, level, repeats=3, pids={"fast": 11, "slow": 22})
-    assert set(seen) == {("fast", 11), ("slow", 22)}
+    counts = {"fast": lambda: "fast's", "slow": lambda: "slow's"}
+    found = _search(monkeypatch, level, repeats=3, pids={"fast": 11, "slow": 22}, batch_counts=counts)
+    assert set(seen) == {("fast", 11, "fast's"), ("slow", 22, "slow's")}
     assert {lv["server_cpu_ms_per_reply"] for lv in found["fast"]["levels"]} == {2.0}  # median of 3 passes
+    assert [lv["mean_batch"] for lv in found["slow"]["levels"]] == [1.0, 2.0, 4.0, 6.0]
     assert found["slow"]["levels"][0]["client_cpu_ms_per_reply"] is None  # not measured: absent
+
+
+def test_mean_batch_is_requests_per_model_call_over_the_level():
+    assert sustained._mean_batch((10, 25), (14, 37)) == 3.0  # 12 requests in 4 calls
+    assert sustained._mean_batch((10, 25), (10, 25)) is None  # no call in the level
+    assert sustained._mean_batch(None, None) is None  # not counted

@@ -70,6 +70,13 @@ def test_quick_bench_writes_every_key(tmp_path):
         assert result[name]["levels"][0]["server_cpu_ms_per_reply"] > 0
         assert result[name]["levels"][0]["client_cpu_ms_per_reply"] > 0
         assert set(result[name]["max_sessions_by_budget"]) == set(result["capacity_ratio_by_budget"])
+    # sessions per model call: exactly one without batching (a lone session: one with it too)
+    assert [lv["mean_batch"] for lv in result["batching_off"]["levels"]] == [1.0]
+    assert result["batching_on"]["levels"][0]["mean_batch"] == 1.0
+    # the model's own push of n sessions, timed in the batching server: gain 1 at one session
+    assert list(result["model_step_ms_by_sessions"]) == ["1", "2", "4", "8", "16"]
+    assert all(ms > 0 for ms in result["model_step_ms_by_sessions"].values())
+    assert result["model_batching_gain_by_sessions"]["1"] == 1.0
     assert f"{result['budget_ms']:g}" in result["capacity_ratio_by_budget"]
     assert not [k for k in STALL_KEYS + ("stall_within_tick", "stall_definition") if k not in result]
     assert all(result[k] >= 0 for k in STALL_KEYS)

@@ -9,6 +9,7 @@ longest-passing-prefix rule ended a capacity there."""
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 
@@ -23,6 +24,7 @@ _MEDIAN_KEYS = (
     "errors",
     "server_cpu_ms_per_reply",
     "client_cpu_ms_per_reply",
+    "mean_batch",
 )
 
 
@@ -50,6 +52,7 @@ def capacity_side_by_side(
     repeats: int = 3,
     samples: int = 0,
     pids: dict[str, int] | None = None,
+    batch_counts: dict[str, Callable[[], tuple[int, int]]] | None = None,
 ) -> dict[str, dict]:
     """Sessions at 6 Hz against each server of ``addresses`` (name -> ZeroMQ address), levels of
     1, 2, 4, 6, 8, 10, … sessions (:func:`next_level`), in ``repeats`` passes. In a pass the servers
@@ -59,7 +62,9 @@ def capacity_side_by_side(
     budget. A server's capacity under a budget is the largest level below which every level kept
     that median within it, without errors. Each run lasts ``seconds``, longer at small levels so
     that it collects ``samples`` replies (:func:`level_seconds`). ``pids`` (name -> the server's
-    process id) adds each level's CPU milliseconds per reply, of the server and of this process."""
+    process id) adds each level's CPU milliseconds per reply, of the server and of this process;
+    ``batch_counts`` (name -> the server batcher's (model calls, requests) so far) its mean sessions
+    per model call (``mean_batch``)."""
     top, passes = max(budgets_ms), max(1, repeats)
     runs: dict[str, dict[int, list[dict]]] = {name: {} for name in addresses}
     for k in range(passes):
@@ -67,14 +72,23 @@ def capacity_side_by_side(
         while active and n <= max_level:
             for name in list(active):
                 run_s = level_seconds(n, seconds, samples)
-                run = sustained.run_level(addresses[name], n, run_s, obs, tactile, (pids or {}).get(name))
+                run = sustained.run_level(
+                    addresses[name],
+                    n,
+                    run_s,
+                    obs,
+                    tactile,
+                    (pids or {}).get(name),
+                    (batch_counts or {}).get(name),
+                )
                 runs[name].setdefault(n, []).append(run)
                 log(
                     f"  pass {k + 1}/{passes} {n:3d} sessions, {name:>12}: p50 {_ms(run['p50_ms']):>6}  "
                     f"p99 {_ms(run['p99_ms']):>6} ms (pushes {_ms(run['push_p99_ms'])}, starts "
                     f"{_ms(run['start_p99_ms'])})  blocks {run['blocks']}/{run['expected_blocks']}  CPU ms "
                     f"per reply: server {_ms(run.get('server_cpu_ms_per_reply'))}, robots "
-                    f"{_ms(run.get('client_cpu_ms_per_reply'))}"
+                    f"{_ms(run.get('client_cpu_ms_per_reply'))}; sessions per model call "
+                    f"{_ms(run.get('mean_batch'))}"
                 )
                 if not _within(run, top):
                     active.remove(name)

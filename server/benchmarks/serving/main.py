@@ -26,7 +26,15 @@ from tacforcing.client.grpc_transport import GrpcTransport
 from tacforcing.client.transports import open_transport
 from tacforcing.client.zmq_transport import ZmqTransport
 from tacforcing.server.benchmarks.options import CAPACITY_BUDGETS_MS, BenchServeOptions
-from tacforcing.server.benchmarks.serving import capacity, fleet, latency, procs, side_by_side, sustained
+from tacforcing.server.benchmarks.serving import (
+    capacity,
+    fleet,
+    latency,
+    model_gain,
+    procs,
+    side_by_side,
+    sustained,
+)
 
 
 def _log(msg: str) -> None:
@@ -149,6 +157,7 @@ def _capacity(server: procs.Child, opt: BenchServeOptions, obs: dict, tactile: n
             opt.repeats,
             opt.level_samples,
             {"batching_on": server.process.pid, "batching_off": off.process.pid},
+            {"batching_on": _batch_counts(server), "batching_off": _batch_counts(off)},
         )
     finally:
         off.close()
@@ -165,6 +174,25 @@ def _capacity(server: procs.Child, opt: BenchServeOptions, obs: dict, tactile: n
         "level_samples": opt.level_samples,
         "capacity_ratio": on / no if no else None,
         "capacity_ratio_by_budget": by_budget,
+    }
+
+
+def _batch_counts(server: procs.Child):  # noqa: ANN202 - () -> (model calls, requests) so far
+    return lambda: tuple(server.ask("batch_counts"))  # type: ignore[arg-type]
+
+
+def _model_gain(server: procs.Child, opt: BenchServeOptions) -> dict:
+    """The served model's push of n sessions timed inside the batching server (its threads, the
+    sizes in turns), and batching's gain per session at each n: the ceiling of capacity_ratio."""
+    step_ms: dict[int, float] = server.ask(("model_step_ms", 2 if opt.quick else 10))  # type: ignore[assignment]
+    gain = model_gain.batching_gain(step_ms)
+    _log(
+        "  the model's own push of n sessions: "
+        + ", ".join(f"{n}: {ms:.1f} ms (gain {gain[n]:.2f})" for n, ms in step_ms.items())
+    )
+    return {
+        "model_step_ms_by_sessions": {str(n): ms for n, ms in step_ms.items()},
+        "model_batching_gain_by_sessions": {str(n): g for n, g in gain.items()},
     }
 
 
@@ -265,7 +293,7 @@ def run_bench(args: BenchServeOptions) -> int:
         "their p50s, every round's p50 in rounds_p50_us), <path>_to_echo and <path>_idle<N>_to_echo the "
         "medians of each round's ratio of the path to its floor (<path>_to_echo_rounds); <path>_model_*: the real "
         "model, overhead = round trip - server model time; <path>_rerun_p50_us: the no-op paths again with the "
-        "server recording every session to a temporary .rrd (--rerun-save). Capacity: batching on and off, two servers taking turns at each level, a level's p99 the median over `repeats` passes over the levels (minutes apart; a pass that stopped below a level counts as over budget there), each run at least `level_seconds` long and long enough for `level_samples` replies (a level's `seconds`), its server_cpu_ms_per_reply and client_cpu_ms_per_reply the CPU time of the server process and of the bench process (the robots) over the level per reply; capacity_ratio under budget_ms, capacity_ratio_by_budget under each budget. The real model's two servers run `server_torch_threads` torch threads (OMP_WAIT_POLICY=PASSIVE, as `serve`), a model call over fewer than `parallel_from` sessions on one of them. "
+        "server recording every session to a temporary .rrd (--rerun-save). Capacity: batching on and off, two servers taking turns at each level, a level's p99 the median over `repeats` passes over the levels (minutes apart; a pass that stopped below a level counts as over budget there), each run at least `level_seconds` long and long enough for `level_samples` replies (a level's `seconds`), its server_cpu_ms_per_reply and client_cpu_ms_per_reply the CPU time of the server process and of the bench process (the robots) over the level per reply, its mean_batch the sessions per model call of that server's batcher over the level; model_step_ms_by_sessions: the model's push of n sessions timed inside the batching server before the capacity search (n in turns, medians), model_batching_gain_by_sessions = n * step_ms[1] / step_ms[n], the factor by which batching cheapens a session's push, which bounds capacity_ratio; capacity_ratio under budget_ms, capacity_ratio_by_budget under each budget. The real model's two servers run `server_torch_threads` torch threads (OMP_WAIT_POLICY=PASSIVE, as `serve`), a model call over fewer than `parallel_from` sessions on one of them. "
         "stall_*: `stall_robots` synthetic robots (no physics) in this process, each running the real "
         "ControlLoop(realtime=True) at 30 Hz over ZeroMQ for `stall_seconds`; stall = the loop's EpisodeStats.stall_s "
         "(see stall_definition), stall_rtt_* = its rtt_s, pooled over robots; medians of `repeats` runs.",
@@ -284,6 +312,7 @@ def run_bench(args: BenchServeOptions) -> int:
             f"sustained sessions at {sustained.BLOCK_HZ:g} Hz, batching on and off by turns, "
             f"{opt.repeats} passes over the levels:"
         )
+        result.update(_model_gain(server, opt))
         result.update(_capacity(server, opt, obs, tactile))
         if opt.stall_robots:
             _log(f"stall of {opt.stall_robots} robots ...")

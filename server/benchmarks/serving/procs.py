@@ -76,6 +76,13 @@ def _server_main(
         elif cmd == "rerun":  # what the recorder did so far: events written, dropped
             rec = app.rerun
             conn.send({"written": rec.written, "dropped": rec.dropped} if rec else None)
+        elif cmd == "batch_counts":  # the batcher's model calls and the requests they served so far
+            stats = app.core.batcher.stats
+            conn.send((stats.calls, stats.jobs))
+        elif isinstance(cmd, tuple) and cmd[0] == "model_step_ms":  # ("model_step_ms", repeats)
+            from tacforcing.server.benchmarks.serving.model_gain import step_ms_by_sessions
+
+            conn.send(step_ms_by_sessions(policy, repeats=cmd[1], threads=app.core.batcher.threads))
         elif cmd == "stop":
             app.drain()
             # Release the servers now, while the interpreter is whole. Left to its finalization, a
@@ -96,7 +103,7 @@ class Child:
     hello: object
     what: str = "child"
 
-    def ask(self, cmd: str) -> object:
+    def ask(self, cmd: object) -> object:
         self.conn.send(cmd)
         return self.conn.recv()
 

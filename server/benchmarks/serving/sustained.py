@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import threading
 import time
+from collections.abc import Callable
 
 import numpy as np
 import zmq
@@ -49,11 +50,20 @@ def _robot(
 
 
 def run_level(
-    address: str, sessions: int, seconds: float, obs: dict, tactile: np.ndarray, server_pid: int | None = None
+    address: str,
+    sessions: int,
+    seconds: float,
+    obs: dict,
+    tactile: np.ndarray,
+    server_pid: int | None = None,
+    batch_counts: Callable[[], tuple[int, int]] | None = None,
 ) -> dict:
     """``sessions`` robots for ``seconds``, ticks spread evenly over the period; with
-    ``server_pid``, also the CPU time the server process and this one used per reply."""
+    ``server_pid``, also the CPU time the server process and this one used per reply; with
+    ``batch_counts`` (the server batcher's model calls and the requests they served so far), the
+    mean sessions per model call over the level."""
     meter = CpuMeter(server_pid)
+    counts_before = batch_counts() if batch_counts is not None else None
     ctx, latencies, errors = zmq.Context(), [], []
     gate = threading.Barrier(sessions + 1)
     warmup = min(1.0, max(0.3, seconds))  # for every robot to start its first chunk
@@ -83,6 +93,7 @@ def run_level(
         t.join(timeout=seconds + 30)
     ctx.term()
     client_cpu_s, server_cpu_s = meter.read()
+    counts_after = batch_counts() if batch_counts is not None else None
     every = [ms for ms, _ in latencies]
     starts = [ms for ms, starting in latencies if starting]
     pushes = [ms for ms, starting in latencies if not starting]
@@ -102,7 +113,15 @@ def run_level(
         # the whole level, its warm-up and chunk starts included; the robots' side is this process
         "server_cpu_ms_per_reply": _per_reply(server_cpu_s, len(latencies)),
         "client_cpu_ms_per_reply": _per_reply(client_cpu_s, len(latencies)),
+        "mean_batch": _mean_batch(counts_before, counts_after),
     }
+
+
+def _mean_batch(before: tuple[int, int] | None, after: tuple[int, int] | None) -> float | None:
+    """Requests per model call between two (calls, jobs) counts (None: not counted, or no call)."""
+    if before is None or after is None or after[0] == before[0]:
+        return None
+    return (after[1] - before[1]) / (after[0] - before[0])
 
 
 def _per_reply(cpu_s: float | None, replies: int) -> float | None:
