@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 
 from tacforcing.client.progress import Progress
+from tacforcing.sim.dart import ExecutionNoise, NoisyExecution, check_resume_noise
 from tacforcing.sim.dataset import read_manifest, save_episode, sha256, write_manifest
 from tacforcing.sim.spec import CAMERAS, SPEC
 
@@ -50,15 +51,21 @@ def collect(
     seed: int = 0,
     image_size: int = SPEC.image_size,
     progress: bool = True,
+    noise: ExecutionNoise | None = None,
 ) -> dict[str, Any]:
-    """Record `episodes` per task into `out`; skips episodes already recorded there."""
+    """Record `episodes` per task into `out`; skips episodes already recorded there. With an active
+    `noise` the simulator executes the expert's commands plus that noise (DART, sim_robot/dart.py)."""
     root = Path(out)
     root.mkdir(parents=True, exist_ok=True)
     manifest = read_manifest(root)
     done = _done_files(root, manifest)
     manifest["episodes"] = [e for e in manifest["episodes"] if e["file"] in done]
+    check_resume_noise(manifest, noise)
+    noise = noise if noise is not None and noise.active else None
+    if noise is not None:
+        manifest["execution_noise"] = noise.record()
     jobs = [(t, seed + i) for t in tasks for i in range(episodes) if f"{t}/ep_{seed + i:06d}.npz" not in done]
-    for task, ep_seed, arrays, info in record_jobs(jobs, image_size, progress):
+    for task, ep_seed, arrays, info in record_jobs(jobs, image_size, progress, noise):
         rel = f"{task}/ep_{ep_seed:06d}.npz"
         digest = save_episode(root, rel, arrays)
         manifest["episodes"].append(
@@ -71,6 +78,7 @@ def collect(
                 "failure": info["failure"],
                 "length": int(len(arrays["actions"])),
                 "sha256": digest,
+                **({"execution_noise": noise.record()} if noise is not None else {}),
             }
         )
         write_manifest(root, manifest)  # after every episode: an interrupted run resumes from here
@@ -78,7 +86,7 @@ def collect(
 
 
 def record_jobs(
-    jobs: list[tuple[str, int]], image_size: int, progress: bool
+    jobs: list[tuple[str, int]], image_size: int, progress: bool, noise: ExecutionNoise | None = None
 ) -> Iterator[tuple[str, int, dict[str, np.ndarray], dict[str, Any]]]:
     """(task, seed, arrays, info) for each (task, seed) job, one environment per task, with a
     progress line per episode; the caller stores each before the next is recorded."""
@@ -90,7 +98,8 @@ def record_jobs(
         for task, ep_seed in jobs:
             if task not in envs:
                 env = make_env(task, image_size=image_size)
-                envs[task] = (env, make_expert(task, env))
+                run_env = env if noise is None else NoisyExecution(env, noise)  # the expert sees env
+                envs[task] = (run_env, make_expert(task, env))
             arrays, info = record_episode(*envs[task], seed=ep_seed)
             yield task, ep_seed, arrays, info
             outcome = "success" if info["success"] else f"failed ({info['failure']})"

@@ -31,6 +31,18 @@ class CollectOptions:
             "help": "npz (manifest + .npz per episode) or lerobot (LeRobotDataset v3.0)",
         },
     )
+    noise_grip_mm: float = field(
+        default=0.0,
+        metadata={
+            "help": "DART: execute the expert's finger closures plus N(0, this) mm (labels stay clean)"
+        },
+    )
+    noise_arm_mm: float = field(
+        default=0.0,
+        metadata={
+            "help": "DART: execute the expert's wrist positions plus N(0, this) mm (labels stay clean)"
+        },
+    )
 
 
 @dataclass(frozen=True)
@@ -49,9 +61,13 @@ def register_collect(subparsers: argparse._SubParsersAction) -> None:
 def collect_command(opts: CollectOptions) -> int:
     """Record the demonstrations (resuming), print how many succeeded; 0 on success."""
     from tacforcing.sim.collect import collect
+    from tacforcing.sim.dart import ExecutionNoise
     from tacforcing.sim.registry import TASKS, check_task
 
     tasks = list(TASKS) if check_task(opts.task, allow=ALL_TASKS) == ALL_TASKS else [opts.task]
+    noise = ExecutionNoise(grip_mm=opts.noise_grip_mm, arm_mm=opts.noise_arm_mm)
+    if opts.format == "lerobot" and noise.active:
+        raise ValueError("--noise-grip-mm / --noise-arm-mm record the npz format only")
     if opts.format == "lerobot":
         from tacforcing.sim.lerobot_collect import collect_lerobot
 
@@ -59,7 +75,9 @@ def collect_command(opts: CollectOptions) -> int:
         ok = sum(r["tacforcing/success"] for r in rows)
         print(f"{len(rows)} episodes in {opts.out} (LeRobotDataset v3.0; {ok} successful)")
         return 0
-    manifest = collect(tasks, opts.episodes, opts.out, seed=opts.seed, image_size=opts.image_size)
+    manifest = collect(
+        tasks, opts.episodes, opts.out, seed=opts.seed, image_size=opts.image_size, noise=noise
+    )
     ok = sum(e["success"] for e in manifest["episodes"])
     print(f"{len(manifest['episodes'])} episodes in {opts.out} ({ok} successful)")
     return 0

@@ -6,7 +6,10 @@ Layout of DIR:
       images (T, 3, h, w, 3) uint8  cameras in SPEC.cameras order
       proprio (T, D_s) float32, actions (T, D_a) float32, tactile (T, 4, 5, 16, 16) float32
       instruction () str, success () bool
-An entry: file, task, seed, hidden, success, failure, length, sha256 (of the file's bytes).
+An entry: file, task, seed, hidden, success, failure, length, sha256 (of the file's bytes); when
+the expert did not execute its own commands also `execution_noise` (DART: the commands plus this
+noise ran, sim_robot/dart.py) or `executor: "policy"` (DAgger: a policy's rollout, `round`, `model_id`);
+`actions` are the expert's labels either way.
 Both files are written to a temporary name and renamed, so a crash leaves no half-written episode
 under its final name; `load` checks the checksum and the shapes and raises CorruptEpisodeError.
 """
@@ -65,6 +68,12 @@ def save_episode(root: Path, rel: str, arrays: dict[str, np.ndarray]) -> str:
     np.savez_compressed(tmp, **arrays)
     os.replace(tmp, path)
     return sha256(path)
+
+
+def relabelled(entry: dict[str, Any]) -> bool:
+    """The expert labelled states that something else chose (noisy commands, a policy's rollout): its
+    labels hold in a failed episode too, and the states before a failure are the ones worth learning."""
+    return bool(entry.get("execution_noise")) or entry.get("executor", "expert") != "expert"
 
 
 @dataclass

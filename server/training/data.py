@@ -33,13 +33,15 @@ class Episode:
 
 
 def load_episodes(data_dir: str, successful_only: bool = True) -> list[Episode]:
-    """Every sound episode of a demo folder; a corrupt one raises (never silently used)."""
-    from tacforcing.sim.dataset import open_dataset  # numpy-only reader of the recorded format
+    """Every sound episode of a demo folder; a corrupt one raises (never silently used). A failed
+    episode is skipped unless its actions are expert labels of states another executor chose (DART,
+    DAgger: `dataset.relabelled`)."""
+    from tacforcing.sim.dataset import open_dataset, relabelled  # numpy-only reader of the format
 
     dataset = open_dataset(data_dir)
     episodes = []
     for i, entry in enumerate(dataset.episodes):
-        if successful_only and not entry.get("success", True):
+        if successful_only and not entry.get("success", True) and not relabelled(entry):
             continue
         ep = dataset.load(i)
         episodes.append(
