@@ -12,6 +12,7 @@ import argparse
 import sys
 from collections.abc import Sequence
 from importlib.metadata import entry_points
+from typing import NoReturn
 
 from tacforcing.client import __version__
 from tacforcing.client.errors import USAGE_EXIT, UsageError, extra_for
@@ -21,9 +22,18 @@ def _load_group(group: str) -> list:
     return sorted(entry_points(group=group), key=lambda ep: ep.name)
 
 
+class OneLineParser(argparse.ArgumentParser):
+    """argparse, but a mistake is one line (no usage block): what is wrong and where help is.
+
+    Subparsers inherit the class (``add_subparsers`` builds them with ``type(self)``)."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(USAGE_EXIT, f"{self.prog}: {message} (see {self.prog} --help)\n")
+
+
 def build_parser(group: str = "tacforcing.commands", prog: str = "tacforcing") -> argparse.ArgumentParser:
     """Build the parser with every registered subcommand of ``group``."""
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog=prog,
         description="TacForcing: streaming tactile action generation — server, robot client, simulator.",
     )
@@ -65,7 +75,10 @@ def missing_extra(exc: ModuleNotFoundError) -> str:
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # --help, --version (0) or a mistake (2): a status, not an exception
+        return exc.code if isinstance(exc.code, int) else USAGE_EXIT
     if getattr(args, "func", None) is None:
         parser.print_help()
         return 2

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 
+from tacforcing.client.connection import check_address
 from tacforcing.client.options import add_options, options_from
 from tacforcing.client.run_options import RunOptions, VizOptions
 from tacforcing.client.transports import Security
@@ -23,5 +24,6 @@ def _run(args: argparse.Namespace) -> int:
     from tacforcing.sim.registry import check_task  # the simulator runs this command anyway
 
     check_task(args.task)  # before connecting: a misspelt task is the user's to fix (exit 2)
+    check_address(args.server)
     security = options_from(args, Security).with_env_token()
     return run(options_from(args, RunOptions), options_from(args, VizOptions), security)

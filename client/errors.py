@@ -22,7 +22,7 @@ EXTRAS = {
     "gymnasium": "sim",
     "cv2": "jpeg",
     "rerun": "viz",
-    "pyarrow": "viz",
+    "pyarrow": "lerobot",
     "pytest": "dev",
     "yaml": "dev",
 }

@@ -1,8 +1,11 @@
 """Command lines derived from option dataclasses: each option is written once, in its dataclass.
 
 A field becomes ``--field-name`` with the field's type and default; ``field(metadata=...)`` may add
-``help``, ``choices``, ``flag`` (another spelling), ``metavar`` and ``required``. Booleans that default to False
-become switches, those that default to True get ``--no-…``. Fields typed ``X | None`` take an X.
+``help``, ``choices``, ``flag`` (another spelling), ``metavar``, ``required``, and for numbers their
+range: ``min`` (inclusive, default 0: counts, sizes, seconds), ``above`` (exclusive) and ``max``.
+``exists=True`` on a path field: the path must exist. Booleans that default to False become
+switches, those that default to True get ``--no-…``. Fields typed ``X | None`` take an X. A value
+out of range is refused while parsing, in argparse's one-line error (exit status 2).
 """
 
 from __future__ import annotations
@@ -27,6 +30,50 @@ def _scalar(hint: Any) -> type:
     if hint not in (*_SCALARS, bool):
         raise TypeError(f"no command-line form for {hint!r}")
     return hint
+
+
+class Bounded:
+    """An argparse ``type``: the number, refused outside ``[low, high]`` (``above``: strictly)."""
+
+    def __init__(self, kind: type, low: float | None, above: float | None, high: float | None) -> None:
+        self.kind, self.low, self.above, self.high = kind, low, above, high
+        self.__name__ = kind.__name__  # argparse says "invalid int value: 'x'"
+
+    def __call__(self, text: str) -> Any:
+        value = self.kind(text)
+        if value != value or (self.above is not None and value <= self.above):  # NaN too
+            raise argparse.ArgumentTypeError(f"must be > {self.above:g}, got {text}")
+        if self.low is not None and value < self.low:
+            raise argparse.ArgumentTypeError(f"must be >= {self.low:g}, got {text}")
+        if self.high is not None and value > self.high:
+            raise argparse.ArgumentTypeError(f"must be <= {self.high:g}, got {text}")
+        return value
+
+
+class ExistingPath:
+    """An argparse ``type``: a path that must exist (the message names the nearest match)."""
+
+    __name__ = "path"
+
+    def __init__(self, kind: str) -> None:
+        self.kind = kind
+
+    def __call__(self, text: str) -> Path:
+        from tacforcing.client.errors import missing_path
+
+        path = Path(text).expanduser()
+        if not path.exists():
+            raise argparse.ArgumentTypeError(str(missing_path(self.kind, path)))
+        return path
+
+
+def _type(kind: type, meta: Any) -> Any:
+    if kind in (int, float):
+        above = meta.get("above")
+        return Bounded(kind, meta.get("min", None if above is not None else 0), above, meta.get("max"))
+    if kind is Path and meta.get("exists"):
+        return ExistingPath(meta.get("kind", "file or folder"))
+    return kind
 
 
 def flag(f: dataclasses.Field) -> str:
@@ -67,7 +114,7 @@ def add_options(
         parser.add_argument(
             flag(f),
             dest=f.name,
-            type=kind,
+            type=_type(kind, meta),
             default=default,
             required=required,
             choices=meta.get("choices"),

@@ -183,11 +183,14 @@ class PolicyClient:
         return block
 
     def _instruction(self, text: str, max_bytes: int) -> str:
+        """The first ``max_bytes`` of ``text``: all the model reads, as its training read them (the
+        trainer cuts demonstrations' instructions at the same limit). Said once, at INFO: a
+        warning about a model property nobody at the robot can change is noise."""
         raw = text.encode("utf-8")
         if len(raw) <= max_bytes:
             return text
         if not self._warned_instruction:
-            log.warning("instruction is %d UTF-8 bytes, the server takes %d: truncated", len(raw), max_bytes)
+            log.info("instruction is %d UTF-8 bytes; the model reads the first %d", len(raw), max_bytes)
             self._warned_instruction = True
         return raw[:max_bytes].decode("utf-8", errors="ignore")
 

@@ -102,7 +102,7 @@ def _episodes(
         client = _client(opts, security)
         stack.callback(client.close)
         # Cameras as the served model wants them, unless told otherwise (then the check may refuse).
-        image_size = opts.image_size or next(iter(client.server_info().cameras.values()))[0]
+        image_size = opts.image_size or client.server_info().image_size
         robot = SimRobot(opts.task, image_size=image_size)
         stack.callback(robot.close)
         viz = _viz(viz_opts, stack)

@@ -16,14 +16,14 @@ class RunOptions:
     task: str = field(metadata={"help": "simulator task, e.g. lift_can"})
     server: str = field(metadata={"help": "HOST:PORT of the server's gRPC or ZeroMQ endpoint"})
     transport: str = field(default=DEFAULT_TRANSPORT, metadata={"choices": sorted(TRANSPORTS)})
-    episodes: int = 1
+    episodes: int = field(default=1, metadata={"min": 1})
     seed: int = field(default=0, metadata={"help": "episode i resets the simulator with seed+i"})
     image_size: int | None = field(
         default=None,
-        metadata={"help": "camera size (default: what the server's model declares); must match it"},
+        metadata={"min": 1, "help": "camera size (default: what the server's model declares); must match it"},
     )
     max_steps: int | None = field(
-        default=LoopOptions.max_steps, metadata={"help": "cap on control ticks per episode"}
+        default=LoopOptions.max_steps, metadata={"min": 1, "help": "cap on control ticks per episode"}
     )
     realtime: bool = field(
         default=LoopOptions.realtime, metadata={"help": "pace the loop at the robot's control rate"}
@@ -31,15 +31,17 @@ class RunOptions:
     rt_priority: int = field(
         default=LoopOptions.rt_priority,
         metadata={
+            "max": 99,
             "help": "with --realtime: run the loop's thread under SCHED_FIFO at this priority "
-            "(1-99, needs CAP_SYS_NICE; 0 = normal scheduling)"
+            "(1-99, needs CAP_SYS_NICE; 0 = normal scheduling)",
         },
     )
     timeout: float = field(
-        default=ClientOptions.timeout_s, metadata={"help": "deadline of one request attempt, seconds"}
+        default=ClientOptions.timeout_s,
+        metadata={"above": 0, "help": "deadline of one request attempt, seconds"},
     )
     budget: float = field(
-        default=ClientOptions.budget_s, metadata={"help": "all retries of one request, seconds"}
+        default=ClientOptions.budget_s, metadata={"above": 0, "help": "all retries of one request, seconds"}
     )
     jpeg: bool = field(default=False, metadata={"help": "send camera frames as JPEG (needs OpenCV)"})
     json: Path | None = field(default=None, metadata={"help": "also write the summary here"})
@@ -61,7 +63,8 @@ class VizOptions:
         },
     )
     rerun_serve: int | None = field(
-        default=None, metadata={"metavar": "PORT", "help": "serve the session on 127.0.0.1:PORT"}
+        default=None,
+        metadata={"metavar": "PORT", "max": 65535, "help": "serve the session on 127.0.0.1:PORT"},
     )
 
     @property

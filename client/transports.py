@@ -19,7 +19,7 @@ TOKEN_ENV = "TACFORCING_TOKEN"
 
 
 def _path(help: str) -> Any:
-    return field(default=None, metadata={"help": help})
+    return field(default=None, metadata={"help": help, "exists": True, "kind": "file"})
 
 
 @dataclass(frozen=True)

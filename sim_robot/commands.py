@@ -20,10 +20,10 @@ FORMATS = ("npz", "lerobot")  # npz + manifest (sim_robot/dataset.py) or LeRobot
 @dataclass(frozen=True)
 class CollectOptions:
     task: str = field(metadata={"help": f"a task name (e.g. lift_can) or {ALL_TASKS}"})
-    episodes: int = field(metadata={"help": "episodes per task"})
+    episodes: int = field(metadata={"min": 1, "help": "episodes per task"})
     out: str = field(metadata={"help": "output directory (resumes if it holds a manifest)"})
     seed: int = field(default=0, metadata={"help": "seed of the first episode; episode i uses seed+i"})
-    image_size: int = field(default=SPEC.image_size, metadata={"help": "camera size, pixels"})
+    image_size: int = field(default=SPEC.image_size, metadata={"min": 1, "help": "camera size, pixels"})
     format: str = field(
         default=FORMATS[0],
         metadata={
@@ -49,7 +49,7 @@ class CollectOptions:
 class BenchSimOptions:
     json: str | None = field(default=None, metadata={"help": "also write the figures to this file"})
     task: str = "lift_can"
-    image_size: int = field(default=SPEC.image_size, metadata={"help": "camera size, pixels"})
+    image_size: int = field(default=SPEC.image_size, metadata={"min": 1, "help": "camera size, pixels"})
 
 
 def register_collect(subparsers: argparse._SubParsersAction) -> None:

@@ -72,9 +72,7 @@ def test_every_command_is_registered_and_available():
 
 @pytest.mark.parametrize("command", sorted(commands()))
 def test_help_works(command, capsys):
-    with pytest.raises(SystemExit) as exit_:
-        main([*command.split(), "--help"])
-    assert exit_.value.code == 0
+    assert main([*command.split(), "--help"]) == 0  # argparse's exit, as a return status
     assert f"tacforcing {command}" in capsys.readouterr().out
 
 

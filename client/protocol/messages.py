@@ -50,6 +50,11 @@ class ServerInfo:
         False  # the model starts each chunk from StartChunk.last_action (input or continuity)
     )
 
+    @property
+    def image_size(self) -> int:
+        """The side of the (square) camera frames the model takes: a robot's ``image_size``."""
+        return int(next(iter(self.cameras.values()))[0])
+
 
 class ServedModel(Protocol):
     """What a model configuration tells the handshake (``ModelConfig`` has these attributes)."""

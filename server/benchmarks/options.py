@@ -23,7 +23,9 @@ class BenchModelOptions:
     json: str | None = json_field()
     device: str = device_field()
     mode: str = field(default=default_of(ModelConfig, "mode"), metadata={"choices": sorted(MODES)})
-    repeats: int = field(default=45, metadata={"help": "timed repeats per figure (the median is kept)"})
+    repeats: int = field(
+        default=45, metadata={"min": 1, "help": "timed repeats per figure (the median is kept)"}
+    )
     vlm: str | None = field(
         default=None,
         metadata={
@@ -36,9 +38,11 @@ class BenchModelOptions:
 @dataclass(frozen=True)
 class BenchTrainOptions:
     json: str | None = json_field()
-    steps: int = field(default=30, metadata={"help": "timed optimiser steps"})
-    batch_size: int = default_of(TrainOptions, "batch_size")
-    image_size: int = field(default=32, metadata={"help": "camera size of the random demonstrations"})
+    steps: int = field(default=30, metadata={"min": 1, "help": "timed optimiser steps"})
+    batch_size: int = field(default=default_of(TrainOptions, "batch_size"), metadata={"min": 1})
+    image_size: int = field(
+        default=32, metadata={"min": 1, "help": "camera size of the random demonstrations"}
+    )
     preset: str = field(default=default_of(TrainOptions, "preset"), metadata={"choices": PRESET_NAMES})
     checkpoint: str | None = field(
         default=None, metadata={"help": "for the evaluation figure (default: the shipped one)"}
@@ -53,12 +57,13 @@ class BenchServeOptions:
     size: str = field(
         default=MODEL_SIZES[-1], metadata={"choices": MODEL_SIZES, "help": "model size of the served policy"}
     )
-    rounds: int = field(default=200, metadata={"help": "round trips per path and floor, each time"})
+    rounds: int = field(default=200, metadata={"min": 1, "help": "round trips per path and floor, each time"})
     interleave: int = field(
         default=9,
         metadata={
+            "min": 1,
             "help": "rounds in which every floor and no-op path runs in turn (medians reported; a "
-            "ratio to a floor is the median of the rounds' own ratios)"
+            "ratio to a floor is the median of the rounds' own ratios)",
         },
     )
     idle_levels: str = field(
@@ -67,25 +72,30 @@ class BenchServeOptions:
     budget_ms: float = field(
         default=50.0,
         metadata={
+            "above": 0,
             "help": "p99 round-trip budget of `capacity_ratio`; capacities under "
             f"{', '.join(f'{b:g}' for b in CAPACITY_BUDGETS_MS)} ms are reported too "
-            "(66.7 = two 30 Hz ticks, the round trip within which the control loop's stall stays under one tick)"
+            "(66.7 = two 30 Hz ticks, the round trip within which the control loop's stall stays under one tick)",
         },
     )
-    level_seconds: float = field(default=5.0, metadata={"help": "run time of each sustained-load level"})
+    level_seconds: float = field(
+        default=5.0, metadata={"above": 0, "help": "run time of each sustained-load level"}
+    )
     level_samples: int = field(
         default=100,
         metadata={
+            "min": 1,
             "help": "replies each run of a level collects at least (small levels run longer than "
-            "--level-seconds): a p99 of fewer is little more than their largest"
+            "--level-seconds): a p99 of fewer is little more than their largest",
         },
     )
-    max_level: int = field(default=64, metadata={"help": "largest number of sessions tried"})
+    max_level: int = field(default=64, metadata={"min": 1, "help": "largest number of sessions tried"})
     repeats: int = field(
         default=3,
         metadata={
+            "min": 1,
             "help": "passes over the capacity levels (a level's p99: the median over passes) and "
-            "runs of the stall fleet (medians reported)"
+            "runs of the stall fleet (medians reported)",
         },
     )
     server_threads: int = field(
@@ -108,7 +118,8 @@ class BenchServeOptions:
         },
     )
     stall_seconds: float = field(
-        default=10.0, metadata={"help": "run time of each stall-budget run (the robots' episode length)"}
+        default=10.0,
+        metadata={"above": 0, "help": "run time of each stall-budget run (the robots' episode length)"},
     )
     rerun_cost: bool = field(
         default=True,

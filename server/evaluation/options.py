@@ -25,7 +25,7 @@ def task_field() -> Any:
 class EvalOptions:
     checkpoint: str = field(metadata={"help": "checkpoint folder (model.safetensors, config.json, …)"})
     task: str = task_field()
-    episodes: int = field(default=50, metadata={"help": "episodes per task"})
+    episodes: int = field(default=50, metadata={"min": 1, "help": "episodes per task"})
     transport: str = field(
         default=INPROC,
         metadata={"choices": EVAL_TRANSPORTS, "help": f"{INPROC} = the core in-process, no wire"},
@@ -36,7 +36,8 @@ class EvalOptions:
     steps_per_block: int | None = field(
         default=None,
         metadata={
-            "help": "sample with S steps per block instead of the checkpoint's (training does not fix S)"
+            "min": 1,
+            "help": "sample with S steps per block instead of the checkpoint's (training does not fix S)",
         },
     )
     noise_scale: float | None = field(
@@ -64,7 +65,7 @@ class DemoOptions:
         default=None, metadata={"help": "checkpoint folder (default: the one shipped in the package)"}
     )
     task: str = task_field()
-    episodes: int = field(default=2, metadata={"help": "episodes per task"})
+    episodes: int = field(default=2, metadata={"min": 1, "help": "episodes per task"})
     transport: str = field(default=DEFAULT_TRANSPORT, metadata={"choices": EVAL_TRANSPORTS})
     rerun: str = field(default="tacforcing_demo.rrd", metadata={"help": f"recording file, or {NO_RECORDING}"})
     device: str = device_field()

@@ -84,6 +84,7 @@ class RerunOptions:
 
 
 LOG_FORMATS = ("text", "json")
+_PORT = {"min": -1, "max": 65535}  # a listener's port: 0 = any free, -1 = off
 
 
 @dataclass(frozen=True)
@@ -94,7 +95,9 @@ class AppOptions:
     openpi: OpenpiOptions | None = None  # a foreign protocol: off unless asked for (--openpi-port)
     metrics: MetricsOptions | None = None  # None = no /metrics endpoint
     rerun: RerunOptions | None = None  # None = no Rerun recording
-    max_sessions: int = field(default=64, metadata={"help": "open sessions at most (more are refused)"})
+    max_sessions: int = field(
+        default=64, metadata={"min": 1, "help": "open sessions at most (more are refused)"}
+    )
     session_memory_mb: float = field(
         default=0.0,
         metadata={
@@ -102,15 +105,17 @@ class AppOptions:
         },
     )
     session_ttl_s: float = field(
-        default=60.0, metadata={"flag": "session-ttl", "help": "idle seconds before a session is evicted"}
+        default=60.0,
+        metadata={"flag": "session-ttl", "above": 0, "help": "idle seconds before a session is evicted"},
     )
     max_session_age_s: float = field(
-        default=3600.0, metadata={"flag": "max-session-age", "help": "seconds before any session is evicted"}
+        default=3600.0,
+        metadata={"flag": "max-session-age", "above": 0, "help": "seconds before any session is evicted"},
     )
     batching: bool = field(
         default=True, metadata={"help": "batch pushes of different sessions (--no-batching: one at a time)"}
     )
-    max_batch: int = field(default=32, metadata={"help": "largest cross-session batch"})
+    max_batch: int = field(default=32, metadata={"min": 1, "help": "largest cross-session batch"})
     # A lone session's small matrices run slower split over threads (server/serving/threads.py).
     parallel_from: int = field(
         default=8,
@@ -142,8 +147,8 @@ class AppOptions:
     )
 
 
-def _path(help: str) -> Path | None:
-    return field(default=None, metadata={"help": help})  # type: ignore[return-value]
+def _path(help: str, exists: bool = True) -> Path | None:
+    return field(default=None, metadata={"help": help, "exists": exists})  # type: ignore[return-value]
 
 
 @dataclass(frozen=True)
@@ -151,7 +156,8 @@ class ModelSource:
     """What ``serve`` serves: a checkpoint, or an untrained model (one or the other)."""
 
     checkpoint: Path | None = _path(
-        "checkpoint folder (model.safetensors + config.json + ...); default: the shipped demo one"
+        "checkpoint folder (model.safetensors + config.json + ...); default: the shipped demo one",
+        exists=False,  # checked by the loader, which also names a run folder's checkpoint
     )
     random_init: bool = field(
         default=False,
@@ -183,14 +189,22 @@ class ServeOptions:
     host: str = field(
         default=GrpcOptions.host, metadata={"help": "address to bind (0.0.0.0 for every interface)"}
     )
-    grpc_port: int = field(default=GrpcOptions.port, metadata={"help": "gRPC port (0 = any free; -1 = off)"})
-    zmq_port: int = field(default=ZmqOptions.port, metadata={"help": "ZeroMQ port (0 = any free; -1 = off)"})
+    grpc_port: int = field(
+        default=GrpcOptions.port, metadata={**_PORT, "help": "gRPC port (0 = any free; -1 = off)"}
+    )
+    zmq_port: int = field(
+        default=ZmqOptions.port, metadata={**_PORT, "help": "ZeroMQ port (0 = any free; -1 = off)"}
+    )
     openpi_port: int = field(
         default=-1,
-        metadata={"help": "also speak openpi's websocket protocol on this port (0 = any free; -1 = off)"},
+        metadata={
+            **_PORT,
+            "help": "also speak openpi's websocket protocol on this port (0 = any free; -1 = off)",
+        },
     )
     max_message_mb: float = field(
-        default=AppOptions.max_message_bytes / (1 << 20), metadata={"help": "largest message, MiB"}
+        default=AppOptions.max_message_bytes / (1 << 20),
+        metadata={"above": 0, "help": "largest message, MiB"},
     )
     max_wait_ms: float = field(
         default=AppOptions.max_wait_s * 1e3, metadata={"help": "longest wait to fill a batch"}
@@ -208,10 +222,13 @@ class ServeOptions:
     torch_threads: int = field(default=0, metadata={"help": "torch intra-op threads (0 = torch's default)"})
     metrics_port: int = field(
         default=-1,
-        metadata={"help": "serve Prometheus /metrics on this port, on --host (0 = any free; -1 = off)"},
+        metadata={
+            **_PORT,
+            "help": "serve Prometheus /metrics on this port, on --host (0 = any free; -1 = off)",
+        },
     )
     rerun_save: Path | None = _path(
-        "record every session to this Rerun .rrd file (off by default; needs the viz extra)"
+        "record every session to this Rerun .rrd file (off by default; needs the viz extra)", exists=False
     )
     rerun_connect: str | None = field(
         default=None,

@@ -114,6 +114,7 @@ def start_app(policy: object, options: AppOptions) -> ServingApp:
         ("gRPC", "--grpc-port", options.grpc),
         ("ZeroMQ", "--zmq-port", options.zmq),
         ("metrics", "--metrics-port", options.metrics),
+        ("openpi", "--openpi-port", options.openpi),
     ):
         if listener is not None and listener.port > 0 and not port_free(listener.host, listener.port):
             raise busy(what, listener.host, listener.port, flag)
@@ -127,10 +128,10 @@ def start_app(policy: object, options: AppOptions) -> ServingApp:
         if exc.errno != errno.EADDRINUSE or options.zmq is None:
             raise
         raise busy("ZeroMQ", options.zmq.host, options.zmq.port, "--zmq-port") from None
-    except OSError as exc:  # the metrics endpoint's HTTP server
-        if exc.errno != errno.EADDRINUSE or options.metrics is None:
+    except OSError as exc:  # the metrics endpoint's HTTP server, or openpi's websocket
+        if exc.errno != errno.EADDRINUSE:
             raise
-        raise busy("metrics", options.metrics.host, options.metrics.port, "--metrics-port") from None
+        raise UsageError(f"a port is busy ({exc}): choose others (0 = any free port)") from None
 
 
 def port_free(host: str, port: int) -> bool:
@@ -148,22 +149,34 @@ def port_free(host: str, port: int) -> bool:
     return True
 
 
+def check_host(host: str) -> None:
+    """UsageError unless ``host`` is an address this machine can bind (``--host``)."""
+    family = socket.AF_INET6 if ":" in host else socket.AF_INET
+    try:
+        with socket.socket(family, socket.SOCK_STREAM) as probe:
+            probe.bind((host, 0))
+    except (OSError, OverflowError) as exc:
+        reason = getattr(exc, "strerror", None) or str(exc)
+        raise UsageError(
+            f"--host {host}: not an address of this machine ({reason}); use 127.0.0.1 or 0.0.0.0"
+        ) from None
+
+
 def busy(what: str, host: str, port: int, flag: str) -> UsageError:
     return UsageError(f"{what} port {host}:{port} busy, choose another: {flag} N (0 = any free port)")
 
 
 def serve(source: ModelSource, opts: ServeOptions, app_opts: AppOptions | None = None) -> int:
-    """Serve until SIGTERM/SIGINT; 1 when the server cannot start."""
+    """Serve until SIGTERM/SIGINT; a flag, file or port it cannot use is a UsageError (one line, exit 2)."""
     configure_logging(opts.log_level, opts.log_format)
-    log = logging.getLogger("tacforcing.serve")
+    check_host(opts.host)  # before the model loads: a mistyped address fails in a moment
     try:
         options = app_options(opts, app_opts)
         policy = load_policy(source, opts)
         app = start_app(policy, options)
     except UsageError:
         raise  # the command prints it as one line and exits 2 (a missing extra too)
-    except (OSError, ValueError) as exc:  # other files or flags: one clear line
-        log.error("cannot start: %s", exc)
-        return 1
+    except (OSError, ValueError) as exc:  # other files or flags: the user's to fix, one line
+        raise UsageError(f"cannot start: {exc}") from None
     app.wait()
     return 0

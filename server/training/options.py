@@ -17,13 +17,18 @@ def parse_context_encoder(spec: str) -> tuple[str, str | None]:
     name, _, path = spec.partition(":")
     if name == "scratch" and not path:
         return "scratch", None
+    from tacforcing.client.errors import UsageError, missing_path  # ValueErrors: the CLI prints one line
+
     if name == "hf" and path:
-        return "hf", str(Path(path).expanduser().resolve())
-    raise ValueError(f"--context-encoder must be 'scratch' or 'hf:PATH' (a local model folder), got {spec!r}")
+        folder = Path(path).expanduser().resolve()
+        if not folder.is_dir():
+            raise missing_path("VLM folder", folder)
+        return "hf", str(folder)
+    raise UsageError(f"--context-encoder must be 'scratch' or 'hf:PATH' (a local model folder), got {spec!r}")
 
 
-def _model_default(name: str, help: str) -> object:
-    return field(default=_MODEL[name].default, metadata={"help": help})
+def _model_default(name: str, help: str, **meta: float) -> object:
+    return field(default=_MODEL[name].default, metadata={"help": help, **meta})
 
 
 @dataclass
@@ -38,12 +43,12 @@ class TrainOptions:
         default=_MODEL["mode"].default, metadata={"help": "ablation configuration", "choices": sorted(MODES)}
     )
     preset: str = field(default="small", metadata={"help": "network size", "choices": PRESET_NAMES})
-    num_blocks: int = _model_default("num_blocks", "K, blocks per chunk")  # type: ignore[assignment]
-    block_size: int = _model_default("block_size", "B, actions per block")  # type: ignore[assignment]
-    steps_per_block: int = _model_default("steps_per_block", "S, sampling steps per block")  # type: ignore[assignment]
+    num_blocks: int = _model_default("num_blocks", "K, blocks per chunk", min=1)  # type: ignore[assignment]
+    block_size: int = _model_default("block_size", "B, actions per block", min=1)  # type: ignore[assignment]
+    steps_per_block: int = _model_default("steps_per_block", "S, sampling steps per block", min=1)  # type: ignore[assignment]
     window: int | None = field(
         default=_MODEL["window"].default,
-        metadata={"help": "schedule window w (1..K); unset = K, the paper schedule"},
+        metadata={"min": 1, "help": "schedule window w (1..K); unset = K, the paper schedule"},
     )
     strict_isolation: bool = _model_default(  # type: ignore[assignment]
         "strict_isolation", "far blocks are also masked from the next block's tokens (no EATA leak)"
@@ -59,12 +64,15 @@ class TrainOptions:
     start_stride: int = field(
         default=1,
         metadata={
+            "min": 1,
             "help": "training chunks start at t = 0 mod STRIDE (B aligns them with the experts' "
-            "block-boundary reactions; validation always uses block-aligned starts)"
+            "block-boundary reactions; validation always uses block-aligned starts)",
         },
     )
     progress_power: float = _model_default(  # type: ignore[assignment]
-        "progress_power", "train on progress p = u**POWER (1 = the paper; >1 trains the first blocks more)"
+        "progress_power",
+        "train on progress p = u**POWER (1 = the paper; >1 trains the first blocks more)",
+        above=0,
     )
     context_encoder: str = field(
         default=_MODEL["context_encoder"].default,
@@ -88,14 +96,14 @@ class TrainOptions:
             "help": "hf encoder: also copy the base VLM folder into the checkpoint (default: its path only)"
         },
     )
-    steps: int = field(default=3000, metadata={"help": "optimiser steps"})
-    batch_size: int = 64
-    lr: float = 1e-3
+    steps: int = field(default=3000, metadata={"min": 1, "help": "optimiser steps"})
+    batch_size: int = field(default=64, metadata={"min": 1})
+    lr: float = field(default=1e-3, metadata={"above": 0})
     final_lr: float = 1e-4
     warmup: int = 200
     weight_decay: float = 1e-4
-    clip: float = field(default=1.0, metadata={"help": "gradient-norm clip"})
-    ema_decay: float = 0.995
-    val_every: int = 250
+    clip: float = field(default=1.0, metadata={"above": 0, "help": "gradient-norm clip"})
+    ema_decay: float = field(default=0.995, metadata={"max": 1})
+    val_every: int = field(default=250, metadata={"min": 1, "help": "validate and save every N steps"})
     seed: int = 0
     device: str = "cpu"

@@ -22,7 +22,7 @@ import numpy as np
 import torch
 import torch.distributed as dist
 
-from tacforcing.client.errors import missing_path
+from tacforcing.client.errors import UsageError, missing_path
 from tacforcing.client.progress import Progress
 from tacforcing.server.model import (
     ModelConfig,
@@ -342,10 +342,24 @@ class Trainer:
         return self.out / "checkpoint"
 
 
+def check_data(data: Path) -> None:
+    """UsageError unless ``data`` is a demonstration folder (npz manifest or LeRobotDataset)."""
+    from tacforcing.sim.lerobot_format import is_lerobot_dataset
+
+    if not data.exists():
+        raise missing_path("demonstration folder", data)
+    if (data / "manifest.json").exists() or is_lerobot_dataset(str(data)):
+        return
+    what = "a checkpoint folder" if (data / "config.json").exists() else "not a demonstration folder"
+    raise UsageError(
+        f"--data {str(data)!r} is {what}: pass a folder written by `tacforcing collect --out DIR`"
+    )
+
+
 def train_command(opts: TrainOptions) -> int:
     """`tacforcing train`: train (resuming), print the checkpoint's path on rank 0; 0 on success."""
-    if not Path(opts.data).exists():
-        raise missing_path("demonstration folder", opts.data)
+    check_data(Path(opts.data))
+    parse_context_encoder(opts.context_encoder)  # a misspelt encoder fails before any data loads
     trainer = Trainer(opts)
     path = trainer.run()
     if trainer.rank == 0:
