@@ -158,7 +158,7 @@ class PolicyClient:
         session, self.session_id, self.last = self.session_id, "", None
         return self._retrying(lambda t: self.transport.end_session(session, t))
 
-    # ---------------------------------------------------------------- helpers
+    # ---------------------------------------------------------------- internals
     def _info(self) -> ServerInfo:
         return self.info if self.info is not None else self.server_info()
 

@@ -65,7 +65,7 @@ class ZmqTransport:
             sock.setsockopt(zmq.RECONNECT_IVL, 50)
             sock.setsockopt(zmq.RECONNECT_IVL_MAX, 500)
             if self._sec.curve_server_cert is not None:
-                from zmq.auth import load_certificate  # pyzmq's own helper, only needed with CURVE
+                from zmq.auth import load_certificate  # pyzmq's own loader, only needed with CURVE
 
                 server_public, _ = load_certificate(str(self._sec.curve_server_cert))
                 public, secret = load_certificate(str(self._sec.curve_client_cert))

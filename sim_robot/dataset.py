@@ -47,7 +47,7 @@ def read_manifest(root: Path) -> dict[str, Any]:
     if not path.exists():
         return {"format": FORMAT, "episodes": []}
     manifest = json.loads(path.read_text())
-    if manifest.get("format") != FORMAT:  # /1 was recorded by the wave-1 simulator: never mix them
+    if manifest.get("format") != FORMAT:  # /1 was recorded by an earlier simulator: never mix them
         raise CorruptEpisodeError(
             f"{path}: format {manifest.get('format')!r}, this simulator records {FORMAT!r}; record again"
         )

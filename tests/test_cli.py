@@ -17,6 +17,7 @@ DOCS = (
     "sim_robot/README.md",
     "deploy/README.md",
     "deploy/tacforcing-server.service",
+    *sorted(p.relative_to(ROOT).as_posix() for p in (ROOT / "docs").glob("*.md")),
 )
 # `tacforcing CMD …` (also .venv/bin/tacforcing; `bench a\|b` = both), up to the next command, a
 # backtick or the end of the line.
@@ -84,7 +85,7 @@ def test_documented_flags_exist():
     assert not missing
 
 
-# Flags that outside users and scripts rely on (READMEs, deploy/ablation.sh, compose): renaming one is
+# Flags that outside users and scripts rely on (READMEs, experiments/ablation.sh, compose): renaming one is
 # a breaking change, so it must show up here.
 STABLE = {
     "run": "--task --server --transport --episodes --seed --image-size --max-steps --realtime --timeout "

@@ -23,7 +23,7 @@ class ModelConfig:
     """Sizes of the observation, the chunk and the networks.
 
     H = K·B actions per chunk, N = K·S expert evaluations per chunk. ``window`` w (1…K) is the
-    windowed schedule of issue 7: block k is denoised over progress [max(0, k−w), k] in block
+    windowed schedule (beyond the paper): block k is denoised over progress [max(0, k−w), k] in block
     units; w = K (``None``) is exactly the paper's schedule.
     """
 

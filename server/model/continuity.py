@@ -3,7 +3,7 @@ robot's last commanded action, with weight 1 at the first action falling linearl
 
 Why: a position-servoed hand holds its target past contact, so joint positions cannot show the grip,
 and a chunk's first block that guesses it wrong jumps — on a light can that is a crush before touch
-can correct anything (issue 11: 16–45 % of each arm's lift failures fall on a later chunk's first
+can correct anything (in the ablation, 16–45 % of each arm's lift failures fall on a later chunk's first
 block). Replacement inpainting for flow matching (x_λ = (1 − λ)·ε + λ·a): after every sampling step
 that moves position i, x_i ← w_i·((1 − λ_i)·ε_i + λ_i·a_last) + (1 − w_i)·x_i, so the prefix follows
 the straight path from its own noise to the last action and the rest of the chunk is denoised

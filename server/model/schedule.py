@@ -1,4 +1,4 @@
-"""Block-wise flow schedule (paper eq. 4 and 5), generalised by the window w of issue 7.
+"""Block-wise flow schedule (paper eq. 4 and 5), generalised by a window w (beyond the paper).
 
 Progress is measured in sampling steps n ∈ [0, N], N = K·S. Block k (1-based) is denoised over the
 step interval [s_k·S, k·S] with s_k = max(0, k − w): λ_k(n) = clip((n − s_k S) / ((k − s_k) S), 0, 1).

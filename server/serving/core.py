@@ -323,7 +323,7 @@ class PolicyCore:
         self.store.end(req.session_id, ctx.principal)
         return EndSessionReply(req.session_id, freed)
 
-    # ---------------------------------------------------------------- helpers
+    # ---------------------------------------------------------------- internals
     def _replay_or_check(self, session: Session, sequence: int, kind: str) -> Block | None:
         if session.closed:
             raise PolicyError(Code.NOT_FOUND, f"session {session.id!r} was ended or expired")

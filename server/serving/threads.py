@@ -1,7 +1,7 @@
 """Torch intra-op threads by the size of a model call.
 
 A lone session's matrices are small: split over two threads a push of one session ran 0.87x as
-fast on our 2-core machine, one of 8 sessions 1.10x and one of 16 1.21x faster (``tacforcing bench
+fast on a 2-core CPU, a push of 8 sessions 1.10x and of 16 1.21x faster (``tacforcing bench
 model``, ``threads_step``, with ``OMP_WAIT_POLICY=PASSIVE`` as ``serve`` runs). So a call below
 ``parallel_from`` sessions runs on one thread and a larger one on every thread the server was given.
 The count is set on the thread that runs the call: OpenMP keeps it per thread, and the batcher's

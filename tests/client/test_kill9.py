@@ -137,7 +137,7 @@ def test_kill9_mid_chunk_under_tacforcing_run(sim_policy, tmp_path):
     # exceeds one 33 ms tick by more than this machine's noise: 33.36-33.38 ms run alone, up to
     # 36.8 ms in 3 of 8 full-suite runs, where the late gap's thread was neither preempted nor
     # page-faulted (max_command_gap_preemptions / _page_faults: 0 / 0), so the delay came from
-    # outside the process (this VM's host) or a GIL wait. Without the priority, a loaded machine's.
+    # outside the process (a virtual machine's host) or a GIL wait. Without the priority, a loaded machine's.
     tick_ms = 1e3 / 30
     bound = tick_ms + 5.0 if fifo_allowed() else 5 * tick_ms
     assert episode["max_command_gap_ms"] < bound, {k: v for k, v in episode.items() if "gap" in k}

@@ -1,4 +1,4 @@
-"""The block schedule's numbers (paper eq. 4/5) and the window of issue 7."""
+"""The block schedule's numbers (paper eq. 4/5) and the schedule window."""
 
 from fractions import Fraction
 

@@ -67,7 +67,7 @@ def test_policy_replays_bit_for_bit_and_batched_equals_serial():
     # three sessions, started together, then stepped at different positions of their chunks
     states, blocks = policy.start_batch([o for o, _ in sessions], [t for _, t in sessions], [0, 1, 2])
     outs = [[blocks[i]] for i in range(3)]
-    states[1], b1 = policy.step(states[1], sessions[1][1] * 2)  # session 1 runs one block ahead
+    states[1], b1 = policy.step(states[1], sessions[1][1] * 2)  # the second session runs one block ahead
     outs[1].append(b1)
     for _k in range(cfg.num_blocks - 1):
         live = [i for i in range(3) if len(outs[i]) < cfg.num_blocks]

@@ -1,4 +1,4 @@
-"""Issue 7's lead on our model: with large in-chunk corrections, a small schedule window lets far
+"""The schedule window on our model: with large in-chunk corrections, a small schedule window lets far
 blocks still follow touch, where the paper's schedule (w = K) has already committed them.
 
 Slow (a few minutes): run by hand with ``pytest -m slow tests/model/test_window_learning.py -s``.

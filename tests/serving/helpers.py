@@ -1,4 +1,4 @@
-"""Shared helpers of the serving tests: episode inputs, the offline reference, the real client
+"""What the serving tests share: episode inputs, the offline reference, the real client
 transports with short call signatures, streaming a chunk."""
 
 from __future__ import annotations

@@ -234,7 +234,7 @@ def test_zmq_requests_read_during_a_model_call_share_the_next_one(make_app, poli
 
     threads = [threading.Thread(target=push, args=(0,))]
     threads[0].start()
-    assert gated.entered.wait(60)  # session 0's call holds the listener's thread
+    assert gated.entered.wait(60)  # the first session's call holds the listener's thread
     threads += [threading.Thread(target=push, args=(i,)) for i in (1, 2)]
     for t in threads[1:]:
         t.start()

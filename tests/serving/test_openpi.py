@@ -122,9 +122,7 @@ def test_a_refused_request_is_one_text_line_and_the_session_goes_on(openpi_app):
 
 
 def test_api_key_is_required_when_the_server_has_a_token(make_app):
-    app = make_app(
-        token="s3cret", openpi=OpenpiOptions(port=0, token="s3cret")
-    )  # every listener keyed (issue 13)
+    app = make_app(token="s3cret", openpi=OpenpiOptions(port=0, token="s3cret"))  # every listener keyed
     with pytest.raises(Exception, match="401"):
         connect(app.address("openpi"))
     with connect(app.address("openpi"), additional_headers={"Authorization": "Api-Key s3cret"}) as ws:

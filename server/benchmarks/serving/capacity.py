@@ -2,7 +2,7 @@
 budget, the servers taking turns at every level of every pass.
 
 Repeats are whole passes over the levels, minutes apart, not runs back to back: a slow half minute
-of a shared VM (steal time, another tenant) then spoils one pass's run of a level, and the median
+of a shared machine (steal time, another tenant) then spoils one pass's run of a level, and the median
 over passes drops it; back to back, it spoiled every repeat of the level it fell on, and the
 longest-passing-prefix rule ended a capacity there."""
 
