@@ -81,7 +81,7 @@ def test_compose_parses_with_a_server_and_a_robot_that_waits_for_it():
 
 def test_dockerignore_keeps_the_heavy_folders_out():
     ignored = (DEPLOY.parent / ".dockerignore").read_text().split()
-    assert {".git", ".venv", "runs", "data"} <= set(ignored)
+    assert {".git", ".venv", "runs", "data", "results", "experiments"} <= set(ignored)
     copied = {"client", "server", "sim_robot", "protos", "pyproject.toml", "README.md"}
     assert not copied & set(ignored)
 
