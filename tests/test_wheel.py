@@ -19,7 +19,18 @@ RESULT_FILES = re.compile(r"(^|/)(eval-[^/]*\.json|bench_[^/]*\.json|table\.md|[
 
 def built_wheel(out: Path) -> list[str]:
     subprocess.run(
-        [sys.executable, "-m", "pip", "wheel", str(ROOT), "--no-deps", "--no-build-isolation", "-q", "-w", str(out)],
+        [
+            sys.executable,
+            "-m",
+            "pip",
+            "wheel",
+            str(ROOT),
+            "--no-deps",
+            "--no-build-isolation",
+            "-q",
+            "-w",
+            str(out),
+        ],
         check=True,
         capture_output=True,
     )
