@@ -12,7 +12,12 @@ from tacforcing.client.transports import Security
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    p = subparsers.add_parser("run", help="run simulator episodes through a live policy server")
+    p = subparsers.add_parser(
+        "run",
+        help="run simulator episodes through a live policy server",
+        epilog="exit status: 0 every episode ran to its end; 3 every episode ran, some were cut short "
+        "(see 'aborted'); 4 the server refused or could not be reached; 2 a mistake in the flags",
+    )
     add_options(p, RunOptions)
     add_options(p.add_mutually_exclusive_group(), VizOptions)
     add_options(p, Security)

@@ -40,6 +40,8 @@ log = logging.getLogger("tacforcing.client.loop")
 T = TypeVar("T")
 GC_SLACK_S = 0.01  # a young-generation collection fits many times in this much time before a tick
 SERVER_GONE = "server did not come back"  # EpisodeStats.aborted when reconnecting gave up
+# EpisodeStats.aborted when the episode's time ran out while reconnecting (the next one tries again)
+ENDED_UNREACHABLE = "the episode ended while the server was unreachable"
 FATAL = (Code.INCOMPATIBLE, Code.UNAUTHENTICATED, Code.INVALID_ARGUMENT)  # retrying cannot help
 NO_RECONNECT = (Code.FAILED_PRECONDITION, Code.NOT_FOUND)  # the server is fine: just start a fresh chunk
 
@@ -258,8 +260,12 @@ class ControlLoop:
         """Reconnect with backoff (holding meanwhile) until the server answers and still fits."""
         if code in NO_RECONNECT:
             return True
-        give_up, pause = time.monotonic() + self.opt.recover_timeout_s, self.opt.reconnect_backoff_s
-        while time.monotonic() < give_up and not self._over():
+        began, pause = time.monotonic(), self.opt.reconnect_backoff_s
+        give_up = began + self.opt.recover_timeout_s
+        while time.monotonic() < give_up:
+            if self._over():  # not given up: the episode is over, the run may go on
+                self.stats.aborted = f"{ENDED_UNREACHABLE} ({time.monotonic() - began:.1f} s)"
+                return False
             try:
                 self.stats.reconnect_attempts += 1
                 self._off_thread(self._reconnect)

@@ -64,10 +64,15 @@ def _viz(opts: VizOptions, stack: ExitStack):  # noqa: ANN202 - a SessionViz or 
     return viz
 
 
+EXIT_ABORTED = 3  # every episode ran, but some were cut short (faults, an outage): see "aborted"
+EXIT_REFUSED = 4  # the server refused, or could not be reached: the run stopped
+
+
 def run(opts: RunOptions, viz: VizOptions | None = None, security: Security | None = None) -> int:
-    """Run the episodes, print one line each and a summary; 4 when the server refused or could not
-    be reached, 130 on Ctrl-C. The ``--json`` summary is written on every exit path: the finished
-    episodes plus the interrupted one (``interrupted`` says why)."""
+    """Run the episodes, print one line each and a summary; 0 when every episode ran to its end,
+    3 when every episode ran but some were cut short (``aborted`` says why), 4 when the server refused
+    or could not be reached (the run stopped), 130 on Ctrl-C. The ``--json`` summary is written on
+    every exit path: the finished episodes plus the interrupted one (``interrupted`` says why)."""
     logging.basicConfig(level=opts.log_level.upper(), format="%(levelname)s %(name)s: %(message)s")
     try:  # LoopOptions holds the rule; checked before connecting, not at the first episode
         LoopOptions(rt_priority=opts.rt_priority)
@@ -78,9 +83,13 @@ def run(opts: RunOptions, viz: VizOptions | None = None, security: Security | No
     rc = 0
     try:
         _episodes(opts, viz or VizOptions(), security or Security(), episodes)
+        cut = sum(e.aborted is not None for e in episodes)
+        if cut:
+            print(f"tacforcing run: {cut} of {len(episodes)} episodes cut short", file=sys.stderr)
+            rc = EXIT_ABORTED
     except PolicyError as exc:  # incompatible model, bad token, server gone for good
         print(f"tacforcing run: {exc}", file=sys.stderr)
-        rc = 4
+        rc = EXIT_REFUSED
     except KeyboardInterrupt:
         print("tacforcing run: interrupted", file=sys.stderr)
         rc = 130
@@ -136,6 +145,7 @@ def _episodes(
             print(
                 f"episode {i} seed {seed}: success={stats.success} failure={stats.failure} "
                 f"steps={stats.steps} holds={stats.hold_ticks} stall p50/max {s['stall_ms']['p50']:.1f}/"
-                f"{s['stall_ms']['max']:.1f} ms rtt p50 {s['rtt_ms']['p50']:.1f} ms faults={dict(stats.faults)}",
+                f"{s['stall_ms']['max']:.1f} ms rtt p50 {s['rtt_ms']['p50']:.1f} ms faults={dict(stats.faults)}"
+                + (f" aborted: {stats.aborted}" if stats.aborted else ""),
                 flush=True,
             )

@@ -145,6 +145,72 @@ def test_kill9_mid_chunk_under_tacforcing_run(sim_policy, tmp_path):
     assert episode["chunks_started"] >= 2 and episode["blocks_played"] >= 2  # blocks flow again
 
 
+def _run_command(port: int, out: Path, episodes: int, max_steps: int) -> list[str]:
+    return [
+        *(sys.executable, "-m", "tacforcing.client.cli", "run", "--task", "lift_can"),
+        *("--server", f"127.0.0.1:{port}", "--transport", "zmq", "--realtime"),
+        *("--episodes", str(episodes), "--max-steps", str(max_steps), "--image-size", str(IMAGE)),
+        *("--budget", "1.0", "--timeout", "0.5", "--json", str(out)),
+    ]
+
+
+def test_an_outage_longer_than_the_episode_ends_it_and_the_run_goes_on(sim_policy, tmp_path):
+    # Before: the episode's steps ran out while holding, the run stopped ("server did not come
+    # back", exit 4) although the server had come back, and episodes 2 and 3 never ran.
+    ckpt = save_checkpoint(tmp_path / "ckpt", sim_policy.model, sim_policy.norm)
+    port, out = _free_port(), tmp_path / "run.json"
+    first = subprocess.Popen(
+        [TACFORCING, "serve", "--checkpoint", str(ckpt), "--grpc-port", "-1", "--zmq-port", str(port)],
+        env=ENV,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    later = subprocess.Popen(
+        [sys.executable, "-c", LATER, str(ckpt), str(port)],
+        env=ENV,
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        text=True,
+    )
+    run = None
+    try:
+        _wait_for(first.stderr, "ZeroMQ listening")
+        _wait_for(later.stdout, "loaded")
+        run = subprocess.Popen(
+            _run_command(port, out, episodes=3, max_steps=90),
+            env=ENV,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+        )
+        _wait_for(first.stderr, "session opened")
+        time.sleep(1.0)  # a few blocks into episode 0, whose 3 s end while the server is away
+        first.send_signal(signal.SIGKILL)
+        first.wait(30)
+        _wait_for(run.stdout, "episode 0 seed 0")
+        later.stdin.write("go\n")
+        later.stdin.flush()
+        _wait_for(later.stdout, "serving")
+        printed, _ = run.communicate(timeout=300)
+        print(printed)
+    finally:
+        for proc in (first, run):
+            if proc is not None and proc.poll() is None:
+                proc.kill()
+        if later.poll() is None:
+            later.stdin.write("stop\n")
+            later.stdin.flush()
+            later.wait(60)
+    assert run.returncode == 3, printed  # every episode ran, one was cut short
+    summary = json.loads(out.read_text())
+    cut, back, last = summary["per_episode"]
+    assert summary["episodes"] == 3 and summary["aborted"] == 1 and summary["interrupted"] == 0
+    assert cut["aborted"].startswith("the episode ended while the server was unreachable"), cut["aborted"]
+    assert cut["steps"] == 90 and cut["hold_ticks"] > 0 and cut["success"] is not True
+    assert back["aborted"] is None and back["blocks_played"] >= 2 and back["steps"] == 90
+    assert last["aborted"] is None and last["faults"] == {} and last["steps"] == 90
+
+
 def test_sigterm_drains_a_real_server(sim_policy, tmp_path):
     from tacforcing.client.protocol.errors import PolicyError
     from tacforcing.client.protocol.messages import StartChunk
