@@ -14,6 +14,7 @@ from collections.abc import Callable
 from tacforcing.client.options import add_options, options_from
 from tacforcing.server.benchmarks.options import BenchModelOptions, BenchServeOptions, BenchTrainOptions
 from tacforcing.server.evaluation.options import DemoOptions, EvalOptions
+from tacforcing.server.imitation.options import DaggerOptions
 from tacforcing.server.training.options import TrainOptions
 
 
@@ -67,4 +68,10 @@ register_demo = plugin(
     "shipped checkpoint + in-process gRPC server + simulated robots + Rerun",
     DemoOptions,
     f"{_EVAL}.demo:demo_command",
+)
+register_dagger = plugin(
+    "dagger",
+    "DAgger rounds: train, roll out, let the expert label the visited states, aggregate (resumes from --out)",
+    DaggerOptions,
+    "tacforcing.server.imitation.dagger:dagger_command",
 )

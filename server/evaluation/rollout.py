@@ -94,14 +94,17 @@ def evaluate(
     plan: EvalPlan,
     progress: bool = True,
     observer_for: Callable[[str, int], LoopObserver | None] | None = None,
+    robot_for: Callable[[str, int], SimRobot] | None = None,
 ) -> list[EpisodeResult]:
-    """Run ``plan.episodes`` seeded episodes of every task; one robot per task, one session per episode."""
+    """Run ``plan.episodes`` seeded episodes of every task; one robot per task, one session per episode.
+    ``robot_for(task, image_size)`` makes each task's robot (default: a plain :class:`SimRobot`)."""
     image_size = policy.config.image_size[0]
+    make_robot = robot_for or (lambda task, size: SimRobot(task, image_size=size))
     results: list[EpisodeResult] = []
     bar = Progress(len(plan.tasks) * plan.episodes, enabled=progress, unit="ep")
     with transport_factory(policy, plan.transport) as connect:
         for task in plan.tasks:
-            robot = SimRobot(task, image_size=image_size)
+            robot = make_robot(task, image_size)
             for i in range(plan.episodes):
                 seed = plan.seed0 + i
                 robot.reset(seed=seed)

@@ -6,11 +6,11 @@ import json
 import numpy as np
 import pytest
 
-from tacforcing.sim import make_env, make_expert
 from tacforcing.sim.collect import collect
 from tacforcing.sim.dart import ARM_CHANNELS, GRIP_CHANNELS, ExecutionNoise
 from tacforcing.sim.dataset import open_dataset, relabelled, write_manifest
 from tacforcing.sim.spec import ACTION_NAMES
+from tests.expert_labels import expert_replay
 
 SIZE = 16
 NOISE = ExecutionNoise(grip_mm=1.0, arm_mm=0.5)
@@ -36,21 +36,10 @@ def noisy(tmp_path_factory):
     return out
 
 
-def expert_replay(seed: int, tactile: np.ndarray) -> np.ndarray:
-    """The expert's commands when it reads ``tactile`` at its block boundaries."""
-    env = make_env("lift_can", image_size=SIZE, render=False)
-    env.reset(seed=seed)
-    expert = make_expert("lift_can", env)
-    expert.reset()
-    actions = np.stack([expert.act({"tactile": tactile[t]}) for t in range(len(tactile))])
-    env.close()
-    return actions
-
-
 def test_labels_are_the_experts_clean_commands_on_the_noisy_states(noisy, tmp_path):
     ds = open_dataset(noisy)
     ep = ds.load(0)
-    assert np.array_equal(ep["actions"], expert_replay(3, ep["tactile"]))
+    assert np.array_equal(ep["actions"], expert_replay("lift_can", 3, ep["tactile"]))
     collect(["lift_can"], 1, str(tmp_path), seed=3, image_size=SIZE, progress=False)
     clean = open_dataset(tmp_path).load(0)
     steps = min(len(clean["proprio"]), len(ep["proprio"]))

@@ -1,0 +1,1 @@
+"""Imitation beyond plain demonstrations: DAgger rounds (policy rollouts labelled by the expert)."""
