@@ -24,17 +24,14 @@ class DaggerOptions(TrainOptions):
         default=2, metadata={"help": "DAgger rounds after round 0 (the policy trained on the demonstrations)"}
     )
     episodes: int = field(
-        default=10, metadata={"help": "policy rollouts per task per round, every step labelled by the expert"}
+        default=10,
+        metadata={
+            "min": 1,
+            "max": ROUND_SEEDS,  # more and the rounds' seeds would overlap
+            "help": "policy rollouts per task per round, every step labelled by the expert",
+        },
     )
     task: str = task_field()
     rollout_seed0: int = field(
         default=DAGGER_SEED0, metadata={"help": f"round R rolls out on seeds SEED0 + R·{ROUND_SEEDS} + i"}
     )
-
-    def __post_init__(self) -> None:
-        if self.rounds < 0 or self.episodes < 1:
-            raise ValueError(f"need rounds >= 0 and episodes >= 1, got {self.rounds} and {self.episodes}")
-        if self.episodes > ROUND_SEEDS:
-            raise ValueError(
-                f"at most {ROUND_SEEDS} episodes per task and round (the rounds' seeds would overlap)"
-            )
