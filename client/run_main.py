@@ -14,6 +14,7 @@ from tacforcing.client.api import Code, PolicyError
 from tacforcing.client.connection import connect
 from tacforcing.client.loop import SERVER_GONE, ControlLoop, LoopOptions
 from tacforcing.client.policy_client import ClientOptions, PolicyClient
+from tacforcing.client.redact import protect, quiet_chatty
 from tacforcing.client.run_options import RunOptions, VizOptions
 from tacforcing.client.stats import EpisodeStats, latency_summary
 from tacforcing.client.transports import Security
@@ -74,6 +75,8 @@ def run(opts: RunOptions, viz: VizOptions | None = None, security: Security | No
     or could not be reached (the run stopped), 130 on Ctrl-C. The ``--json`` summary is written on
     every exit path: the finished episodes plus the interrupted one (``interrupted`` says why)."""
     logging.basicConfig(level=opts.log_level.upper(), format="%(levelname)s %(name)s: %(message)s")
+    protect(logging.getLogger().handlers, [(security or Security()).token])  # never in a log line
+    quiet_chatty(logging.getLogger().level)
     try:  # LoopOptions holds the rule; checked before connecting, not at the first episode
         LoopOptions(rt_priority=opts.rt_priority)
     except ValueError as exc:

@@ -9,7 +9,10 @@ from __future__ import annotations
 import json
 import logging
 import sys
+from collections.abc import Iterable
 from datetime import datetime, timezone
+
+from tacforcing.client.redact import protect, quiet_chatty
 
 SESSION_FIELDS = ("session", "chunk", "block")
 TEXT_FORMAT = "%(asctime)s %(levelname)s %(name)s: %(message)s"
@@ -32,12 +35,15 @@ class JsonFormatter(logging.Formatter):
         return json.dumps(line, default=str)
 
 
-def configure_logging(level: str, fmt: str = "text") -> None:
-    """The root logger's one handler (stderr) in ``fmt`` ("text" or "json") at ``level``."""
+def configure_logging(level: str, fmt: str = "text", secrets: Iterable[str | None] = ()) -> None:
+    """The root logger's one handler (stderr) in ``fmt`` ("text" or "json") at ``level``; the
+    ``secrets`` (tokens) masked in every line; the transport libraries' frame dumps off below INFO."""
     handler = logging.StreamHandler(sys.stderr)
     handler.setFormatter(JsonFormatter() if fmt == "json" else logging.Formatter(TEXT_FORMAT))
+    protect([handler], secrets)
     root = logging.getLogger()
     for old in list(root.handlers):
         root.removeHandler(old)
     root.addHandler(handler)
     root.setLevel(level.upper())
+    quiet_chatty(root.level)

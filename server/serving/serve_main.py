@@ -8,6 +8,7 @@ import logging
 import socket
 
 from tacforcing.client.errors import UsageError
+from tacforcing.client.redact import protect
 from tacforcing.client.transports import Security
 from tacforcing.server.serving.app import ServingApp
 from tacforcing.server.serving.auth import tokens
@@ -168,10 +169,12 @@ def busy(what: str, host: str, port: int, flag: str) -> UsageError:
 
 def serve(source: ModelSource, opts: ServeOptions, app_opts: AppOptions | None = None) -> int:
     """Serve until SIGTERM/SIGINT; a flag, file or port it cannot use is a UsageError (one line, exit 2)."""
-    configure_logging(opts.log_level, opts.log_format)
+    configure_logging(opts.log_level, opts.log_format, secrets=[Security(opts.token).with_env_token().token])
     check_host(opts.host)  # before the model loads: a mistyped address fails in a moment
     try:
         options = app_options(opts, app_opts)
+        listeners = (options.grpc, options.zmq)  # --token-file's tokens, masked like --token
+        protect(logging.getLogger().handlers, [t for sub in listeners if sub for _, t in sub.tokens])
         policy = load_policy(source, opts)
         app = start_app(policy, options)
     except UsageError:
