@@ -23,7 +23,7 @@ from websockets.sync.server import Request, Response, ServerConnection, serve
 
 from tacforcing.client.protocol import openpi_numpy
 from tacforcing.client.protocol.errors import Code, PolicyError
-from tacforcing.client.protocol.messages import Block, EndSession, GetServerInfo
+from tacforcing.client.protocol.messages import Block, EndSession, GetServerInfo, PushTactile, StartChunk
 from tacforcing.client.protocol.msgpack_codec import reply_to_map
 from tacforcing.server.serving.auth import token_ok
 from tacforcing.server.serving.core import PolicyCore
@@ -42,6 +42,10 @@ def presented_token(request: Request) -> str | None:
         if value.startswith(scheme):
             return value[len(scheme) :]
     return None
+
+
+def _fields(session: OpenpiSession) -> dict[str, Any]:
+    return {"session": session.session_id} if session.session_id else {}
 
 
 class OpenpiServer:
@@ -89,19 +93,28 @@ class OpenpiServer:
                 self._connections.discard(ws)
             self._end(session)
 
+    def _request(self, session: OpenpiSession, frame: bytes | str) -> StartChunk | PushTactile:
+        if isinstance(frame, str):
+            raise PolicyError(Code.INVALID_ARGUMENT, "send observations as binary msgpack frames")
+        try:
+            obs = openpi_numpy.unpackb(frame, self.opt.max_message_bytes)
+        except openpi_numpy.CodecError as exc:
+            raise PolicyError(Code.INVALID_ARGUMENT, str(exc)) from None
+        return session.request(obs)
+
     def _answer(self, session: OpenpiSession, frame: bytes | str) -> bytes | str:
         try:
-            if isinstance(frame, str):
-                raise PolicyError(Code.INVALID_ARGUMENT, "send observations as binary msgpack frames")
             try:
-                obs = openpi_numpy.unpackb(frame, self.opt.max_message_bytes)
-            except openpi_numpy.CodecError as exc:
-                raise PolicyError(Code.INVALID_ARGUMENT, str(exc)) from None
-            reply = self.core.handle(session.request(obs), self._ctx())
+                request = self._request(session, frame)
+            except PolicyError as exc:  # refused before the core: counted like the core's own
+                self.core.refused(TRANSPORT, exc.code)
+                raise
+            reply = self.core.handle(request, self._ctx())
             if not isinstance(reply, Block):
                 raise PolicyError(Code.INTERNAL, "the core answered an observation with no block")
             return openpi_numpy.packb(session.advance(reply))
         except PolicyError as exc:
+            log.info("openpi request refused: %s: %s", exc.code.value, exc.message, extra=_fields(session))
             return f"{exc.code.value}: {exc.message}"
         except Exception:
             log.exception("internal error in an openpi request")

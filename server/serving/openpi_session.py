@@ -9,9 +9,13 @@ next block. The observation layout (keys flat with "/" or nested dicts, openpi s
   observation/images/<camera>  uint8 (h, w, 3) RGB, exactly the cameras of the server info
   observation/state            float (d_s,) proprioception (any float width: cast to float32)
   observation/tactile          float (M, C, h, w) fingertip maps, physical units (cast to float32)
-  prompt                       str, the instruction (cut to the model's limit, as our own client does)
+  prompt                       str, the instruction, required to start a chunk ("" says: none) (cut
+                               to the model's limit, as our own client does)
   seed                         int, optional: the chunk's noise seed (a chunk then replays exactly)
   reset                        bool, optional: start a new chunk with this observation
+
+Any other key is refused (a misspelt ``promt`` would otherwise run a multi-task model with no
+instruction), with the closest known key named.
 """
 
 from __future__ import annotations
@@ -22,11 +26,22 @@ from typing import Any
 
 import numpy as np
 
+from tacforcing.client.errors import closest
 from tacforcing.client.protocol.errors import invalid
 from tacforcing.client.protocol.messages import Block, PushTactile, Request, StartChunk
 
 log = logging.getLogger(__name__)
 IMAGES, STATE, TACTILE, PROMPT = "observation/images/", "observation/state", "observation/tactile", "prompt"
+KEYS = (STATE, TACTILE, PROMPT, "seed", "reset")  # beside IMAGES + camera
+
+
+def check_keys(obs: dict[str, Any]) -> None:
+    """INVALID_ARGUMENT naming the first key that is none of ours (and the key it may have meant)."""
+    for key in obs:
+        if key not in KEYS and not key.startswith(IMAGES):
+            guess = closest(key, KEYS)
+            hint = f": did you mean {guess!r}?" if guess else ""
+            raise invalid(f"unknown key {key!r}{hint} (known: {', '.join(KEYS)}, {IMAGES}<camera>)")
 
 
 def flatten(obs: dict, prefix: str = "") -> dict[str, Any]:
@@ -82,10 +97,13 @@ class OpenpiSession:
         if not isinstance(raw_obs, dict):
             raise invalid("an openpi request is a map of observation keys")
         obs = flatten(raw_obs)
+        check_keys(obs)
         self.sequence += 1
         tactile = _float32(TACTILE, obs.get(TACTILE))
         if self.chunk_done or obs.get("reset") is True:
-            prompt = obs.get(PROMPT, "")
+            if PROMPT not in obs:
+                raise invalid(f"{PROMPT}: required to start a chunk (the task's instruction; '' for none)")
+            prompt = obs[PROMPT]
             if not isinstance(prompt, str):
                 raise invalid(f"{PROMPT}: expected a string")
             prompt = self._fit(prompt)

@@ -132,3 +132,39 @@ def test_api_key_is_required_when_the_server_has_a_token(make_app):
 def test_an_open_openpi_port_beside_keyed_transports_is_refused(make_app):
     with pytest.raises(ValueError, match="openpi would accept anyone"):
         make_app(token="s3cret", openpi=OpenpiOptions(port=0))
+
+
+@pytest.mark.parametrize(
+    ("change", "said"),
+    [
+        ({"prompt": None}, "prompt: required to start a chunk"),
+        ({"prompt": None, "promt": "lift"}, "unknown key 'promt': did you mean 'prompt'?"),
+        ({"observation/gripper": np.zeros(2, np.float32)}, "unknown key 'observation/gripper'"),
+    ],
+)
+def test_a_missing_or_misspelt_prompt_or_an_unknown_key_is_refused(openpi_app, change, said):
+    obs = {k: v for k, v in {**_obs(openpi_app), **change}.items() if v is not None}
+    with connect(openpi_app.address("openpi"), compression=None) as ws:
+        ws.recv()
+        reply = _infer(ws, obs)
+        assert isinstance(reply, str) and reply.startswith("INVALID_ARGUMENT: ") and said in reply
+
+
+def test_every_refusal_is_counted_and_logged_with_its_reason(make_app, caplog):
+    import logging
+
+    from tacforcing.server.serving.options import MetricsOptions
+    from tests.serving.test_metrics import sample, scrape
+
+    app = make_app(openpi=OpenpiOptions(port=0), metrics=MetricsOptions(port=0))
+    wrong_state = {**_obs(app), "observation/state": np.zeros(3, np.float32)}  # refused by the core
+    frames = [b"\xc1", "text", openpi_numpy.packb({**_obs(app), "x": 1}), openpi_numpy.packb(wrong_state)]
+    with caplog.at_level(logging.INFO), connect(app.address("openpi"), compression=None) as ws:
+        ws.recv()
+        for frame in frames:
+            ws.send(frame)
+            assert ws.recv().startswith("INVALID_ARGUMENT: ")
+    counted = sample(scrape(app), "tacforcing_errors_total", code="INVALID_ARGUMENT", transport="openpi")
+    assert counted == len(frames)
+    refusals = [r.getMessage() for r in caplog.records if "openpi request refused" in r.getMessage()]
+    assert len(refusals) == len(frames) and "unknown key 'x'" in refusals[2] and "proprio" in refusals[3]
