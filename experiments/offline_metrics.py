@@ -12,16 +12,33 @@ reacted at that boundary (its correction, `Expert.corrections`, was non-zero). T
 * **touch-swap sensitivity**: the same chunk with the touch from block 2 on replaced by another
   episode's (same task, same time), the mean |change| of each block's actions (normalised). A policy
   blind to execution-time touch moves nothing; one that reads it moves the blocks after the swap.
+  The **expert's own** sensitivity to the same swap sits beside it (an open-loop replay of its plan
+  state from the chunk start, :mod:`experiments.reaction`), and ``swap_ratio`` is the policy's mean
+  over blocks 2 … K divided by the expert's;
+* **reaction latency**: at every onset of an expert reaction inside a chunk, the steps until the
+  policy's and the expert's commands have moved half the expert's peak response away from what they
+  command when the touch stays as it was before the onset (:mod:`experiments.reaction`).
 """
 
 from __future__ import annotations
 
 import argparse
+import copy
 import json
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+
+from experiments.reaction import (
+    ExpertTrace,
+    clone_expert,
+    expert_replay,
+    held_touch,
+    onsets,
+    reaction_record,
+    reaction_summary,
+)
 
 
 @dataclass
@@ -33,6 +50,19 @@ class Chunk:
     touch: np.ndarray  # (K, M, C, h, w): the frame at each block boundary t + k·B
     actions: np.ndarray  # (H, d_a), padded with the episode's last action
     reacted: np.ndarray  # (K,) bool: the expert changed its plan at block k's first step
+    expert: ExpertTrace | None = None  # what a replay of the expert over this chunk needs
+
+
+@dataclass
+class EpisodeTrace:
+    """One expert episode, step by step (frames and expert clones at chunk starts only)."""
+
+    frames: dict[int, dict[str, Any]]
+    experts: dict[int, Any]
+    touches: list[np.ndarray]
+    actions: list[np.ndarray]
+    proprio: list[np.ndarray]
+    privileged: list[dict[str, Any]]
 
 
 def expert_chunks(task: str, seeds: range, num_blocks: int, block: int, image_size: int) -> list[Chunk]:
@@ -43,40 +73,43 @@ def expert_chunks(task: str, seeds: range, num_blocks: int, block: int, image_si
     expert = make_expert(task, env)
     chunks = []
     for seed in seeds:
-        obs, _ = env.reset(seed=seed)
-        expert.reset()
-        expert.corrections = []
-        frames, touches, actions, done = {}, [], [], False
-        while not done:
-            if expert.t % (num_blocks * block) == 0:  # the policy looks at the cameras once per chunk
-                frames[expert.t] = {**obs, "images": env.unwrapped.camera_frames()}
-            touches.append(obs["tactile"])
-            actions.append(expert.act(obs))
-            obs, _, terminated, truncated, _ = env.step(actions[-1])
-            done = terminated or truncated
+        trace = record_episode(env, expert, seed, num_blocks * block)
         reacted_at = {step for step, _, _, delta in expert.corrections if np.abs(delta).max() > 1e-9}
-        chunks += _split(
-            task, seed, frames, np.array(touches), np.array(actions), reacted_at, num_blocks, block
-        )
+        chunks += _split(task, seed, trace, reacted_at, num_blocks, block)
     env.close()
     return chunks
 
 
+def record_episode(env: Any, expert: Any, seed: int, horizon: int) -> EpisodeTrace:
+    obs, _ = env.reset(seed=seed)
+    expert.reset()
+    expert.corrections = []
+    trace, done = EpisodeTrace({}, {}, [], [], [], []), False
+    while not done:
+        if expert.t % horizon == 0:  # the policy looks at the cameras once per chunk
+            trace.frames[expert.t] = {**obs, "images": env.unwrapped.camera_frames()}
+            trace.experts[expert.t] = clone_expert(expert)
+        trace.touches.append(obs["tactile"])
+        trace.proprio.append(obs["proprio"])
+        trace.privileged.append(copy.deepcopy(env.unwrapped.privileged()))  # not views of the physics
+        trace.actions.append(expert.act(obs))
+        obs, _, terminated, truncated, _ = env.step(trace.actions[-1])
+        done = terminated or truncated
+    return trace
+
+
 def _split(
-    task: str,
-    seed: int,
-    frames: dict[int, dict[str, Any]],
-    touches: np.ndarray,
-    actions: np.ndarray,
-    reacted_at: set[int],
-    num_blocks: int,
-    block: int,
+    task: str, seed: int, trace: EpisodeTrace, reacted_at: set[int], num_blocks: int, block: int
 ) -> list[Chunk]:
-    horizon, last = num_blocks * block, len(actions) - 1
+    horizon, last = num_blocks * block, len(trace.actions) - 1
+    touches, actions, proprio = np.array(trace.touches), np.array(trace.actions), np.array(trace.proprio)
     out = []
-    for start, observation in frames.items():
+    for start, observation in trace.frames.items():
         steps = np.minimum(np.arange(start, start + horizon), last)
         bounds = start + np.arange(num_blocks) * block
+        replay = ExpertTrace(
+            trace.experts[start], proprio[steps], trace.privileged, observation["instruction"]
+        )
         out.append(
             Chunk(
                 task,
@@ -86,6 +119,7 @@ def _split(
                 touches[np.minimum(bounds, last)],
                 actions[steps],
                 np.array([b in reacted_at for b in bounds]),
+                replay,
             )
         )
     return out
@@ -102,19 +136,39 @@ def stream_chunk(policy: Any, chunk: Chunk, touch: np.ndarray, seed: int = 0) ->
     return np.stack(blocks)
 
 
-def chunk_metrics(policy: Any, chunk: Chunk, swap_touch: np.ndarray | None) -> dict[str, np.ndarray]:
+def chunk_metrics(policy: Any, chunk: Chunk, swap_touch: np.ndarray | None) -> dict[str, Any]:
     cfg, norm = policy.config, policy.norm
     k, b = cfg.num_blocks, cfg.block_size
     own = stream_chunk(policy, chunk, chunk.touch)
     scale = np.asarray(norm.action_std, np.float64)
     err = (((own.reshape(k * b, -1) - chunk.actions) / scale) ** 2).mean(axis=1).reshape(k, b).mean(axis=1)
-    out = {"error": err, "reacted": chunk.reacted}
+    out: dict[str, Any] = {"error": err, "reacted": chunk.reacted}
+    expert_own = None if chunk.expert is None else expert_replay(chunk.expert, chunk.touch, b)
     if swap_touch is not None:
         touch = chunk.touch.copy()
         touch[1:] = swap_touch[1:]
-        moved = np.abs((stream_chunk(policy, chunk, touch) - own) / scale).mean(axis=(1, 2))
-        out["swap"] = moved
+        out["swap"] = np.abs((stream_chunk(policy, chunk, touch) - own) / scale).mean(axis=(1, 2))
+        if expert_own is not None:
+            swapped = expert_replay(chunk.expert, touch, b)
+            out["expert_swap"] = np.abs((swapped - expert_own) / scale).mean(axis=(1, 2))
+    if expert_own is not None:
+        out["reactions"] = chunk_reactions(policy, chunk, own, expert_own, scale)
     return out
+
+
+def chunk_reactions(
+    policy: Any, chunk: Chunk, own: np.ndarray, expert_own: np.ndarray, scale: np.ndarray
+) -> list[dict[str, Any]]:
+    """A reaction record per onset of an expert reaction inside the chunk (experiments.reaction)."""
+    assert chunk.expert is not None
+    records = []
+    for k in onsets(chunk.reacted):
+        held = held_touch(chunk.touch, k)
+        expert_held = expert_replay(chunk.expert, held, policy.config.block_size)
+        record = reaction_record(expert_own, expert_held, own, stream_chunk(policy, chunk, held), k, scale)
+        if record is not None:
+            records.append(record)
+    return records
 
 
 def offline_metrics(policy: Any, tasks: list[str], seeds: range) -> dict[str, Any]:
@@ -133,18 +187,33 @@ def offline_metrics(policy: Any, tasks: list[str], seeds: range) -> dict[str, An
             )
             for c in chunks
         ]
-        err = np.stack([r["error"] for r in rows])
-        reacted = np.stack([r["reacted"] for r in rows])
-        swaps = [r["swap"] for r in rows if "swap" in r]
-        report[task] = {
-            "chunks": len(rows),
-            "per_block_error": err.mean(axis=0).round(4).tolist(),
-            "error_reaction_blocks": float(err[reacted].mean()) if reacted.any() else None,
-            "error_other_blocks": float(err[~reacted].mean()),
-            "reaction_blocks": int(reacted.sum()),
-            "swap_sensitivity_per_block": np.mean(swaps, axis=0).round(4).tolist() if swaps else None,
-        }
+        report[task] = task_report(rows)
     return report
+
+
+def task_report(rows: list[dict[str, Any]]) -> dict[str, Any]:
+    err = np.stack([r["error"] for r in rows])
+    reacted = np.stack([r["reacted"] for r in rows])
+    swaps = [r["swap"] for r in rows if "swap" in r]
+    expert_swaps = [r["expert_swap"] for r in rows if "expert_swap" in r]
+    policy_swap = np.mean(swaps, axis=0) if swaps else None
+    expert_swap = np.mean(expert_swaps, axis=0) if expert_swaps else None
+    ratio = None
+    if policy_swap is not None and expert_swap is not None and expert_swap[1:].mean() > 0:
+        ratio = float(policy_swap[1:].mean() / expert_swap[1:].mean())
+    return {
+        "chunks": len(rows),
+        "per_block_error": err.mean(axis=0).round(4).tolist(),
+        "error_reaction_blocks": float(err[reacted].mean()) if reacted.any() else None,
+        "error_other_blocks": float(err[~reacted].mean()),
+        "reaction_blocks": int(reacted.sum()),
+        "swap_sensitivity_per_block": policy_swap.round(4).tolist() if policy_swap is not None else None,
+        "expert_swap_sensitivity_per_block": expert_swap.round(4).tolist()
+        if expert_swap is not None
+        else None,
+        "swap_ratio": ratio,
+        "reaction": reaction_summary([rec for r in rows for rec in r.get("reactions", [])]),
+    }
 
 
 def main() -> None:
