@@ -214,7 +214,7 @@ class ControlLoop:
             gap = now - self._tick_started
             if gap > self.stats.max_gap_s:
                 self._record_gap(gap, usage)
-            if gap > 2 * self.period:
+            if self.opt.realtime and gap > 2 * self.period:  # in simulation the world waits
                 log.warning(
                     "step %d: %.0f ms since the last command (the process was late)",
                     self.stats.steps,

@@ -56,6 +56,11 @@ def _transformers() -> Any:
         import transformers
     except ImportError as exc:  # an optional extra: say which
         raise ImportError(INSTALL_HINT) from exc
+    # Its lines go to the process's handlers (one format, e.g. --log-format json), not its own;
+    # its weight-loading bar is not a log line at all.
+    transformers.logging.disable_default_handler()
+    transformers.logging.enable_propagation()
+    transformers.logging.disable_progress_bar()
     return transformers
 
 

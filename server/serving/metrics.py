@@ -12,7 +12,16 @@ from collections.abc import Iterator
 from importlib import metadata
 from typing import TYPE_CHECKING, Protocol
 
-from prometheus_client import CollectorRegistry, Counter, Histogram, Info, start_http_server
+from prometheus_client import (
+    CollectorRegistry,
+    Counter,
+    GCCollector,
+    Histogram,
+    Info,
+    PlatformCollector,
+    ProcessCollector,
+    start_http_server,
+)
 from prometheus_client.core import CounterMetricFamily, GaugeMetricFamily
 from prometheus_client.registry import Collector
 
@@ -64,6 +73,10 @@ class ServingMetrics:
         )
         self._stage = {stage: self.block_seconds.labels(stage) for stage in STAGES}
         r.register(_LiveCollector(core, rerun))
+        # The process's own families (process_*, python_*), which the default registry would have.
+        ProcessCollector(registry=r)
+        PlatformCollector(registry=r)
+        GCCollector(registry=r)
         info = Info("tacforcing_build", "package version and the model served", registry=r)
         info.info(build_info(core))
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 import time
 
 import numpy as np
@@ -110,3 +111,18 @@ def test_realtime_reports_where_the_longest_gap_was(app, sim_robot):
     assert summary["max_command_gap_ms"] > 60 and summary["max_command_gap_step"] == 4
     assert summary["max_command_gap_page_faults"] > 100  # fresh memory: hundreds (the allocator, huge pages)
     assert summary["max_command_gap_preemptions"] >= 0
+
+
+@pytest.mark.parametrize("realtime", [False, True])
+def test_a_late_command_is_a_warning_only_in_realtime(app, sim_robot, realtime, caplog):
+    """At simulation speed the world waits for the policy: a slow step there is no fault to warn of."""
+
+    def stall(n: int) -> None:
+        if n == 3:
+            time.sleep(0.12)  # more than two 33 ms ticks
+
+    sim_robot.reset(seed=0)
+    robot = RecordingRobot(sim_robot, on_apply=stall)
+    with caplog.at_level(logging.WARNING, logger="tacforcing.client.loop"):
+        run_episode(robot, connect(address(app, "zmq"), "zmq"), LoopOptions(max_steps=6, realtime=realtime))
+    assert ("since the last command" in caplog.text) == realtime, caplog.text

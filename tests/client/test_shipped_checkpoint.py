@@ -29,10 +29,10 @@ def test_a_lift_can_episode_against_the_shipped_checkpoint_warns_of_nothing(ship
     robot.reset(seed=0)
     cut = len(robot.observe().instruction.encode()) > info.max_instruction_bytes
     with caplog.at_level(logging.INFO):
-        stats = run_episode(robot, client, LoopOptions(seed=0, max_steps=10))
+        stats = run_episode(robot, client, LoopOptions(seed=0, max_steps=60))  # some chunk starts
     robot.close()
     client.close()
-    assert stats.steps == 10 and stats.aborted is None
+    assert stats.steps == 60 and stats.aborted is None and stats.chunks_started >= 2
     assert not [r for r in caplog.records if r.levelno >= logging.WARNING], caplog.text
     if cut:  # the task's instruction is longer than the shipped model reads: said once, at INFO
         assert caplog.text.count(f"the model reads the first {info.max_instruction_bytes}") == 1

@@ -148,3 +148,9 @@ def test_refusals_before_the_core_are_counted_too(make_app):
     text = scrape(app)
     assert sample(text, "tacforcing_errors_total", code="INVALID_ARGUMENT", transport="grpc") == 1
     assert sample(text, "tacforcing_errors_total", code="INVALID_ARGUMENT", transport="zmq") == 1
+
+
+def test_the_process_and_python_families_are_there(make_app):
+    text = scrape(make_app(metrics=MetricsOptions(port=0)))
+    assert sample(text, "process_resident_memory_bytes") > 0 and sample(text, "process_cpu_seconds_total") > 0
+    assert "python_info{" in text and "python_gc_collections_total{" in text
