@@ -50,6 +50,12 @@ class BenchSimOptions:
     json: str | None = field(default=None, metadata={"help": "also write the figures to this file"})
     task: str = "lift_can"
     image_size: int = field(default=SPEC.image_size, metadata={"min": 1, "help": "camera size, pixels"})
+    repeats: int = field(
+        default=5, metadata={"min": 1, "help": "replays of the episode per timing (medians)"}
+    )
+    quiet_only: bool = field(
+        default=False, metadata={"help": "skip the second pass beside a second simulator process"}
+    )
 
 
 def register_collect(subparsers: argparse._SubParsersAction) -> None:
@@ -93,7 +99,7 @@ def bench_command(opts: BenchSimOptions) -> int:
     """Measure the simulator, print the figures as JSON (and write them if asked); 0 on success."""
     from tacforcing.sim.bench import run_bench
 
-    result = run_bench(task=opts.task, image_size=opts.image_size)
+    result = run_bench(opts.task, opts.image_size, repeats=opts.repeats, beside=not opts.quiet_only)
     text = json.dumps(result, indent=1)
     print(text)
     if opts.json:

@@ -22,27 +22,74 @@ the finger (up when the hand is level), both as seen on the pad's contact face:
 
 from __future__ import annotations
 
+from typing import Any
+
 import mujoco
 import numpy as np
 
-from tacforcing.sim.spec import TACTILE_CHANNELS, TACTILE_PITCH, TACTILE_RES
+from tacforcing.sim.spec import TACTILE_CHANNELS, TACTILE_RES
+from tacforcing.sim.tactile_patch import MIN_FORCE, SPREAD, group_centres, pad_rows, patch_kernels, splat
 
-SPREAD = 1.5e-3  # m: Gaussian sigma of the skin's point spread (a little over one pitch)
-_CENTRES = (np.arange(TACTILE_RES) - (TACTILE_RES - 1) / 2) * TACTILE_PITCH
-_HALF = TACTILE_RES * TACTILE_PITCH / 2
-_MIN_FORCE = 1e-6  # N: below this a taxel carries no slip estimate
+__all__ = ["NOISE_SIGMA", "SPREAD", "PadSensor", "add_noise"]
+
 # Per-taxel sensor noise (1 sigma), in the channels' units: N, N, N, m/s, m/s; zero-mean (a calibrated
 # sensor's offset is removed, so an unloaded taxel reads ±noise). Slip noise only where the taxel is
 # loaded (elsewhere the sensor has no slip estimate and reads 0).
 NOISE_SIGMA = (0.002, 0.001, 0.001, 0.0005, 0.0005)
+_SIGMA = np.asarray(NOISE_SIGMA, np.float32)[:, None, None]
 _THREE = np.arange(3)
+
+
+class _Period:
+    """One control period's raw copies, in arrays kept from period to period (grown when a period
+    holds more): per sample the bodies' velocities and subtree centres and the geoms' poses, per
+    contact its geoms and its point, frame and solver force side by side (one gather reads all
+    three). Few numpy calls per sample: each costs more than the copy it makes."""
+
+    def __init__(self, nbody: int, ngeom: int, samples: int = 8, contacts: int = 64) -> None:
+        self.cvel, self.com = np.empty((samples, nbody, 6)), np.empty((samples, nbody, 3))
+        self.xpos, self.xmat = np.empty((samples, ngeom, 3)), np.empty((samples, ngeom, 9))
+        self.geom, self.point = np.empty((contacts, 2), np.int64), np.empty((contacts, 15))
+        self.counts: list[int] = []  # contacts per sample
+        self.contacts = 0
+
+    def add(self, data: mujoco.MjData, contact: Any, geom: np.ndarray) -> None:
+        k, r, n = len(self.counts), self.contacts, len(geom)
+        if k == len(self.cvel):
+            self.cvel, self.com, self.xpos, self.xmat = map(
+                _grown, (self.cvel, self.com, self.xpos, self.xmat)
+            )
+        if r + n > len(self.geom):
+            self.geom, self.point = _grown(self.geom, r + n), _grown(self.point, r + n)
+        self.cvel[k], self.com[k], self.xpos[k], self.xmat[k] = (
+            data.cvel, data.subtree_com, data.geom_xpos, data.geom_xmat)  # fmt: skip
+        self.geom[r : r + n] = geom
+        point = self.point[r : r + n]
+        point[:, :3], point[:, 3:12] = contact.pos[:n], contact.frame[:n]
+        point[:, 12:] = data.efc_force[contact.efc_address[:n, None] + _THREE]  # elliptic cone: 3 rows
+        self.counts.append(n)
+        self.contacts = r + n
+
+    def clear(self) -> None:
+        self.counts, self.contacts = [], 0
+
+    def sample_of_contacts(self) -> np.ndarray:
+        """(contacts,) the sample each stored contact came from."""
+        return np.repeat(np.arange(len(self.counts)), self.counts)
+
+
+def _grown(a: np.ndarray, at_least: int = 0) -> np.ndarray:
+    out = np.empty((max(2 * len(a), at_least), *a.shape[1:]), a.dtype)
+    out[: len(a)] = a
+    return out
 
 
 class PadSensor:
     """Accumulates pad contacts over physics steps and reads them as maps (one instance per scene).
 
-    `sample` runs after every physics step and only copies the few numbers it needs (it is on the
-    simulator's hot path); `end_period` does the geometry for the whole period at once."""
+    `sample` runs after every third physics step and only copies raw arrays (it is on the simulator's
+    hot path: no arithmetic, no allocation); `end_period` reads all contacts of the period in one
+    numpy pass, whatever their number (no Python loop over contacts or pads)."""
 
     def __init__(self, model: mujoco.MjModel, pad_geoms: list[int]) -> None:
         self.model = model
@@ -51,126 +98,65 @@ class PadSensor:
         self._is_pad[self.pads] = True
         self._pad_index = np.full(model.ngeom, -1)
         self._pad_index[self.pads] = np.arange(len(pad_geoms))
+        self._body = np.asarray(model.geom_bodyid)
+        self._root = np.asarray(model.body_rootid)
         self.maps = np.zeros((len(pad_geoms), len(TACTILE_CHANNELS), TACTILE_RES, TACTILE_RES), np.float32)
-        self._samples: list[tuple[np.ndarray, ...]] = []
+        self._period = _Period(len(self._root), model.ngeom)
         self._steps = 0
 
     def begin_period(self) -> None:
-        self._samples, self._steps = [], 0
+        self._period.clear()
+        self._steps = 0
 
     def sample(self, data: mujoco.MjData) -> None:
-        """Copy this physics step's pad contacts: geoms, point, frame, force, the two bodies' motion."""
+        """Copy this physics step's contacts if any touches a pad, and the bodies' motion."""
         self._steps += 1
         n = data.ncon
         if n == 0:
             return
         contact = data.contact
         geom = contact.geom[:n]
-        on_pad = self._is_pad[geom]
-        rows = np.flatnonzero(on_pad[:, 0] | on_pad[:, 1])
-        if rows.size == 0:
-            return
-        g = geom[rows]
-        pad_second = on_pad[rows, 1]  # if both are pads (fingertips touching), read geom2's pad
-        pad = np.where(pad_second, g[:, 1], g[:, 0])
-        other = np.where(pad_second, g[:, 0], g[:, 1])
-        bodies = self.model.geom_bodyid[np.stack([other, pad], axis=1)]
-        adr = contact.efc_address[rows]
-        group = (len(self._samples) * self.model.ngeom + pad) * self.model.ngeom + other
-        self._samples.append(
-            (
-                group,
-                pad,
-                pad_second,
-                contact.pos[rows],
-                contact.frame[rows],
-                data.efc_force[adr[:, None] + _THREE],  # elliptic cone: force in the contact frame
-                data.cvel[bodies],
-                data.subtree_com[self.model.body_rootid[bodies]],
-                data.geom_xpos[pad],
-                data.geom_xmat[pad],
-            )
-        )
+        if np.count_nonzero(self._is_pad[geom]):
+            self._period.add(data, contact, geom)
 
     def end_period(self) -> np.ndarray:
         """Average the period's samples onto the grid; returns the (pads, 5, 16, 16) maps."""
-        self.maps[:] = 0.0
-        if self._samples and self._steps:
-            parts = [np.concatenate(p) for p in zip(*self._samples, strict=True)]
-            s = self._rows(parts[1:])
-            centre = _group_centres(parts[0], s[:, 1:3], s[:, 3])
-            weight = (
-                _patch_kernel(s[:, 1], centre[:, 0])[:, :, None]
-                * _patch_kernel(s[:, 2], centre[:, 1])[:, None, :]
-            )
-            for p in np.unique(s[:, 0]).astype(int):
-                sel = s[:, 0] == p
-                self.maps[p] = _splat(s[sel], weight[sel], self._steps)
+        if not (self._period.contacts and self._steps):
+            self.maps[:] = 0.0
+            return self.maps
+        group, pad, parts = self._pad_contacts()
+        rows, fn = pad_rows(*parts)
+        kernel = patch_kernels(rows[:, 0], group_centres(group, rows[:, 0], fn))
+        self.maps[:] = splat(pad, rows, fn, kernel, self._steps, len(self.pads))
         return self.maps
 
-    def _rows(self, parts: list[np.ndarray]) -> np.ndarray:
-        """(n, 8) rows in pad coordinates: pad index, x, y, normal, shear x, shear y, slip x, slip y."""
-        pad, pad_second, pos, frame, local, cvel, com, pad_pos, pad_mat = parts
-        force = np.einsum("ni,nij->nj", local, frame.reshape(-1, 3, 3))  # on geom2, world frame
-        force = np.where(pad_second[:, None], force, -force)  # force on the pad
-        vel = cvel[:, :, 3:] + np.cross(cvel[:, :, :3], pos[:, None, :] - com)  # (n, 2, 3) at the point
-        rel = vel[:, 0] - vel[:, 1]  # the object relative to the pad
-        rot = pad_mat.reshape(-1, 3, 3)  # columns: the pad geom's axes in world
-        offset = np.einsum("nij,ni->nj", rot, pos - pad_pos)
-        f_pad = np.einsum("nij,ni->nj", rot, force)
-        s_pad = np.einsum("nij,ni->nj", rot, rel)
-        normal_sign = -np.sign(offset[:, 1])  # the face in contact: its inward normal is -+ local y
-        x_sign = -normal_sign  # mirror x so both faces read "as seen from the object"
-        fn = np.maximum(f_pad[:, 1] * normal_sign, 0.0)
-        return np.stack(
-            [
-                self._pad_index[pad],
-                offset[:, 0] * x_sign,
-                offset[:, 2],
-                fn,
-                f_pad[:, 0] * x_sign,
-                f_pad[:, 2],
-                s_pad[:, 0] * x_sign,
-                s_pad[:, 2],
-            ],
-            axis=1,
-        )
-
-
-def _group_centres(group: np.ndarray, xy: np.ndarray, fn: np.ndarray) -> np.ndarray:
-    """(n, 2) each contact's group's force-weighted centre (its own point when the group has no load)."""
-    _, inverse = np.unique(group, return_inverse=True)
-    load = np.bincount(inverse, fn)
-    centre = np.stack([np.bincount(inverse, fn * xy[:, i]) for i in range(2)], axis=1)
-    centre = centre[inverse] / np.maximum(load[inverse], 1e-12)[:, None]
-    return np.where((load[inverse] > 1e-12)[:, None], centre, xy)
-
-
-def _patch_kernel(a: np.ndarray, b: np.ndarray, points: int = 5) -> np.ndarray:
-    """(n, 16) weights along one pad axis of a load spread uniformly from a to b, blurred by the skin's
-    Gaussian and summing to 1 (clipped to the pad)."""
-    along = np.clip(a[:, None] + (b - a)[:, None] * np.linspace(0.0, 1.0, points), -_HALF, _HALF)
-    w = np.exp(-0.5 * ((_CENTRES[None, None, :] - along[:, :, None]) / SPREAD) ** 2).sum(axis=1)
-    return w / w.sum(axis=1, keepdims=True)
-
-
-def _splat(s: np.ndarray, weight: np.ndarray, steps: int) -> np.ndarray:
-    """One pad's rows onto the grid in one product: forces averaged over the period's physics steps,
-    slip as the load-weighted mean velocity of the contacts under each taxel."""
-    fn = s[:, 3:4]
-    values = np.concatenate([s[:, 3:6] / steps, fn, fn * s[:, 6:8]], axis=1)  # (n, 6)
-    grid = values.T @ weight.reshape(len(s), -1)  # (6, 256)
-    load = grid[3]
-    slip = np.where(load > _MIN_FORCE, grid[4:6] / np.maximum(load, _MIN_FORCE), 0.0)
-    return np.concatenate([grid[:3], slip]).reshape(len(TACTILE_CHANNELS), TACTILE_RES, TACTILE_RES)
+    def _pad_contacts(self) -> tuple[np.ndarray, np.ndarray, list[np.ndarray]]:
+        """The period's pad contacts in sampling order: their group (the pad against one geom in one
+        sample), pad index, and `pad_rows`'s inputs."""
+        p = self._period
+        geom = p.geom[: p.contacts]
+        on_pad = self._is_pad[geom]
+        rows = np.flatnonzero(on_pad[:, 0] | on_pad[:, 1])
+        sample, g, pad_second = (
+            p.sample_of_contacts()[rows],
+            geom[rows],
+            on_pad[rows, 1],
+        )  # both pads: geom2's is read
+        pad = np.where(pad_second, g[:, 1], g[:, 0])
+        other = np.where(pad_second, g[:, 0], g[:, 1])
+        bodies = self._body[np.stack([other, pad], axis=1)]
+        index = self._pad_index[pad]
+        group = (sample * len(self.pads) + index) * self.model.ngeom + other
+        point, at = p.point[rows], sample[:, None]
+        parts = [pad_second, point[:, :3], point[:, 3:12], point[:, 12:], p.cvel[at, bodies],
+                 p.com[at, self._root[bodies]], p.xpos[sample, pad], p.xmat[sample, pad]]  # fmt: skip
+        return group, index, parts
 
 
 def add_noise(maps: np.ndarray, rng: np.random.Generator) -> None:
     """Add the sensor's per-taxel Gaussian noise (``NOISE_SIGMA``) to (pads, 5, 16, 16) maps in place."""
-    loaded = maps[:, 0] > _MIN_FORCE
-    noise = (
-        rng.standard_normal(maps.shape).astype(np.float32)
-        * np.asarray(NOISE_SIGMA, np.float32)[:, None, None]
-    )
+    loaded = maps[:, 0] > MIN_FORCE
+    noise = rng.standard_normal(maps.shape).astype(np.float32)  # float64 draws: the stream stays as it was
+    noise *= _SIGMA
     noise[:, 3:] *= loaded[:, None]
     maps += noise

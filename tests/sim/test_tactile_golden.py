@@ -10,7 +10,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from tacforcing.sim.tactile import PadSensor, add_noise
+from tacforcing.sim.tactile import PadSensor, _Period, add_noise
 
 GOLDEN = Path(__file__).parents[1] / "golden" / "tactile_readout.npz"
 EPISODES = ("lift_can", "wipe_board")
@@ -36,8 +36,11 @@ def _samples(golden: np.lib.npyio.NpzFile, name: str) -> list[SimpleNamespace]:
     return out
 
 
-def _replay(golden: np.lib.npyio.NpzFile, name: str) -> np.ndarray:
+def _replay(golden: np.lib.npyio.NpzFile, name: str, room: int | None = None) -> np.ndarray:
     sensor = PadSensor(_model(golden, name), list(golden[f"{name}/model/pads"]))
+    if room is not None:  # start the period's arrays this small: they must grow without loss
+        model = sensor.model
+        sensor._period = _Period(len(model.body_rootid), model.ngeom, samples=room, contacts=room)
     samples = iter(_samples(golden, name))
     maps = []
     for count in golden[f"{name}/per_period"]:
@@ -49,11 +52,12 @@ def _replay(golden: np.lib.npyio.NpzFile, name: str) -> np.ndarray:
 
 
 @pytest.mark.parametrize("name", EPISODES)
-def test_the_readout_matches_the_recorded_maps(name: str) -> None:
+@pytest.mark.parametrize("room", [None, 1])
+def test_the_readout_matches_the_recorded_maps(name: str, room: int | None) -> None:
     golden = np.load(GOLDEN)
     expected = golden[f"{name}/maps"]
     assert expected[:, :, 0].sum(axis=(2, 3)).max() > 0.5  # the recorded periods do touch something (N)
-    np.testing.assert_allclose(_replay(golden, name), expected, rtol=1e-4, atol=1e-6)
+    np.testing.assert_allclose(_replay(golden, name, room), expected, rtol=1e-4, atol=1e-6)
 
 
 def test_the_noise_stream_is_the_recorded_one() -> None:
