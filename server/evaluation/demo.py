@@ -6,6 +6,7 @@ the robot client over gRPC, prints success and timings, and records the sessions
 
 from __future__ import annotations
 
+import json
 import sys
 import time
 from pathlib import Path
@@ -16,6 +17,27 @@ from tacforcing.server.evaluation.report import markdown_table, summarise
 from tacforcing.server.evaluation.rollout import EvalPlan, evaluate, load_policy, task_list
 
 shipped_checkpoint = demo_checkpoint
+
+
+def _percent(rate: float, interval: list[float]) -> str:
+    return f"{100 * rate:.0f} % [{100 * interval[0]:.0f}–{100 * interval[1]:.0f}]"
+
+
+def headline(summary: dict[str, dict], checkpoint: str | Path, model_id: str) -> str:
+    """The demo's success with its 95 % interval, and the checkpoint's own evaluation beside it
+    (its ``eval.json``): a few episodes show the system working, they do not measure it."""
+    s = summary.get("all") or next(iter(summary.values()))
+    line = (
+        f"success {_percent(s['success_rate'], s['ci95'])} (95 % interval) over {s['episodes']} "
+        "episodes: a demonstration, not a measurement"
+    )
+    path = Path(checkpoint) / "eval.json"
+    records = json.loads(path.read_text()) if path.exists() else []
+    records = [r for r in records if r.get("model_id") == model_id and "all" in r.get("summary", {})]
+    if records:
+        best = max(records, key=lambda r: r["summary"]["all"]["episodes"])["summary"]["all"]
+        line += f"; this checkpoint's evaluation: {_percent(best['success_rate'], best['ci95'])} of {best['episodes']} episodes (eval.json)"
+    return line
 
 
 def demo_command(args: DemoOptions) -> int:
@@ -44,7 +66,9 @@ def demo_command(args: DemoOptions) -> int:
         if viz:
             viz.close()
     wall = time.perf_counter() - t0
-    print(markdown_table(summarise(results), cfg.mode))
+    summary = summarise(results)
+    print(markdown_table(summary, cfg.mode))
+    print(headline(summary, checkpoint, policy.model_id))
     steps = sum(r.steps for r in results)
     print(
         f"{len(results)} episodes, {steps} control steps in {wall:.1f} s "

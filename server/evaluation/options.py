@@ -65,7 +65,8 @@ class DemoOptions:
         default=None, metadata={"help": "checkpoint folder (default: the one shipped in the package)"}
     )
     task: str = task_field()
-    episodes: int = field(default=2, metadata={"min": 1, "help": "episodes per task"})
+    # 20 episodes in about two minutes on a CPU: an interval of about ±20 points, said beside it
+    episodes: int = field(default=5, metadata={"min": 1, "help": "episodes per task"})
     transport: str = field(default=DEFAULT_TRANSPORT, metadata={"choices": EVAL_TRANSPORTS})
     rerun: str = field(default="tacforcing_demo.rrd", metadata={"help": f"recording file, or {NO_RECORDING}"})
     device: str = device_field()

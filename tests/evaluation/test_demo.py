@@ -31,5 +31,7 @@ def test_demo_runs_episodes_and_writes_a_recording(tmp_path):
     )
     assert out.returncode == 0, out.stderr[-2000:]
     assert "| | lift_can |" in out.stdout and "control steps" in out.stdout
+    assert "(95 % interval) over 1 episodes" in out.stdout
+    assert "WARNING" not in out.stderr and "warning" not in out.stderr.lower(), out.stderr[-2000:]
     recording = tmp_path / "tacforcing_demo.rrd"
     assert recording.exists() and recording.stat().st_size > 10_000
