@@ -9,12 +9,16 @@ its own batches, rank 0 writes. Data: an npz demo folder (held in memory) or a L
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import json
 import math
 import os
+import signal
+import threading
 import time
 from collections import Counter
+from collections.abc import Iterator
 from dataclasses import asdict
 from pathlib import Path
 
@@ -323,23 +327,56 @@ class Trainer:
             (self.out / "config.json").write_text(self.config.to_json())
         bar = Progress(o.steps, initial=self.step, enabled=self.rank == 0, unit="step")
         t0, done0 = time.perf_counter(), self.step
-        while self.step < o.steps:
-            loss = self.train_step()
-            rate = (self.step - done0) * o.batch_size * self.world / max(1e-9, time.perf_counter() - t0)
-            bar.update(1, f"loss {loss:.3f} | {rate:.0f} samples/s")
-            if self.step % o.val_every == 0 or self.step == o.steps:
-                record = {
-                    "step": self.step,
-                    "loss": loss,
-                    "samples_per_s": rate,
-                    **validate(self.model, self.val_batches, o.seed),
-                }
-                self._log(record)
-                self._save()
+        with stop_requests() as stop:
+            while self.step < o.steps:
+                if stop:  # Ctrl-C or SIGTERM between two steps: keep what the run has learned
+                    self._stopped(bar, stop[0])
+                self._one_step(bar, t0, done0)
         bar.close()
         if dist.is_initialized():
             dist.barrier()
         return self.out / "checkpoint"
+
+    def _stopped(self, bar: Progress, signum: int) -> None:
+        bar.close()
+        self._save()
+        if self.rank == 0:
+            print(f"stopped at step {self.step}: state saved to {self._state_path()} (run again to resume)")
+        raise KeyboardInterrupt if signum == signal.SIGINT else SystemExit(128 + signum)
+
+    def _one_step(self, bar: Progress, t0: float, done0: int) -> None:
+        """One optimiser step; validation, a log record and the saved state every ``val_every``."""
+        o = self.opts
+        loss = self.train_step()
+        rate = (self.step - done0) * o.batch_size * self.world / max(1e-9, time.perf_counter() - t0)
+        bar.update(1, f"loss {loss:.3f} | {rate:.0f} samples/s")
+        if self.step % o.val_every == 0 or self.step == o.steps:
+            record = {
+                "step": self.step,
+                "loss": loss,
+                "samples_per_s": rate,
+                **validate(self.model, self.val_batches, o.seed),
+            }
+            self._log(record)
+            self._save()
+
+
+@contextlib.contextmanager
+def stop_requests() -> Iterator[list[int]]:
+    """A list that gets the signal number when SIGINT or SIGTERM arrives (the main thread's
+    handlers, restored after): the loop stops between steps, never inside an optimiser step."""
+    got: list[int] = []
+    if threading.current_thread() is not threading.main_thread():
+        yield got
+        return
+    old = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+    for s in old:
+        signal.signal(s, lambda signum, _frame: got.append(signum))
+    try:
+        yield got
+    finally:
+        for s, handler in old.items():
+            signal.signal(s, handler)
 
 
 def check_data(data: Path) -> None:
