@@ -2,7 +2,7 @@
 
 Layout of DIR (LeRobot's ``codebase_version`` "v3.0", ``lerobot/datasets/utils.py``):
   meta/info.json                          fps, features, totals, path templates
-  meta/stats.json                         per feature: min, max, mean, std, count over every frame
+  meta/stats.json                         per feature: min, max, mean, std, count, q01-q99 over every frame
   meta/tasks.parquet                      task (the instruction; the pandas index) -> task_index
   meta/episodes/chunk-CCC/file-FFF.parquet one row per episode (one file each): episode_index, tasks, length,
                                           data/chunk_index, data/file_index, dataset_from_index,

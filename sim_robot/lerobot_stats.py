@@ -1,8 +1,12 @@
 """Feature statistics in LeRobot's form: per episode (columns ``stats/<feature>/<stat>`` of the
-episodes table) and over the dataset (``meta/stats.json``): min, max, mean, std, count.
+episodes table) and over the dataset (``meta/stats.json``): min, max, mean, std, count and the
+quantiles q01, q10, q50, q90, q99 (pi0.5 normalises by q01 / q99).
 
 As LeRobot computes them: numeric features over the frame axis (a (5, 16, 16) map has (5, 16, 16)
-statistics); camera images per channel in [0, 1], shape (3, 1, 1). Quantiles are not written.
+statistics); camera images per channel in [0, 1], shape (3, 1, 1). Over several episodes a quantile
+is the frame-count-weighted mean of the episodes' quantiles, as LeRobot's ``aggregate_stats`` does
+(exact for one episode, an approximation over many); a row recorded before quantiles were written
+leaves them out of the total.
 """
 
 from __future__ import annotations
@@ -14,17 +18,20 @@ import numpy as np
 from tacforcing.sim import lerobot_format as fmt
 from tacforcing.sim.spec import CAMERAS, FINGERTIPS, SPEC
 
-STATS = ("min", "max", "mean", "std", "count")
+QUANTILES = {"q01": 0.01, "q10": 0.10, "q50": 0.50, "q90": 0.90, "q99": 0.99}  # LeRobot's names
+STATS = ("min", "max", "mean", "std", "count", *QUANTILES)
 
 
 def _stats(x: np.ndarray, axis: tuple[int, ...], keepdims: bool) -> dict[str, np.ndarray]:
     x = x.astype(np.float64)
+    quantiles = np.quantile(x, list(QUANTILES.values()), axis=axis, keepdims=keepdims)
     return {
         "min": x.min(axis=axis, keepdims=keepdims),
         "max": x.max(axis=axis, keepdims=keepdims),
         "mean": x.mean(axis=axis, keepdims=keepdims),
         "std": x.std(axis=axis, keepdims=keepdims),
         "count": np.array([x.shape[0]]),
+        **dict(zip(QUANTILES, quantiles, strict=True)),
     }
 
 
@@ -77,12 +84,14 @@ def combine(a: dict[str, np.ndarray], b: dict[str, np.ndarray]) -> dict[str, np.
     wa, wb = na / (na + nb), nb / (na + nb)
     mean = wa * a["mean"] + wb * b["mean"]
     var = wa * (a["std"] ** 2 + (a["mean"] - mean) ** 2) + wb * (b["std"] ** 2 + (b["mean"] - mean) ** 2)
+    quantiles = {q: wa * a[q] + wb * b[q] for q in QUANTILES if q in a and q in b}
     return {
         "min": np.minimum(a["min"], b["min"]),
         "max": np.maximum(a["max"], b["max"]),
         "mean": mean,
         "std": np.sqrt(var),
         "count": np.array([int(na + nb)]),
+        **quantiles,
     }
 
 

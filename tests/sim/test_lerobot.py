@@ -72,6 +72,25 @@ def test_metadata_follows_the_v3_layout(recorded):
     assert np.array(stats["observation.images.top"]["mean"]).shape == (3, 1, 1)
 
 
+def test_stats_carry_lerobots_quantiles(recorded):
+    from tacforcing.sim.lerobot_format import read_episode_rows
+    from tacforcing.sim.lerobot_stats import QUANTILES
+
+    root = recorded[1]
+    demos, rows = open_lerobot(root), read_episode_rows(root)
+    per_episode = [demos.load_low_dim(i)["actions"] for i in range(len(demos))]
+    counts = np.array([len(a) for a in per_episode], np.float64)
+    stats = json.loads((root / "meta/stats.json").read_text())
+    for name, q in QUANTILES.items():
+        exact = [np.quantile(a.astype(np.float64), q, axis=0) for a in per_episode]
+        for row, want in zip(rows, exact, strict=True):  # each episode's own: exact
+            np.testing.assert_allclose(row[f"stats/action/{name}"], want, rtol=1e-6, atol=1e-9)
+        pooled = sum(c * e for c, e in zip(counts, exact, strict=True)) / counts.sum()  # LeRobot's mean
+        np.testing.assert_allclose(stats["action"][name], pooled, rtol=1e-6, atol=1e-9)
+    top = stats["observation.images.top"]
+    assert np.array(top["q01"]).shape == (3, 1, 1) and np.all(np.array(top["q01"]) <= np.array(top["q99"]))
+
+
 def test_export_of_npz_demos_matches_collect(recorded, tmp_path):
     rows = export_npz(str(recorded[0]), str(tmp_path / "out"), progress=False)
     direct = open_lerobot(recorded[1]).episodes
