@@ -71,17 +71,17 @@ def collect_rollouts(
     policy: Any, tasks: list[str], seeds: list[int], store: RolloutStore, progress: bool
 ) -> int:
     """Roll ``policy`` out on the ``seeds`` of every task not stored yet, the expert labelling each
-    step; returns how many episodes ended before their task did (left unstored)."""
-    unfinished = 0
+    step; returns how many of them the control loop aborted (stored, as failure ``aborted``)."""
     for task in tasks:
         done = store.done(task)
         for first, count in contiguous_runs([s for s in seeds if s not in done]):
-            unfinished += rollout_run(policy, task, first, count, store, progress)
-    return unfinished
+            rollout_run(policy, task, first, count, store, progress)
+    return sum(e["failure"] == "aborted" for e in store.rollouts() if e["seed"] in seeds)
 
 
-def rollout_run(policy: Any, task: str, first: int, count: int, store: RolloutStore, progress: bool) -> int:
-    """Seeds ``first`` … ``first + count − 1`` of ``task`` through the in-process evaluation path."""
+def rollout_run(policy: Any, task: str, first: int, count: int, store: RolloutStore, progress: bool) -> None:
+    """Seeds ``first`` … ``first + count − 1`` of ``task`` through the in-process evaluation path; an
+    interruption stores nothing of the episode it stopped."""
     from tacforcing.server.evaluation.rollout import EvalPlan, evaluate
     from tacforcing.server.imitation.labelling import LabellingRobot
 
@@ -93,10 +93,11 @@ def rollout_run(policy: Any, task: str, first: int, count: int, store: RolloutSt
 
     try:
         evaluate(policy, EvalPlan([task], count, first), progress, robot_for=robot_for)
+        for robot in robots:
+            robot.store_pending()  # the last episode, if the control loop gave it up
     finally:
         for robot in robots:
             robot.close()
-    return sum(robot.unfinished for robot in robots)
 
 
 def round_summary(manifest: dict[str, Any], r: int, trained_on: int, checkpoint: Path) -> dict[str, Any]:
@@ -131,9 +132,9 @@ def run_round(opts: DaggerOptions, root: Path, r: int, tasks: list[str]) -> dict
     checkpoint = train_round(opts, root, r)
     policy = load_policy(str(checkpoint), opts.device)
     store = RolloutStore(root / DATA, r + 1, policy.model_id)
-    unfinished = collect_rollouts(policy, tasks, round_seeds(opts, r), store, progress=True)
-    if unfinished:
-        print(f"warning: {unfinished} rollout(s) of round {r} ended before their task did (not stored)")
+    aborted = collect_rollouts(policy, tasks, round_seeds(opts, r), store, progress=True)
+    if aborted:
+        print(f"{aborted} rollout(s) of round {r} aborted by the control loop (stored: their labels hold)")
     trained_on = len(open_dataset(round_view(root, r)))
     return round_summary(read_manifest(root / DATA), r, trained_on, checkpoint)
 

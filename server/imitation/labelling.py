@@ -5,6 +5,9 @@ plan state; at its block boundaries it reacts to the observation the *policy's* 
 the touch the policy actually meets — and its command at each step is that step's label. The
 simulator executes the policy's command. A finished episode goes to ``sink`` as dataset arrays
 (``sim_robot/dataset.py``): ``actions`` are the expert's labels, ``executed`` the policy's commands.
+An episode the control loop gave up before the task ended (blocks refused by the safety checks,
+faults) is stored as failure ``aborted`` once the next one starts or :meth:`store_pending` is called:
+its states are real and its labels hold. :meth:`close` drops a pending episode (an interrupted run).
 """
 
 from __future__ import annotations
@@ -32,7 +35,7 @@ class LabellingRobot(SimRobot):
 
         self.expert = make_expert(task, self.env)
         self.sink = sink
-        self.unfinished = 0  # episodes the control loop left before the task ended (not stored)
+        self.dropped = 0  # episodes pending at close (an interrupted run): not stored
         self._seed: int | None = None
         self._steps: dict[str, list[np.ndarray]] | None = None
         self._frames: dict[str, np.ndarray] | None = None
@@ -40,7 +43,7 @@ class LabellingRobot(SimRobot):
     def reset(self, seed: int | None = None) -> None:
         if seed is None:
             raise ValueError("a labelled episode needs a seed (it names the episode in the dataset)")
-        self.unfinished += int(bool(self._steps and self._steps["actions"]))
+        self.store_pending()
         super().reset(seed)
         self.expert.reset()
         self._seed, self._frames = seed, None
@@ -69,8 +72,14 @@ class LabellingRobot(SimRobot):
         if self.status().done:
             self._finish()
 
+    def store_pending(self) -> None:
+        """Store the episode the control loop left before its task ended, as failure ``aborted``."""
+        if self._steps and self._steps["actions"]:
+            self.info = {**self.info, "success": False, "failure": "aborted"}
+            self._finish()
+
     def close(self) -> None:
-        self.unfinished += int(bool(self._steps and self._steps["actions"]))
+        self.dropped += int(bool(self._steps and self._steps["actions"]))
         self._steps = None
         super().close()
 

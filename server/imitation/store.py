@@ -69,6 +69,9 @@ class RolloutStore:
         self.data, self.round, self.model_id = data, r, model_id
         self.manifest = read_manifest(data)
 
+    def rollouts(self) -> list[dict[str, Any]]:
+        return [e for e in self.manifest["episodes"] if e.get("round") == self.round]
+
     def done(self, task: str) -> set[int]:
         return {
             e["seed"] for e in self.manifest["episodes"] if e.get("round") == self.round and e["task"] == task

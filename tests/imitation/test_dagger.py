@@ -65,6 +65,21 @@ def test_rollouts_resume_with_the_missing_episodes_only(rollouts, policy):
     assert [e["seed"] for e in episodes] == SEEDS and episodes[0] == kept
 
 
+def test_an_episode_the_loop_gave_up_is_stored_as_aborted_and_an_interrupted_one_is_not():
+    from tacforcing.server.imitation.labelling import LabellingRobot
+
+    stored = []
+    robot = LabellingRobot("lift_can", 16, lambda seed, arrays, info: stored.append((seed, arrays, info)))
+    robot.reset(seed=7)
+    for _ in range(3):
+        robot.apply(robot.last_target())
+    robot.reset(seed=8)  # the loop moved on: seed 7 ended before its task did
+    assert [(s, len(a["actions"]), i["failure"]) for s, a, i in stored] == [(7, 3, "aborted")]
+    robot.apply(robot.last_target())
+    robot.close()  # an interrupted run: nothing stored
+    assert len(stored) == 1 and robot.dropped == 1
+
+
 def test_contiguous_runs():
     assert contiguous_runs([5, 1, 2, 3, 7, 8]) == [(1, 3), (5, 1), (7, 2)]
     assert contiguous_runs([]) == []
