@@ -264,6 +264,17 @@ def test_a_wrong_context_encoder_is_one_line(encoder, said, tmp_path, capsys):
     assert said in one_line(capsys)
 
 
+def test_a_vlm_folder_of_an_unsupported_family_is_one_line(tmp_path, capsys):
+    from tacforcing.server.training.random_demos import write_random_demos
+
+    write_random_demos(tmp_path / "demos", episodes=2, length=12)
+    (tmp_path / "smolvlm2").mkdir()
+    (tmp_path / "smolvlm2" / "config.json").write_text('{"model_type": "smolvlm"}')
+    argv = ["train", "--data", str(tmp_path / "demos"), "--out", str(tmp_path / "run")]
+    assert main([*argv, "--context-encoder", f"hf:{tmp_path / 'smolvlm2'}"]) == USAGE_EXIT
+    assert "holds a 'smolvlm' model; the hf context encoder takes model_type idefics3" in one_line(capsys)
+
+
 def _serve(*argv: str) -> subprocess.CompletedProcess:
     cmd = [sys.executable, "-m", "tacforcing.client.cli", "serve", "--random-init", "--size", "tiny", *argv]
     return subprocess.run(cmd, capture_output=True, text=True, timeout=120)

@@ -30,7 +30,7 @@ class BenchModelOptions:
         default=None,
         metadata={
             "help": "also bench the hf context encoder on this local VLM folder, side by side "
-            "('tiny': a tiny random SmolVLM/Idefics3 written to a temporary folder)"
+            "('tiny': a tiny random Idefics3 written to a temporary folder)"
         },
     )
 

@@ -1,7 +1,8 @@
 """A pretrained Hugging Face vision-language model in the context slot (``context_encoder="hf"``).
 
-Tested family: SmolVLM / Idefics3 (SmolVLA's backbone). The code only uses ``AutoProcessor`` and
-``AutoModel`` on a local folder, so PaliGemma-style folders load through the same path, untested.
+Supported family: Idefics3 (``model_type`` "idefics3", e.g. SmolVLM-256M/500M-Instruct), loaded with
+``AutoProcessor`` and ``AutoModel``; any other folder is refused in one line before it loads
+(:mod:`tacforcing.server.model.backbone_folder` says why).
 
 The prefix is the backbone's final hidden states, projected to the expert's width, plus one
 proprio token. We chose this over the backbone's per-layer keys/values (π0-style joint attention)
@@ -29,6 +30,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from tacforcing.server.model.backbone_folder import check_backbone_folder
 from tacforcing.server.model.config import ModelConfig
 from tacforcing.server.model.encoders import decode_instructions
 
@@ -66,11 +68,7 @@ def _transformers() -> Any:
 
 def load_backbone(path: str | Path) -> tuple[nn.Module, Any]:
     """(model, processor) of a local folder written by ``save_pretrained``; never downloads."""
-    folder = Path(path).expanduser()
-    if not folder.is_dir():
-        raise FileNotFoundError(
-            f"context_path {str(folder)!r} is not a local model folder (nothing is downloaded)"
-        )
+    folder = check_backbone_folder(path)  # a local folder of a supported family: nothing downloads
     tf = _transformers()
     level = tf.logging.get_verbosity()
     tf.logging.set_verbosity_error()  # the base model skips the LM head: say nothing about it

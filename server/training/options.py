@@ -17,13 +17,11 @@ def parse_context_encoder(spec: str) -> tuple[str, str | None]:
     name, _, path = spec.partition(":")
     if name == "scratch" and not path:
         return "scratch", None
-    from tacforcing.client.errors import UsageError, missing_path  # ValueErrors: the CLI prints one line
+    from tacforcing.client.errors import UsageError  # a ValueError: the CLI prints one line
+    from tacforcing.server.model.backbone_folder import check_backbone_folder
 
     if name == "hf" and path:
-        folder = Path(path).expanduser().resolve()
-        if not folder.is_dir():
-            raise missing_path("VLM folder", folder)
-        return "hf", str(folder)
+        return "hf", str(check_backbone_folder(Path(path).expanduser().resolve()))
     raise UsageError(f"--context-encoder must be 'scratch' or 'hf:PATH' (a local model folder), got {spec!r}")
 
 
@@ -78,7 +76,7 @@ class TrainOptions:
         default=_MODEL["context_encoder"].default,
         metadata={
             "help": "scratch (small CNN, trains on a CPU) or hf:PATH, a local pretrained VLM folder "
-            "(SmolVLM/Idefics3; frozen, our projection is trained); the checkpoint stores PATH"
+            "(model_type idefics3, e.g. SmolVLM-256M-Instruct; frozen, our projection is trained); the checkpoint stores PATH"
         },
     )
     lora_rank: int = _model_default(  # type: ignore[assignment]

@@ -12,6 +12,7 @@ import pytest
 import torch
 from safetensors.torch import load_file
 
+from tacforcing.client.errors import UsageError
 from tacforcing.server.model import ModelConfig, load_checkpoint, save_checkpoint
 from tacforcing.server.model.encoders import decode_instructions, encode_instructions
 from tacforcing.server.model.normalization import NormStats
@@ -82,8 +83,19 @@ def test_vlm_checkpoint_keeps_the_path_not_the_base_weights(tiny_vlm, vlm_model,
     torch.testing.assert_close(
         stream_chunk(loaded, ctx, frames, noise), stream_chunk(vlm_model, ctx, frames, noise)
     )
-    with pytest.raises(FileNotFoundError, match="nothing is downloaded"):
+    with pytest.raises(UsageError, match="no such VLM folder"):  # nothing is downloaded
         load_checkpoint(folder, context_path=str(tmp_path / "missing"))
+
+
+@pytest.mark.parametrize("kind", ["smolvlm", "paligemma", None])
+def test_a_folder_of_another_family_is_refused_in_one_line(tmp_path, kind):
+    from tacforcing.server.model.hf_context import load_backbone
+
+    (tmp_path / "config.json").write_text(json.dumps({"model_type": kind} if kind else {}))
+    with pytest.raises(
+        UsageError, match=f"holds a {kind!r} model; the hf context encoder takes model_type idefics3"
+    ):
+        load_backbone(tmp_path)
 
 
 def test_vlm_old_configs_stay_scratch():

@@ -98,6 +98,7 @@ def test_vlm_train_lora_adapters(tmp_path, demos, tiny_vlm):
 
 
 def test_vlm_context_encoder_flag(tmp_path):
+    (tmp_path / "config.json").write_text('{"model_type": "idefics3"}')
     parser = argparse.ArgumentParser()
     register_train(parser.add_subparsers())
     args = parser.parse_args(["train", "--data", "d", "--out", "o", "--context-encoder", f"hf:{tmp_path}"])
