@@ -16,3 +16,11 @@ def device_field() -> Any:
 def json_field(help: str = "also write the figures to this JSON file") -> Any:
     """``--json``: an optional output file."""
     return field(default=None, metadata={"help": help})
+
+
+def torch_threads_field(default: int = 1) -> Any:
+    """``--torch-threads``: torch intra-op threads, set before torch starts its pool (client/threads.py)."""
+    return field(
+        default=default,
+        metadata={"min": 1, "help": "torch intra-op threads (idle ones sleep: OMP_WAIT_POLICY=PASSIVE)"},
+    )

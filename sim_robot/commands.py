@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 
 from tacforcing.client.options import add_options, options_from
 from tacforcing.sim.spec import SPEC
+from tacforcing.sim.workers import workers_field
 
 ALL_TASKS = "all"  # the --task value that means every registered task
 FORMATS = ("npz", "lerobot")  # npz + manifest (sim_robot/dataset.py) or LeRobotDataset v3.0
@@ -43,6 +44,7 @@ class CollectOptions:
             "help": "DART: execute the expert's wrist positions plus N(0, this) mm (labels stay clean)"
         },
     )
+    workers: int = workers_field("record in this many processes (the same files as one; npz format only)")
 
 
 @dataclass(frozen=True)
@@ -66,6 +68,9 @@ def register_collect(subparsers: argparse._SubParsersAction) -> None:
 
 def collect_command(opts: CollectOptions) -> int:
     """Record the demonstrations (resuming), print how many succeeded; 0 on success."""
+    from tacforcing.client.threads import apply_thread_policy
+
+    apply_thread_policy(1)  # numpy's BLAS on one thread: a sweep's processes share the cores
     from tacforcing.sim.collect import collect
     from tacforcing.sim.dart import ExecutionNoise
     from tacforcing.sim.registry import TASKS, check_task
@@ -74,6 +79,8 @@ def collect_command(opts: CollectOptions) -> int:
     noise = ExecutionNoise(grip_mm=opts.noise_grip_mm, arm_mm=opts.noise_arm_mm)
     if opts.format == "lerobot" and noise.active:
         raise ValueError("--noise-grip-mm / --noise-arm-mm record the npz format only")
+    if opts.format == "lerobot" and opts.workers > 1:
+        raise ValueError("--workers records the npz format only")
     if opts.format == "lerobot":
         from tacforcing.sim.lerobot_collect import collect_lerobot
 
@@ -82,7 +89,13 @@ def collect_command(opts: CollectOptions) -> int:
         print(f"{len(rows)} episodes in {opts.out} (LeRobotDataset v3.0; {ok} successful)")
         return 0
     manifest = collect(
-        tasks, opts.episodes, opts.out, seed=opts.seed, image_size=opts.image_size, noise=noise
+        tasks,
+        opts.episodes,
+        opts.out,
+        seed=opts.seed,
+        image_size=opts.image_size,
+        noise=noise,
+        workers=opts.workers,
     )
     ok = sum(e["success"] for e in manifest["episodes"])
     print(f"{len(manifest['episodes'])} episodes in {opts.out} ({ok} successful)")
@@ -97,6 +110,9 @@ def register_bench(subparsers: argparse._SubParsersAction) -> None:
 
 def bench_command(opts: BenchSimOptions) -> int:
     """Measure the simulator, print the figures as JSON (and write them if asked); 0 on success."""
+    from tacforcing.client.threads import apply_thread_policy
+
+    apply_thread_policy(1)  # as collect runs (the second job inherits it)
     from tacforcing.sim.bench import run_bench
 
     result = run_bench(opts.task, opts.image_size, repeats=opts.repeats, beside=not opts.quiet_only)

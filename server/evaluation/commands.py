@@ -6,19 +6,33 @@ import json
 from dataclasses import asdict
 from pathlib import Path
 
+from tacforcing.client.threads import apply_thread_policy
 from tacforcing.server.evaluation.options import EvalOptions
-from tacforcing.server.evaluation.report import markdown_table, summarise
-from tacforcing.server.evaluation.rollout import EvalPlan, evaluate, load_policy, task_list
 
 
 def eval_command(args: EvalOptions) -> int:
     """Evaluate the checkpoint, print the table, write the JSON record if asked; 0 on success."""
+    apply_thread_policy(args.torch_threads)  # before torch loads (the imports below)
+    from tacforcing.server.evaluation.report import markdown_table, summarise
+    from tacforcing.server.evaluation.rollout import (
+        EvalPlan,
+        PolicySpec,
+        evaluate,
+        evaluate_in_workers,
+        task_list,
+    )
+
     tasks = task_list(args.task)
-    policy = load_policy(
+    spec = PolicySpec(
         args.checkpoint, args.device, args.steps_per_block, args.noise_scale, args.continuity_actions
     )
+    policy = spec.load()
     plan = EvalPlan(tasks, args.episodes, args.seed0, args.transport)
-    results = evaluate(policy, plan)
+    results = (
+        evaluate(policy, plan)
+        if args.workers == 1
+        else evaluate_in_workers(spec, plan, args.workers, torch_threads=args.torch_threads)
+    )
     summary = summarise(results)
     label = f"{policy.config.mode}" + (f" w={policy.config.window}" if policy.config.window else "")
     print(markdown_table(summary, label))

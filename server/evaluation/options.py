@@ -8,8 +8,9 @@ from typing import Any
 
 from tacforcing.client.transports import DEFAULT_TRANSPORT
 from tacforcing.server.evaluation.transports import EVAL_TRANSPORTS, INPROC
-from tacforcing.server.fields import device_field, json_field
+from tacforcing.server.fields import device_field, json_field, torch_threads_field
 from tacforcing.sim.commands import ALL_TASKS
+from tacforcing.sim.workers import workers_field
 
 # Evaluation seeds start here, far from the demonstration seeds (0 … episodes−1).
 EVAL_SEED0 = 100_000
@@ -57,6 +58,9 @@ class EvalOptions:
         metadata={"help": "add the summary to the checkpoint's eval.json and model card (README.md)"},
     )
     device: str = device_field()
+    workers: int = workers_field("episodes in this many processes (the same results as one)")
+    # One thread per process by default: results replay bit for bit only at one thread count.
+    torch_threads: int = torch_threads_field(1)
 
 
 @dataclass(frozen=True)

@@ -11,6 +11,7 @@ from __future__ import annotations
 import contextlib
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 from tacforcing.client.api import PolicyTransport
 from tacforcing.client.loop import LoopObserver, LoopOptions, run_episode
@@ -89,6 +90,22 @@ class EvalPlan:
     transport: str = INPROC
 
 
+@dataclass(frozen=True)
+class PolicySpec:
+    """What `load_policy` needs: how a worker process loads the same policy."""
+
+    checkpoint: str
+    device: str = DEVICE
+    steps_per_block: int | None = None
+    noise_scale: float | None = None
+    continuity_actions: int | None = None
+
+    def load(self) -> TacForcingPolicy:
+        return load_policy(
+            self.checkpoint, self.device, self.steps_per_block, self.noise_scale, self.continuity_actions
+        )
+
+
 def evaluate(
     policy: TacForcingPolicy,
     plan: EvalPlan,
@@ -107,30 +124,87 @@ def evaluate(
             robot = make_robot(task, image_size)
             for i in range(plan.episodes):
                 seed = plan.seed0 + i
-                robot.reset(seed=seed)
-                client = PolicyClient(connect, ClientOptions(timeout_s=30.0, budget_s=60.0))
                 observer = observer_for(task, seed) if observer_for else None
-                stats = run_episode(robot, client, LoopOptions(seed=seed), observer=observer)
-                client.close()
-                end = getattr(observer, "end", None)  # a recorder that marks how episodes ended
-                if end is not None:
-                    end(stats.success, stats.failure or stats.aborted)
-                results.append(
-                    EpisodeResult(
-                        task=task,
-                        seed=seed,
-                        success=bool(stats.success),
-                        failure=stats.failure or ("aborted" if stats.aborted else None),
-                        steps=stats.steps,
-                        mean_stall_ms=1e3 * sum(stats.stall_s) / max(1, len(stats.stall_s)),
-                        rtt_ms=[1e3 * x for x in stats.rtt_s],
-                        holds=stats.hold_ticks,
-                    )
-                )
-                wins = sum(r.success for r in results)
-                bar.update(
-                    1,
-                    f"{task} seed {seed}: {'success' if stats.success else stats.failure} | {wins}/{len(results)}",
-                )
+                results.append(run_one(robot, connect, task, seed, observer))
+                _progress(bar, results)
     bar.close()
     return results
+
+
+def evaluate_in_workers(
+    spec: PolicySpec, plan: EvalPlan, workers: int, progress: bool = True, torch_threads: int = 1
+) -> list[EpisodeResult]:
+    """`evaluate` with the episodes shared among ``workers`` spawned processes, each with its own
+    policy (loaded from ``spec``, on ``torch_threads``), server and robots: the same results, in the
+    same order, as one process on as many threads."""
+    from tacforcing.sim.workers import ordered_map
+
+    jobs = [(task, plan.seed0 + i) for task in plan.tasks for i in range(plan.episodes)]
+    results: list[EpisodeResult] = []
+    bar = Progress(len(jobs), enabled=progress, unit="ep")
+    for result in ordered_map(
+        _worker_episode, jobs, workers, _worker_setup, (spec, plan.transport, torch_threads)
+    ):
+        results.append(result)
+        _progress(bar, results)
+    bar.close()
+    return results
+
+
+def run_one(
+    robot: SimRobot,
+    connect: Callable[[], PolicyTransport],
+    task: str,
+    seed: int,
+    observer: LoopObserver | None,
+) -> EpisodeResult:
+    """One seeded episode through a fresh client session."""
+    robot.reset(seed=seed)
+    client = PolicyClient(connect, ClientOptions(timeout_s=30.0, budget_s=60.0))
+    stats = run_episode(robot, client, LoopOptions(seed=seed), observer=observer)
+    client.close()
+    end = getattr(observer, "end", None)  # a recorder that marks how episodes ended
+    if end is not None:
+        end(stats.success, stats.failure or stats.aborted)
+    return EpisodeResult(
+        task=task,
+        seed=seed,
+        success=bool(stats.success),
+        failure=stats.failure or ("aborted" if stats.aborted else None),
+        steps=stats.steps,
+        mean_stall_ms=1e3 * sum(stats.stall_s) / max(1, len(stats.stall_s)),
+        rtt_ms=[1e3 * x for x in stats.rtt_s],
+        holds=stats.hold_ticks,
+    )
+
+
+def _progress(bar: Progress, results: list[EpisodeResult]) -> None:
+    last, wins = results[-1], sum(r.success for r in results)
+    outcome = "success" if last.success else last.failure
+    bar.update(1, f"{last.task} seed {last.seed}: {outcome} | {wins}/{len(results)}")
+
+
+_WORKER: dict[str, Any] = {}  # a worker process's policy, server connection and robots
+
+
+def _worker_setup(spec: PolicySpec, transport: str, torch_threads: int) -> None:
+    """Load the policy and start its server for the worker's lifetime (the pool ends the process)."""
+    import torch
+
+    torch.set_num_threads(torch_threads)
+    policy = spec.load()
+    stack = contextlib.ExitStack()
+    _WORKER.update(
+        connect=stack.enter_context(transport_factory(policy, transport)),
+        image_size=policy.config.image_size[0],
+        robots={},
+        stack=stack,
+    )
+
+
+def _worker_episode(job: tuple[str, int]) -> EpisodeResult:
+    task, seed = job
+    robots = _WORKER["robots"]
+    if task not in robots:
+        robots[task] = SimRobot(task, image_size=_WORKER["image_size"])
+    return run_one(robots[task], _WORKER["connect"], task, seed, None)

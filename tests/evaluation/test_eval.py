@@ -61,3 +61,26 @@ def test_wilson_interval_and_summary():
     ]
     s = summarise(results)
     assert s["a"]["success_rate"] == 0.5 and s["a"]["failures"] == {"dropped": 2}
+
+
+def test_two_workers_give_the_one_worker_results(tmp_path):
+    """`eval --workers 2`: the same episodes, in the same order, as one process at one thread."""
+    import torch
+
+    from tacforcing.server.evaluation.rollout import EvalPlan, PolicySpec, evaluate, evaluate_in_workers
+    from tacforcing.server.model.checkpoint import save_checkpoint
+
+    policy = sim_shaped_policy()
+    save_checkpoint(tmp_path / "ckpt", policy.model, policy.norm)
+    spec = PolicySpec(str(tmp_path / "ckpt"))
+    plan = EvalPlan(["lift_can", "wipe_board"], 2)
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)  # the workers' count: numbers replay bit for bit at one thread count
+    try:
+        one = evaluate(spec.load(), plan, progress=False)
+    finally:
+        torch.set_num_threads(before)
+    two = evaluate_in_workers(spec, plan, workers=2, progress=False)
+    assert [(r.task, r.seed) for r in two] == [(t, 100_000 + i) for t in plan.tasks for i in range(2)]
+    key = [(r.task, r.seed, r.success, r.failure, r.steps, r.holds) for r in one]
+    assert key == [(r.task, r.seed, r.success, r.failure, r.steps, r.holds) for r in two]
