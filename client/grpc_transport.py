@@ -12,6 +12,7 @@ a request of another session (a new session after the old one was lost) opens a 
 
 from __future__ import annotations
 
+import socket
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -70,6 +71,24 @@ NOT_GRPC = (
     "this port does not speak gRPC (the server's ZeroMQ port?): use --transport zmq with it, "
     "or the server's gRPC port (--grpc-port, default 50051)"
 )
+
+
+HTTP1 = (
+    "this port answers HTTP/1.1, not gRPC (the server's openpi websocket port, --openpi-port?): "
+    "drive it with openpi-client, or use the server's gRPC port (--grpc-port, default 50051)"
+)
+
+
+def speaks_http1(address: str, timeout_s: float = 1.0) -> bool:
+    """Whether ``host:port`` answers a plain HTTP/1.1 request (a websocket or web server): gRPC
+    only sees such a peer close the socket, which reads like a server going down."""
+    host, _, port = address.rpartition(":")
+    try:
+        with socket.create_connection((host.strip("[]"), int(port)), timeout=timeout_s) as sock:
+            sock.sendall(b"GET / HTTP/1.1\r\nHost: probe\r\nConnection: close\r\n\r\n")
+            return sock.recv(16).startswith(b"HTTP/1.")
+    except (OSError, ValueError):
+        return False
 
 
 def _rpc_error(exc: grpc.RpcError) -> PolicyError:
@@ -161,7 +180,12 @@ class GrpcTransport:
             self._stream = None
 
     def server_info(self, timeout_s: float) -> ServerInfo:
-        return self._call("GetServerInfo", pb.GetServerInfoRequest(), timeout_s, codec.info_from_proto)
+        try:
+            return self._call("GetServerInfo", pb.GetServerInfoRequest(), timeout_s, codec.info_from_proto)
+        except PolicyError as exc:  # the first call of a session: tell a wrong port from a dead one
+            if exc.code == Code.UNAVAILABLE and "Socket closed" in exc.message and speaks_http1(self.address):
+                raise PolicyError(Code.INCOMPATIBLE, HTTP1) from None
+            raise
 
     def start_chunk(self, request: StartRequest, timeout_s: float) -> Block:
         return self._block(request, timeout_s)

@@ -78,3 +78,22 @@ def test_module_prefixed_id_needs_no_import_of_ours():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     assert out.stdout.split() == ["TacForcingEnv", str(task_classes()["lift_can"].max_steps)]
+
+
+def test_every_id_is_made_after_import_tacforcing_sim_in_a_fresh_process():
+    """What the README says (gymnasium >= 1.0 loads no plugins on its own import): one import of
+    ours, then the plain ids; without it, gymnasium cannot know them."""
+    ids = sorted(sim.GYM_IDS.values())
+    code = (
+        "import gymnasium, tacforcing.sim; "
+        f"envs = [gymnasium.make(i, image_size={SIZE}) for i in {ids!r}]; "
+        "print(len(envs), gymnasium.__version__)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    count, version = out.stdout.split()
+    assert int(count) == len(ids)
+    if int(version.split(".")[0]) >= 1:  # no plugin loader: the plain id alone is unknown
+        bare = "import gymnasium; gymnasium.make('tacforcing/LiftCan-v0')"
+        alone = subprocess.run([sys.executable, "-c", bare], capture_output=True, text=True, timeout=120)
+        assert alone.returncode != 0 and "Namespace tacforcing not found" in alone.stderr
