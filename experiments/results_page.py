@@ -132,9 +132,29 @@ def offline_rows(path: Path) -> list[list[str]]:
                 f"{m['error_other_blocks']:.4f}",
                 str(m["reaction_blocks"]),
                 swap,
+                *expert_columns(m),
             ]
         )
     return rows
+
+
+def _steps(value: float | None) -> str:
+    return "–" if value is None else f"{value:g}"
+
+
+def expert_columns(m: dict[str, Any]) -> list[str]:
+    """The expert beside the policy (records written before offline metrics measured it: dashes)."""
+    expert, reaction = m.get("expert_swap_sensitivity_per_block"), m.get("reaction") or {}
+    if expert is None or not reaction.get("onsets"):
+        return ["–"] * 4
+    ratio = m.get("swap_ratio")
+    latency = reaction["expert_latency_steps_median"], reaction["policy_latency_steps_median"]
+    return [
+        f"{sum(expert[1:]) / len(expert[1:]):.4f}" + ("" if ratio is None else f" ({ratio:.2f})"),
+        f"{reaction['onsets']}: {_steps(latency[0])} / {_steps(latency[1])}",
+        f"{reaction['policy_reacted_fraction']:.2f}",
+        f"{reaction['policy_gain_mean']:+.2f}",
+    ]
 
 
 def offline_section() -> str:
@@ -147,13 +167,23 @@ def offline_section() -> str:
         "error, other blocks",
         "reaction blocks",
         "touch swap: mean \\|Δ action\\| of blocks 2 / 5 / 10",
+        "the expert's own swap, blocks 2–K (policy / expert)",
+        "reaction onsets: median latency expert / policy (steps)",
+        "policy reached half the expert's response",
+        "policy gain onto the expert's reaction",
     ]
     return (
         "## Offline metrics of the seed-0 checkpoints\n\n`python -m experiments.offline_metrics "
         "results/checkpoints/<arm> --episodes 10 --json results/offline/offline-<arm>-s0.json`, from "
         f"{dated_folder(folder)}: streaming replayed on held-out expert episodes (seeds 400 000+) with the "
         "expert's recorded touch, MSE in normalised action units; the swap replaces the touch from block 2 "
-        "on with another episode's (a policy blind to touch reads 0).\n\n" + table(header, rows)
+        "on with another episode's (a policy blind to touch reads 0). The expert beside it: its plan "
+        "state replayed from each chunk start on the same touch and the same swap; at each onset of an "
+        "expert reaction inside a chunk, the steps until each actor's commands move half the expert's "
+        "response in that block away from what they command with the touch held at its pre-onset frame "
+        "(– : never within the chunk), and the policy's least-squares gain onto the expert's change "
+        "(1 = the expert's reaction, 0 = none; [imitation](imitation.md#diagnostics)).\n\n"
+        + table(header, rows)
     )
 
 
