@@ -167,7 +167,7 @@ def offline_section() -> str:
         "error, other blocks",
         "reaction blocks",
         "touch swap: mean \\|Δ action\\| of blocks 2 / 5 / 10",
-        "the expert's own swap, blocks 2–K (policy / expert)",
+        "the expert's own swap over blocks 2–K (the policy's ÷ the expert's)",
         "reaction onsets: median latency expert / policy (steps)",
         "policy reached half the expert's response",
         "policy gain onto the expert's reaction",
