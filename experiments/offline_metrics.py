@@ -16,8 +16,8 @@ reacted at that boundary (its correction, `Expert.corrections`, was non-zero). T
   state from the chunk start, :mod:`experiments.reaction`), and ``swap_ratio`` is the policy's mean
   over blocks 2 … K divided by the expert's;
 * **reaction latency**: at every onset of an expert reaction inside a chunk, the steps until the
-  policy's and the expert's commands have moved half the expert's peak response away from what they
-  command when the touch stays as it was before the onset (:mod:`experiments.reaction`).
+  policy's and the expert's commands have moved half the expert's response in the onset's block away
+  from what they command when the touch stays as it was before the onset (:mod:`experiments.reaction`).
 """
 
 from __future__ import annotations

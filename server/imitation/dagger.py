@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 
 from tacforcing.server.imitation.options import ROUND_SEEDS, DaggerOptions
+from tacforcing.server.imitation.reactions import reaction_summary
 from tacforcing.server.imitation.store import DATA, RolloutStore, round_view, seed_data
 from tacforcing.server.training.options import TrainOptions
 from tacforcing.sim.dataset import read_manifest
@@ -121,6 +122,7 @@ def round_summary(manifest: dict[str, Any], r: int, trained_on: int, checkpoint:
         "success": sum(e["success"] for e in rollouts) / max(1, len(rollouts)),
         "per_task": per_task,
         "label_gap_mm": {k: float(np.mean([g[k] for g in gaps])) for k in ("grip", "arm")} if gaps else None,
+        "reaction": reaction_summary([rec for e in rollouts for rec in e.get("reactions", [])]),
     }
 
 
@@ -162,10 +164,17 @@ def run_dagger(opts: DaggerOptions) -> dict[str, Any]:
 def round_line(summary: dict[str, Any]) -> str:
     tasks = " ".join(f"{t} {v['success']:.0%}" for t, v in summary["per_task"].items())
     gap = summary["label_gap_mm"] or {}
+    reaction = summary["reaction"]
+    reacted = (
+        f"; reactions: the policy held half the correction within 2 blocks at {reaction['policy_reacted_fraction']:.0%} "
+        f"of {reaction['onsets']} onsets (expert {reaction['expert_reacted_fraction']:.0%})"
+        if reaction
+        else "; no expert reaction onsets"
+    )
     return (
         f"round {summary['round']}: trained on {summary['trained_on_episodes']} episodes, rollouts "
         f"{summary['success']:.0%} of {summary['rollout_episodes']} ({tasks}); policy - expert "
-        f"grip {gap.get('grip', float('nan')):.2f} mm, arm {gap.get('arm', float('nan')):.2f} mm"
+        f"grip {gap.get('grip', float('nan')):.2f} mm, arm {gap.get('arm', float('nan')):.2f} mm" + reacted
     )
 
 

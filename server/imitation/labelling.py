@@ -4,7 +4,8 @@ The expert runs beside the policy from the episode's first step. It is time-inde
 plan state; at its block boundaries it reacts to the observation the *policy's* commands led to —
 the touch the policy actually meets — and its command at each step is that step's label. The
 simulator executes the policy's command. A finished episode goes to ``sink`` as dataset arrays
-(``sim_robot/dataset.py``): ``actions`` are the expert's labels, ``executed`` the policy's commands.
+(``sim_robot/dataset.py``): ``actions`` are the expert's labels, ``executed`` the policy's commands;
+its info carries the closed-loop reaction latencies of both (:mod:`.reactions`).
 An episode the control loop gave up before the task ended (blocks refused by the safety checks,
 faults) is stored as failure ``aborted`` once the next one starts or :meth:`store_pending` is called:
 its states are real and its labels hold. :meth:`close` drops a pending episode (an interrupted run).
@@ -19,6 +20,8 @@ import numpy as np
 
 from tacforcing.client.robots.base import Observation
 from tacforcing.client.robots.sim import SimRobot
+from tacforcing.server.imitation.reactions import closed_loop_reactions
+from tacforcing.sim.spec import BLOCK
 
 # (seed, arrays, info) of one finished episode
 EpisodeSink = Callable[[int, dict[str, np.ndarray], dict[str, Any]], None]
@@ -46,6 +49,7 @@ class LabellingRobot(SimRobot):
         self.store_pending()
         super().reset(seed)
         self.expert.reset()
+        self.expert.corrections = []  # its reactions, for the closed-loop latency (.reactions)
         self._seed, self._frames = seed, None
         self._steps = {k: [] for k in STEP_ARRAYS}
 
@@ -89,4 +93,7 @@ class LabellingRobot(SimRobot):
         arrays["instruction"] = np.array(self._current()["instruction"])
         arrays["success"] = np.array(bool(self.info.get("success")))
         self._steps = None
-        self.sink(self._seed, arrays, dict(self.info))
+        reactions = closed_loop_reactions(
+            arrays["actions"], arrays["executed"], self.expert.corrections, BLOCK
+        )
+        self.sink(self._seed, arrays, {**self.info, "reactions": reactions})

@@ -93,6 +93,7 @@ class RolloutStore:
                 "round": self.round,
                 "model_id": self.model_id,
                 "label_gap_mm": label_gap_mm(arrays),
+                "reactions": info.get("reactions", []),
             }
             self.manifest["episodes"].append(entry)
             write_manifest(self.data, self.manifest)  # after every episode: a resume starts here

@@ -53,6 +53,7 @@ def test_rollout_labels_are_the_experts_on_the_states_the_policy_visited(rollout
     assert np.abs(executed - ep["actions"]).max() > 1e-3  # the simulator ran the policy, not the expert
     assert ep["images"].shape[1:] == (3, 32, 32, 3) and ep["images"][-1].max() > 0  # every step rendered
     assert entry["label_gap_mm"]["grip"] > 0
+    assert all(r["step"] % 5 == 0 for e in ds.episodes for r in e["reactions"])  # at expert boundaries
 
 
 def test_rollouts_resume_with_the_missing_episodes_only(rollouts, policy):
