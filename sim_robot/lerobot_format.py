@@ -4,11 +4,15 @@ Layout of DIR (LeRobot's ``codebase_version`` "v3.0", ``lerobot/datasets/utils.p
   meta/info.json                          fps, features, totals, path templates
   meta/stats.json                         per feature: min, max, mean, std, count, q01-q99 over every frame
   meta/tasks.parquet                      task (the instruction; the pandas index) -> task_index
-  meta/episodes/chunk-CCC/file-FFF.parquet one row per episode (one file each): episode_index, tasks, length,
-                                          data/chunk_index, data/file_index, dataset_from_index,
-                                          dataset_to_index, stats/<feature>/<stat>, and ours:
-                                          tacforcing/task, /seed, /success, /failure, /hidden, /sha256
-  data/chunk-CCC/file-FFF.parquet         one file per episode (episode e: chunk e // 1000, file e % 1000)
+  meta/episodes/chunk-CCC/file-FFF.parquet one row per episode of the data file of the same name:
+                                          episode_index, tasks, length, data/chunk_index, data/file_index,
+                                          dataset_from_index, dataset_to_index, stats/<feature>/<stat>,
+                                          and ours: tacforcing/task, /seed, /success, /failure, /hidden,
+                                          /frames_sha256 (of the episode's rows; older folders: /sha256,
+                                          of its one-episode data file)
+  data/chunk-CCC/file-FFF.parquet         episodes packed up to 100 MB a file, one row group each
+                                          (sim_robot/lerobot_files.py); folders recorded before packing
+                                          hold one episode a file
 Frame t of an episode is the observation before action t, as in the npz format (sim_robot/dataset.py).
 Cameras are ``image`` features (PNG bytes in the parquet, HF ``Image`` struct), not videos: 32-64 px
 frames, and no video codec to install. The four fingertip maps are one feature each.
@@ -53,16 +57,24 @@ INDEX_FEATURES = {  # LeRobot's DEFAULT_FEATURES
 }
 
 
-def _chunk_file(episode_index: int) -> str:
-    return CHUNK_FILE.format(chunk_index=episode_index // CHUNK_SIZE, file_index=episode_index % CHUNK_SIZE)
+FRAMES_SHA, FILE_SHA = OURS + "frames_sha256", OURS + "sha256"  # an episode's checksum, new and old
 
 
-def data_path(episode_index: int) -> str:
-    return "data/" + _chunk_file(episode_index)
+def data_path(chunk: int, file: int) -> str:
+    return "data/" + CHUNK_FILE.format(chunk_index=chunk, file_index=file)
 
 
-def episodes_path(episode_index: int) -> str:
-    return f"{EPISODES_DIR}/{_chunk_file(episode_index)}"
+def episodes_path(chunk: int, file: int) -> str:
+    return f"{EPISODES_DIR}/" + CHUNK_FILE.format(chunk_index=chunk, file_index=file)
+
+
+def data_file_of(row: dict[str, Any]) -> tuple[int, int]:
+    """(chunk, file) of the data file that holds the episode of an episodes-table row."""
+    return int(row["data/chunk_index"]), int(row["data/file_index"])
+
+
+def checksum(row: dict[str, Any]) -> str:
+    return row.get(FRAMES_SHA) or row[FILE_SHA]
 
 
 def read_episode_rows(root: Path) -> list[dict[str, Any]]:

@@ -18,6 +18,7 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from tacforcing.sim import lerobot_files as files
 from tacforcing.sim import lerobot_format as fmt
 from tacforcing.sim.dataset import CorruptEpisodeError, sha256, unreadable_episodes
 from tacforcing.sim.spec import CAMERAS, FINGERTIPS
@@ -46,14 +47,16 @@ def _images(column: pa.ChunkedArray) -> np.ndarray:
 
 def _entry(row: dict[str, Any]) -> dict[str, Any]:
     return {
-        "file": fmt.data_path(row["episode_index"]),
+        "file": fmt.data_path(*fmt.data_file_of(row)),
+        "episode_index": row["episode_index"],
+        "packed": fmt.FRAMES_SHA in row,  # its checksum covers its rows, not the file
         "task": row[fmt.OURS + "task"],
         "seed": row[fmt.OURS + "seed"],
         "success": row[fmt.OURS + "success"],
         "failure": row[fmt.OURS + "failure"] or None,
         "hidden": json.loads(row[fmt.OURS + "hidden"]),
         "length": row["length"],
-        "sha256": row[fmt.OURS + "sha256"],
+        "sha256": fmt.checksum(row),
         "instruction": row["tasks"][0],
     }
 
@@ -72,12 +75,20 @@ class LeRobotDemos:
         path = self.root / entry["file"]
         if not path.exists():
             raise CorruptEpisodeError(f"{path}: missing (episode {index}, seed {entry['seed']})")
-        if sha256(path) != entry["sha256"]:
+        if not entry["packed"] and sha256(path) != entry["sha256"]:
             raise CorruptEpisodeError(f"{path}: checksum mismatch (truncated or altered file)")
-        table = pq.read_table(path, columns=columns)
+        wanted = list(dict.fromkeys([*columns, *files.DIGEST_COLUMNS])) if entry["packed"] else columns
+        try:  # the episode's own row group of a packed file (parquet skips the others)
+            table = pq.read_table(
+                path, columns=wanted, filters=[("episode_index", "==", entry["episode_index"])]
+            )
+        except (OSError, pa.ArrowInvalid) as exc:
+            raise CorruptEpisodeError(f"{path}: checksum mismatch (unreadable: {exc})") from None
         if table.num_rows != entry["length"]:
             raise CorruptEpisodeError(f"{path}: {table.num_rows} frames != episodes table {entry['length']}")
-        return table
+        if entry["packed"] and files.frames_digest(table) != entry["sha256"]:
+            raise CorruptEpisodeError(f"{path}: checksum mismatch in episode {index} (altered rows)")
+        return table.select(columns)
 
     def _shape(self, key: str) -> list[int]:
         return list(self.features[key]["shape"])
@@ -118,6 +129,6 @@ def open_lerobot(root: str | os.PathLike) -> LeRobotDemos:
         raise FileNotFoundError(f"{root}: no meta/info.json of a LeRobot v3 dataset")
     info = json.loads((root / fmt.INFO_PATH).read_text())
     rows = fmt.read_episode_rows(root)
-    if any(fmt.OURS + "sha256" not in r for r in rows):
+    if any(fmt.FRAMES_SHA not in r and fmt.FILE_SHA not in r for r in rows):
         raise ValueError(f"{root}: a LeRobot dataset not recorded by tacforcing (no tacforcing/ columns)")
     return LeRobotDemos(root, [_entry(r) for r in rows], info["features"])

@@ -1,9 +1,9 @@
 """Write demonstrations as a LeRobotDataset v3.0 (layout: :mod:`tacforcing.sim.lerobot_format`).
 
-One data file and one episodes-table file per episode (``meta/episodes`` may hold many files),
-each written under a temporary name and renamed, then tasks, info and stats are rewritten the same
-way: appending an episode costs the same at the 1st and the 1000th, and an interrupted recording
-resumes from the last whole episode (:meth:`LeRobotWriter.recorded`).
+Episodes are packed into data files as LeRobot's writer does (:mod:`tacforcing.sim.lerobot_files`:
+up to 100 MB a file, one row group each), with an episodes-table file beside each data file; every
+file is written under a temporary name and renamed, then tasks, info and stats are rewritten the
+same way. An interrupted recording resumes from the last whole episode (:meth:`LeRobotWriter.recorded`).
 """
 
 from __future__ import annotations
@@ -17,6 +17,7 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from tacforcing.sim import lerobot_files as files
 from tacforcing.sim import lerobot_format as fmt
 from tacforcing.sim.dataset import sha256
 from tacforcing.sim.lerobot_stats import episode_stats, flat_stats, from_row, merge, to_json
@@ -127,15 +128,64 @@ class LeRobotWriter:
         self.tasks: dict[str, int] = dict(zip(table["task"], table["task_index"], strict=True))
 
     def _intact_prefix(self) -> list[dict[str, Any]]:
-        """Recorded episodes up to the first missing or damaged data file (those are recorded again)."""
+        """Recorded episodes up to the first missing or damaged one (it and the rest are recorded
+        again); the data file it was in is cut back to the episodes before it."""
         rows = fmt.read_episode_rows(self.root)
-        for i, row in enumerate(rows):
-            data = self.root / fmt.data_path(row["episode_index"])
-            if row["episode_index"] != i or not data.exists() or sha256(data) != row[fmt.OURS + "sha256"]:
-                for stale in rows[i:]:  # the table must not list what will be written again
-                    (self.root / fmt.episodes_path(stale["episode_index"])).unlink(missing_ok=True)
-                return rows[:i]
-        return rows
+        good: list[dict[str, Any]] = []
+        for place in dict.fromkeys(fmt.data_file_of(r) for r in rows):
+            listed = [r for r in rows if fmt.data_file_of(r) == place]
+            kept = self._intact(place, listed, len(good))
+            good += listed[:kept]
+            if kept < len(listed) or kept < len(files.row_groups(self.root / fmt.data_path(*place))):
+                self._cut(place, listed[:kept], rows[len(good) :])
+                break
+        return good
+
+    def _intact(self, place: tuple[int, int], listed: list[dict[str, Any]], first: int) -> int:
+        """How many of ``listed`` (the rows of one data file) are whole, from the first."""
+        path = self.root / fmt.data_path(*place)
+        if listed and fmt.FRAMES_SHA not in listed[0]:  # one episode a file, checked as a file
+            whole = path.exists() and sha256(path) == listed[0][fmt.FILE_SHA]
+            return int(whole and len(listed) == 1 and listed[0]["episode_index"] == first)
+        groups = files.row_groups(path)
+        for k, row in enumerate(listed):
+            if k >= len(groups) or row["episode_index"] != first + k or groups[k].num_rows != row["length"]:
+                return k
+            if files.frames_digest(groups[k]) != row[fmt.FRAMES_SHA]:
+                return k
+        return len(listed)
+
+    def _cut(self, place: tuple[int, int], kept: list[dict[str, Any]], stale: list[dict[str, Any]]) -> None:
+        """The data file of ``place`` back to its ``kept`` episodes; nothing listed of ``stale``."""
+        path = self.root / fmt.data_path(*place)
+        if kept and fmt.FRAMES_SHA in kept[0]:
+            files.write_groups(path, files.row_groups(path)[: len(kept)])
+        elif not kept:
+            path.unlink(missing_ok=True)
+        for row in stale:  # the table must not list what will be written again
+            if fmt.data_file_of(row) != place:
+                (self.root / fmt.data_path(*fmt.data_file_of(row))).unlink(missing_ok=True)
+                (self.root / fmt.episodes_path(*fmt.data_file_of(row))).unlink(missing_ok=True)
+        self._write_rows(place, kept)
+
+    def _write_rows(self, place: tuple[int, int], rows: list[dict[str, Any]]) -> None:
+        path = self.root / fmt.episodes_path(*place)
+        if rows:
+            _write_table(pa.Table.from_pylist(rows), path)
+        else:
+            path.unlink(missing_ok=True)
+
+    def _place_for(self, row_keys: set[str]) -> tuple[int, int]:
+        """The data file the next episode goes to: the last one while it has room and its rows
+        have the same columns, else the next."""
+        if not self.episodes:
+            return 0, 0
+        last = self.episodes[-1]
+        place = fmt.data_file_of(last)
+        same = fmt.FRAMES_SHA in last and set(last) == row_keys
+        return (
+            place if same and files.has_room(self.root / fmt.data_path(*place)) else files.next_file(*place)
+        )
 
     def recorded(self) -> set[tuple[str, int]]:
         """(task, seed) of every episode already in the folder."""
@@ -150,28 +200,36 @@ class LeRobotWriter:
         task_index = self.tasks.setdefault(instruction, len(self.tasks))
         first = self.episodes[-1]["dataset_to_index"] if self.episodes else 0
         n = len(arrays["actions"])
-        path = self.root / fmt.data_path(index)
-        _write_table(episode_table(arrays, index, first, task_index), path)
+        frames = episode_table(arrays, index, first, task_index)
         row = {
             "episode_index": index,
             "tasks": [instruction],
             "length": n,
-            "data/chunk_index": index // fmt.CHUNK_SIZE,
-            "data/file_index": index % fmt.CHUNK_SIZE,
             "dataset_from_index": first,
             "dataset_to_index": first + n,
-            "meta/episodes/chunk_index": index // fmt.CHUNK_SIZE,
-            "meta/episodes/file_index": index % fmt.CHUNK_SIZE,
             fmt.OURS + "task": task,
             fmt.OURS + "seed": int(seed),
             fmt.OURS + "success": bool(info["success"]),
             fmt.OURS + "failure": info.get("failure") or "",
             fmt.OURS + "hidden": json.dumps(info.get("hidden", {})),
-            fmt.OURS + "sha256": sha256(path),
+            fmt.FRAMES_SHA: files.frames_digest(frames),
         }
         stats = episode_stats(arrays, index, first, task_index)
         row.update(flat_stats(stats))
-        _write_table(pa.Table.from_pylist([row]), self.root / fmt.episodes_path(index))
+        keys = {
+            *row,
+            "data/chunk_index",
+            "data/file_index",
+            "meta/episodes/chunk_index",
+            "meta/episodes/file_index",
+        }
+        chunk, file = self._place_for(keys)
+        row |= {"data/chunk_index": chunk, "data/file_index": file}
+        row |= {"meta/episodes/chunk_index": chunk, "meta/episodes/file_index": file}
+        files.append(self.root / fmt.data_path(chunk, file), frames)  # the data first, then its table
+        self._write_rows(
+            (chunk, file), [*(r for r in self.episodes if fmt.data_file_of(r) == (chunk, file)), row]
+        )
         self.episodes.append(row)
         self.stats = merge(self.stats, stats)
         self._write_meta()

@@ -7,12 +7,14 @@ import numpy as np
 import pytest
 
 pytest.importorskip("pyarrow")
+import pyarrow as pa  # noqa: E402
+import pyarrow.parquet as pq  # noqa: E402
 
 from tacforcing.sim import SPEC  # noqa: E402
 from tacforcing.sim.collect import collect  # noqa: E402
 from tacforcing.sim.dataset import CorruptEpisodeError, open_dataset  # noqa: E402
 from tacforcing.sim.lerobot_collect import collect_lerobot, export_npz  # noqa: E402
-from tacforcing.sim.lerobot_format import is_lerobot_dataset  # noqa: E402
+from tacforcing.sim.lerobot_format import checksum, is_lerobot_dataset  # noqa: E402
 from tacforcing.sim.lerobot_reader import open_lerobot  # noqa: E402
 
 SIZE, SEED, TASK = 16, 5, "insert_peg"  # the shortest expert episodes
@@ -62,7 +64,10 @@ def test_metadata_follows_the_v3_layout(recorded):
     assert feats["observation.state"]["shape"] == [SPEC.proprio_dim]
     assert feats["action"]["shape"] == [SPEC.action_dim]
     assert feats["observation.tactile.rh_index"]["shape"] == list(SPEC.tactile_shape[1:])
-    assert (root / "data/chunk-000/file-001.parquet").exists()
+    # packed as LeRobot packs them: both episodes in one data file, one row group each
+    assert pq.ParquetFile(root / "data/chunk-000/file-000.parquet").num_row_groups == 2
+    assert not (root / "data/chunk-000/file-001.parquet").exists()
+    assert len(pq.read_table(root / "meta/episodes/chunk-000/file-000.parquet")) == 2
     stats = json.loads((root / "meta/stats.json").read_text())
     demos = open_lerobot(root)
     actions = np.concatenate([demos.load_low_dim(i)["actions"] for i in range(len(demos))])
@@ -94,7 +99,7 @@ def test_stats_carry_lerobots_quantiles(recorded):
 def test_export_of_npz_demos_matches_collect(recorded, tmp_path):
     rows = export_npz(str(recorded[0]), str(tmp_path / "out"), progress=False)
     direct = open_lerobot(recorded[1]).episodes
-    assert [r["tacforcing/sha256"] for r in rows] == [e["sha256"] for e in direct]  # the same bytes
+    assert [checksum(r) for r in rows] == [e["sha256"] for e in direct]  # the same frames
 
 
 def test_resume_keeps_whole_episodes_and_rewrites_a_damaged_one(recorded, tmp_path):
@@ -111,6 +116,56 @@ def test_resume_keeps_whole_episodes_and_rewrites_a_damaged_one(recorded, tmp_pa
         e["sha256"] for e in first
     ]  # deterministic
     assert open_lerobot(out).verify() == []
+
+
+def test_a_crash_after_the_data_before_its_table_is_cut_back(recorded, tmp_path):
+    from tacforcing.sim import lerobot_files as files
+
+    out = tmp_path / "ds"
+    shutil.copytree(recorded[1], out)
+    first = open_lerobot(out).episodes
+    data, table = out / "data/chunk-000/file-000.parquet", out / "meta/episodes/chunk-000/file-000.parquet"
+    pq.write_table(pq.read_table(table).slice(0, 1), table)  # the second episode's row never written
+    assert len(files.row_groups(data)) == 2
+    again = collect_lerobot([TASK], 2, str(out), seed=SEED, image_size=SIZE, progress=False)
+    assert [r["tacforcing/seed"] for r in again] == [SEED, SEED + 1]
+    assert len(files.row_groups(data)) == 2  # cut back to one, then the second recorded again
+    assert [e["sha256"] for e in open_lerobot(out).episodes] == [e["sha256"] for e in first]
+    assert open_lerobot(out).verify() == []
+
+
+def test_an_altered_episode_in_a_packed_file_is_found_and_recorded_again(recorded, tmp_path):
+    from tacforcing.sim import lerobot_files as files
+
+    out = tmp_path / "ds"
+    shutil.copytree(recorded[1], out)
+    first = open_lerobot(out).episodes
+    data = out / "data/chunk-000/file-000.parquet"
+    groups = files.row_groups(data)
+    actions = groups[1]["action"].to_pylist()
+    actions[3] = [v + 0.5 for v in actions[3]]
+    column = groups[1].schema.get_field_index("action")
+    altered = groups[1].set_column(column, "action", pa.array(actions, groups[1].schema.field("action").type))
+    files.write_groups(data, [groups[0], altered])
+    demos = open_lerobot(out)
+    demos.load(0)  # the other episode of the file is still sound
+    with pytest.raises(CorruptEpisodeError, match="checksum mismatch in episode 1"):
+        demos.load(1)
+    collect_lerobot([TASK], 2, str(out), seed=SEED, image_size=SIZE, progress=False)
+    assert [e["sha256"] for e in open_lerobot(out).episodes] == [e["sha256"] for e in first]
+
+
+def test_a_full_data_file_is_followed_by_the_next(tmp_path, monkeypatch):
+    from tacforcing.sim import lerobot_files as files
+
+    monkeypatch.setattr(files, "DATA_FILE_MB", 0)  # every file is full after one episode
+    collect_lerobot([TASK], 2, str(tmp_path / "ds"), seed=SEED, image_size=SIZE, progress=False)
+    demos = open_lerobot(tmp_path / "ds")
+    assert [e["file"] for e in demos.episodes] == [
+        "data/chunk-000/file-000.parquet",
+        "data/chunk-000/file-001.parquet",
+    ]
+    assert demos.verify() == [] and files.next_file(0, 999) == (1, 0)
 
 
 def test_other_camera_size_in_the_same_folder_is_refused(recorded):
