@@ -48,32 +48,80 @@ def model_section() -> str:
         + f"\n\nOne call's intra-op threads (`OMP_WAIT_POLICY=PASSIVE tacforcing bench model --repeats 20 "
         f"--json results/bench_model_threads.json`, {dated(threads)}), which sets `serve --parallel-from`:\n\n"
         + speed
+        + beside_section()
     )
 
 
+def beside_section() -> str:
+    """`bench model`'s per-block figures quiet and beside a numpy process, from one run."""
+    path = RESULTS / "bench_model_shared_cpu.json"
+    m = load(path)
+    b, ratio = m["beside_numpy"], m["beside_numpy_over_quiet"]
+    keys = [("chunk start", "chunk_start_ms"), ("streaming, per block", "streaming_ms_per_block"),
+            ("re-planning, per block", "replan_ms_per_block")]  # fmt: skip
+    rows = [[label, _ms(m[k]), _ms(b[k]), _x(ratio[k])] for label, k in keys]
+    return (
+        f"\n\nBeside a second process (`tacforcing bench model --json results/bench_model_shared_cpu.json`, "
+        f"{dated(path)}, {m['torch_threads']} torch thread, OMP_WAIT_POLICY={m['omp_wait_policy']}, numpy's "
+        f"BLAS on one thread; the whole bench took {m['bench_s']:.0f} s). The neighbour: {b['neighbour']}; "
+        "the same neighbour once made every block 95× slower (two spinning thread pools):\n\n"
+        + table(["figure", "quiet", "beside the numpy process", "ratio (goal ≤ 2.5×)"], rows)
+    )
+
+
+SIM_ROWS = [
+    (
+        "control step, physics only: wall / CPU",
+        "control_step_ms_physics_only",
+        "control_step_cpu_ms_physics_only",
+        " ms",
+    ),
+    (
+        "fingertip sensor per control step: wall / CPU",
+        "tactile_ms_per_control_step",
+        "tactile_cpu_ms_per_control_step",
+        " ms",
+    ),
+    (
+        "physics steps/s, fingertip sensor on / off",
+        "physics_steps_per_s_tactile_on",
+        "physics_steps_per_s_tactile_off",
+        "",
+    ),
+    (
+        "real-time factor, cameras every step / once per chunk",
+        "real_time_factor",
+        "real_time_factor_render_per_chunk",
+        "×",
+    ),
+]
+
+
+def _sim_column(f: dict[str, Any]) -> list[str]:
+    cells = [f"{f[a]:,} / {f[b]:,}{unit}" for _, a, b, unit in SIM_ROWS]
+    return [*cells, f"{f['render_ms_per_frame']} ms", str(f["demos_per_minute"])]
+
+
 def sim_section() -> str:
+    """Both passes of `bench sim`: quiet and beside a second simulator process, with their loads."""
     path = RESULTS / "bench_sim.json"
     s = load(path)
-    rows = [
+    passes = [("quiet", s["quiet"]), ("beside a second job", s["beside_second_job"])]
+    labels = [label for label, *_ in SIM_ROWS] + ["one camera frame", "demonstrations per minute"]
+    columns = [_sim_column(f) for _, f in passes]
+    rows = [[label, *(c[i] for c in columns)] for i, label in enumerate(labels)]
+    rows.append(
         [
-            "physics steps/s, fingertip sensor on / off",
-            f"{s['physics_steps_per_s_tactile_on']:,} / {s['physics_steps_per_s_tactile_off']:,}",
-        ],
-        [
-            "control step: physics only / with touch",
-            f"{s['control_step_ms_physics_only']} / {s['control_step_ms_with_tactile']} ms",
-        ],
-        ["one camera frame", f"{s['render_ms_per_frame']} ms"],
-        [
-            "real-time factor, cameras every step / once per chunk",
-            f"{s['real_time_factor']}× / {s['real_time_factor_render_per_chunk']}×",
-        ],
-        ["demonstrations per minute", str(s["demos_per_minute"])],
-    ]
+            "1-minute load average, before / after",
+            *(" / ".join(map(str, f["load_average_1min"])) for _, f in passes),
+        ]
+    )
     return (
         f"## Simulator\n\n`tacforcing bench sim --json results/bench_sim.json`, {dated(path)} ({s['task']}, "
-        f"{s['image_size']} px, {s['cameras']} cameras, load average {s['load_average_1min']} on "
-        f"{s['cpu_count']} cores):\n\n" + table(["figure", "value"], rows)
+        f"{s['image_size']} px, {s['cameras']} cameras, {s['cpu_count']} cores; medians over {s['repeats']} "
+        f"replays of one expert episode, in wall time and in the bench thread's CPU time, which the other "
+        f"jobs' share of the cores does not inflate). The second job: {s['second_job']}.\n\n"
+        + table(["figure", *(label for label, _ in passes)], rows)
     )
 
 

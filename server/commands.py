@@ -9,9 +9,11 @@ from __future__ import annotations
 import argparse
 import functools
 import importlib
+import os
 from collections.abc import Callable
 
 from tacforcing.client.options import add_options, options_from
+from tacforcing.client.threads import apply_thread_policy
 from tacforcing.server.benchmarks.options import BenchModelOptions, BenchServeOptions, BenchTrainOptions
 from tacforcing.server.evaluation.options import DemoOptions, EvalOptions
 from tacforcing.server.imitation.options import DaggerOptions
@@ -24,8 +26,15 @@ def command(subparsers: argparse._SubParsersAction, name: str, help: str, option
     add_options(p, options)
 
     def run(args: argparse.Namespace) -> int:
+        opts = options_from(args, options)
+        # Before the body's module loads torch: its threads (the command's --torch-threads, else
+        # OMP_NUM_THREADS as torchrun sets it per rank, else every core), idle ones sleeping,
+        # numpy's BLAS on one thread (client/threads.py).
+        env = os.environ.get("OMP_NUM_THREADS", "")
+        default = int(env) if env.isdigit() and int(env) > 0 else os.cpu_count() or 1
+        apply_thread_policy(getattr(opts, "torch_threads", None) or default)
         module, function = body.split(":")
-        return getattr(importlib.import_module(module), function)(options_from(args, options))
+        return getattr(importlib.import_module(module), function)(opts)
 
     p.set_defaults(func=run)
 

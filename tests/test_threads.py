@@ -62,3 +62,30 @@ def test_a_blas_pool_already_loaded_is_capped_at_run_time(monkeypatch):
 def test_counts_must_be_positive():
     with pytest.raises(ValueError, match="thread counts"):
         apply_thread_policy(0)
+
+
+_COMMAND = """
+import argparse, sys
+from tacforcing.server.commands import command
+parser = argparse.ArgumentParser()
+command(parser.add_subparsers(), "probe", "probe", __import__("tests.threads_probe").threads_probe.ProbeOptions,
+        "tests.threads_probe:report")
+args = parser.parse_args(["probe", *sys.argv[1:]])
+sys.exit(args.func(args))
+"""
+
+
+@pytest.mark.parametrize(
+    ("argv", "env", "threads"), [(["--torch-threads", "1"], {}, 1), ([], {"OMP_NUM_THREADS": "1"}, 1)]
+)
+def test_server_commands_set_the_policy_before_their_body_loads_torch(argv, env, threads):
+    pytest.importorskip("torch")
+    clean = {k: v for k, v in os.environ.items() if not k.endswith(("_NUM_THREADS", "WAIT_POLICY"))}
+    out = subprocess.run(
+        [sys.executable, "-c", _COMMAND, *argv],
+        env={**clean, **env},
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    assert json.loads(out.stdout) == {"torch": threads, "wait": "PASSIVE"}

@@ -118,6 +118,7 @@ THREAD_BATCHES = (1, 2, 4, 6, 8, 16)  # sessions per push in the one-thread / al
 def _threads_step_ms(policy: TacForcingPolicy, sessions: int, repeats: int, threads: int) -> dict[str, float]:
     """The batch-invariant push on one torch thread and on ``threads``, side by side: where the
     server's ``--parallel-from`` lies."""
+    before = torch.get_num_threads()
     policy.model.batch_invariant = True
     try:
         one, many = _alternating_ms(
@@ -127,7 +128,7 @@ def _threads_step_ms(policy: TacForcingPolicy, sessions: int, repeats: int, thre
             (lambda: torch.set_num_threads(1), lambda: torch.set_num_threads(threads)),
         )
     finally:
-        torch.set_num_threads(threads)
+        torch.set_num_threads(before)
         policy.model.batch_invariant = False
     return {"one_thread_ms": one, "all_threads_ms": many, "speedup": one / many}
 
@@ -172,10 +173,23 @@ def vlm_figures(config: ModelConfig, path: str, device: str, repeats: int) -> di
     }
 
 
+def per_block_figures(
+    policy: TacForcingPolicy, obs: dict, touch: np.ndarray, repeats: int
+) -> dict[str, float]:
+    """What a robot waits for: a chunk start, a streaming block, a re-planned block (ms, medians)."""
+    dev = torch.device(policy.device)
+    return {
+        "chunk_start_ms": _chunk_start_ms(policy, obs, touch, max(5, repeats // 3)),
+        "streaming_ms_per_block": _streaming_ms(policy, obs, touch, repeats),
+        "replan_ms_per_block": _median_ms(lambda: _replan(policy, obs, touch), max(5, repeats // 3), dev),
+    }
+
+
 def run_model_bench(
-    config: ModelConfig, device: str = "cpu", repeats: int = 30, vlm: str | None = None
+    config: ModelConfig, device: str = "cpu", repeats: int = 30, vlm: str | None = None, beside: bool = False
 ) -> dict:
-    dev = torch.device(device)
+    """Every figure quiet; with ``beside`` the per-block figures again beside `numpy_neighbour`."""
+    started = time.perf_counter()
     policy = random_policy(config, device=device)
     obs, touch = fake_observation(config, np.random.default_rng(0))
     with torch.no_grad():
@@ -186,24 +200,38 @@ def run_model_bench(
         "torch_threads": torch.get_num_threads(),
         "omp_wait_policy": os.environ.get("OMP_WAIT_POLICY", "(unset: OpenMP's default, spinning a while)"),
         "config": config.to_dict(),
-        "chunk_start_ms": _chunk_start_ms(policy, obs, touch, max(5, repeats // 3)),
-        "streaming_ms_per_block": _streaming_ms(policy, obs, touch, repeats),
-        "replan_ms_per_block": _median_ms(lambda: _replan(policy, obs, touch), max(5, repeats // 3), dev),
+        "load_average_1min": os.getloadavg()[0],  # other jobs on the cores slow every figure
+        **per_block_figures(policy, obs, touch, repeats),
         "state_bytes_per_session": policy.start(obs, touch, seed=0)[0].nbytes(),
         "params": param_counts(policy),
     }
     result["streaming_over_replan"] = result["streaming_ms_per_block"] / result["replan_ms_per_block"]
     result["batched_step"] = {str(n): _batched_step_ms(policy, n, repeats) for n in BATCHES}
-    threads = torch.get_num_threads()
-    if dev.type == "cpu" and threads > 1:
-        result["threads_step"] = {
-            str(n): _threads_step_ms(policy, n, repeats, threads) for n in THREAD_BATCHES
-        }
+    most = os.cpu_count() or 1
+    if torch.device(device).type == "cpu" and most > 1:
+        result["threads_step_most"] = most
+        result["threads_step"] = {str(n): _threads_step_ms(policy, n, repeats, most) for n in THREAD_BATCHES}
     window_one = random_policy(config.replace(window=1), device=device)
     result["streaming_ms_per_block_window_1"] = _streaming_ms(window_one, obs, touch, repeats)
+    if beside:
+        result.update(_beside_numpy(policy, obs, touch, repeats, result))
     if vlm is not None:
         result.update(vlm_figures(config, vlm, device, repeats))
+    result["bench_s"] = time.perf_counter() - started
     return result
+
+
+def _beside_numpy(policy: TacForcingPolicy, obs: dict, touch: np.ndarray, repeats: int, quiet: dict) -> dict:
+    """The per-block figures beside a numpy process, and each over its quiet figure."""
+    from tacforcing.server.benchmarks.contention import NUMPY_NEIGHBOUR, numpy_neighbour
+
+    with numpy_neighbour():
+        beside = per_block_figures(policy, obs, touch, repeats)
+        load = os.getloadavg()[0]
+    return {
+        "beside_numpy": {**beside, "neighbour": NUMPY_NEIGHBOUR, "load_average_1min": load},
+        "beside_numpy_over_quiet": {k: v / quiet[k] for k, v in beside.items()},
+    }
 
 
 def print_report(r: dict) -> None:
@@ -229,9 +257,17 @@ def print_report(r: dict) -> None:
         )
     for n, t in r.get("threads_step", {}).items():
         print(
-            f"  push of {n:>2} sessions, 1 / {r['torch_threads']} torch threads       : {t['one_thread_ms']:8.2f} / "
-            f"{t['all_threads_ms']:.2f} ms (x{t['speedup']:.2f} faster on {r['torch_threads']})"
+            f"  push of {n:>2} sessions, 1 / {r['threads_step_most']} torch threads       : {t['one_thread_ms']:8.2f} / "
+            f"{t['all_threads_ms']:.2f} ms (x{t['speedup']:.2f} faster on {r['threads_step_most']})"
         )
+    if "beside_numpy" in r:
+        b, ratio = r["beside_numpy"], r["beside_numpy_over_quiet"]
+        print(f"  beside {b['neighbour']}:")
+        print(
+            f"    chunk start / streaming block : {b['chunk_start_ms']:.2f} / {b['streaming_ms_per_block']:.2f} ms "
+            f"(x{ratio['chunk_start_ms']:.2f} / x{ratio['streaming_ms_per_block']:.2f} the quiet figures)"
+        )
+    print(f"  bench took {r['bench_s']:.0f} s")
     if "vlm_path" in r:
         _print_side_by_side(r)
 
@@ -255,6 +291,7 @@ def _print_side_by_side(r: dict) -> None:
 
 
 def bench_model_command(args: BenchModelOptions) -> int:
+    """Run the bench (server/commands.py applied --torch-threads before torch loaded); 0 on success."""
     config = ModelConfig(mode=args.mode)
     with tempfile.TemporaryDirectory() as tmp:
         vlm = args.vlm
@@ -262,7 +299,7 @@ def bench_model_command(args: BenchModelOptions) -> int:
             from tacforcing.server.model.hf_tiny import write_tiny_idefics3
 
             vlm = str(write_tiny_idefics3(Path(tmp) / "tiny-idefics3"))
-        result = run_model_bench(config, device=args.device, repeats=args.repeats, vlm=vlm)
+        result = run_model_bench(config, args.device, args.repeats, vlm, beside=not args.quiet_only)
     print_report(result)
     if args.json:
         Path(args.json).write_text(json.dumps(result, indent=2, sort_keys=True))

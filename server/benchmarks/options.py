@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from tacforcing.client.options import default_of
-from tacforcing.server.fields import device_field, json_field
+from tacforcing.server.fields import device_field, json_field, torch_threads_field
 from tacforcing.server.model.config import MODES, ModelConfig
 from tacforcing.server.serving.options import MODEL_SIZES, AppOptions
 from tacforcing.server.training.options import PRESET_NAMES, TrainOptions
@@ -32,6 +32,12 @@ class BenchModelOptions:
             "help": "also bench the hf context encoder on this local VLM folder, side by side "
             "('tiny': a tiny random Idefics3 written to a temporary folder)"
         },
+    )
+    # One thread, as the server runs a lone session's push; --torch-threads N to see more.
+    torch_threads: int = torch_threads_field(1)
+    quiet_only: bool = field(
+        default=False,
+        metadata={"help": "skip the per-block figures beside a numpy matrix-product process"},
     )
 
 

@@ -12,7 +12,7 @@ from tacforcing.server.evaluation.options import EvalOptions
 
 def eval_command(args: EvalOptions) -> int:
     """Evaluate the checkpoint, print the table, write the JSON record if asked; 0 on success."""
-    apply_thread_policy(args.torch_threads)  # before torch loads (the imports below)
+    apply_thread_policy(args.torch_threads)  # as server/commands.py did; again for direct callers
     from tacforcing.server.evaluation.report import markdown_table, summarise
     from tacforcing.server.evaluation.rollout import (
         EvalPlan,

@@ -34,7 +34,9 @@ def test_the_report_prints_a_line_per_batch(capsys):
         "streaming_ms_per_block_window_1": 1.0,
         "state_bytes_per_session": 1,
         "batched_step": {},
+        "threads_step_most": 2,
         "threads_step": {"1": {"one_thread_ms": 10.0, "all_threads_ms": 12.5, "speedup": 0.8}},
+        "bench_s": 1.0,
     }
     print_report(report)
     assert "push of  1 sessions, 1 / 2 torch threads" in capsys.readouterr().out
