@@ -8,7 +8,9 @@ reacted at that boundary (its correction, `Expert.corrections`, was non-zero). T
 
 * **per-block action error**: streaming sampling replayed with the recorded touch (push k carries
   the touch the expert felt after block k), MSE to the expert's actions in normalised action units
-  per block, split into blocks that contain an expert reaction and blocks that do not;
+  per block, split into blocks that contain an expert reaction and blocks that do not; and the RMS
+  error in millimetres of the finger closures and of the wrist positions (``rms_error_mm``: the
+  learned policy's error on the expert's states, the noise level DART demonstrations should use);
 * **touch-swap sensitivity**: the same chunk with the touch from block 2 on replaced by another
   episode's (same task, same time), the mean |change| of each block's actions (normalised). A policy
   blind to execution-time touch moves nothing; one that reads it moves the blocks after the swap.
@@ -39,6 +41,7 @@ from experiments.reaction import (
     reaction_record,
     reaction_summary,
 )
+from tacforcing.sim.dart import ARM_CHANNELS, GRIP_CHANNELS
 
 
 @dataclass
@@ -142,7 +145,8 @@ def chunk_metrics(policy: Any, chunk: Chunk, swap_touch: np.ndarray | None) -> d
     own = stream_chunk(policy, chunk, chunk.touch)
     scale = np.asarray(norm.action_std, np.float64)
     err = (((own.reshape(k * b, -1) - chunk.actions) / scale) ** 2).mean(axis=1).reshape(k, b).mean(axis=1)
-    out: dict[str, Any] = {"error": err, "reacted": chunk.reacted}
+    sq_mm = ((own.reshape(k * b, -1) - chunk.actions) * 1e3) ** 2
+    out: dict[str, Any] = {"error": err, "reacted": chunk.reacted, "sq_error_mm": sq_mm}
     expert_own = None if chunk.expert is None else expert_replay(chunk.expert, chunk.touch, b)
     if swap_touch is not None:
         touch = chunk.touch.copy()
@@ -201,8 +205,13 @@ def task_report(rows: list[dict[str, Any]]) -> dict[str, Any]:
     ratio = None
     if policy_swap is not None and expert_swap is not None and expert_swap[1:].mean() > 0:
         ratio = float(policy_swap[1:].mean() / expert_swap[1:].mean())
+    sq_mm = np.concatenate([r["sq_error_mm"] for r in rows])
     return {
         "chunks": len(rows),
+        "rms_error_mm": {
+            group: round(float(np.sqrt(sq_mm[:, list(channels)].mean())), 3)
+            for group, channels in (("grip", GRIP_CHANNELS), ("arm", ARM_CHANNELS))
+        },
         "per_block_error": err.mean(axis=0).round(4).tolist(),
         "error_reaction_blocks": float(err[reacted].mean()) if reacted.any() else None,
         "error_other_blocks": float(err[~reacted].mean()),

@@ -64,6 +64,7 @@ def test_reaction_latency_against_the_held_touch():
 @pytest.mark.parametrize(("mode", "reads"), [("base", False), ("tacforcing", True)])
 def test_policy_and_expert_side_by_side(mode, reads):
     report = offline_metrics(policy(mode), ["lift_can"], range(3))["lift_can"]
+    assert set(report["rms_error_mm"]) == {"grip", "arm"} and min(report["rms_error_mm"].values()) > 0
     expert = np.array(report["expert_swap_sensitivity_per_block"])
     assert expert[0] == 0.0 and expert[1:].max() > 0  # the expert reads the swapped touch
     assert (report["swap_ratio"] > 0) == reads
