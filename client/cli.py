@@ -31,21 +31,28 @@ class OneLineParser(argparse.ArgumentParser):
         self.exit(USAGE_EXIT, f"{self.prog}: {message} (see {self.prog} --help)\n")
 
 
-def build_parser(group: str = "tacforcing.commands", prog: str = "tacforcing") -> argparse.ArgumentParser:
-    """Build the parser with every registered subcommand of ``group``."""
+def build_parser(
+    group: str = "tacforcing.commands", prog: str = "tacforcing", only: str | None = None
+) -> argparse.ArgumentParser:
+    """Build the parser with every registered subcommand of ``group`` (or just ``only``, when one is
+    registered under that name: a command starts without importing every other command's options)."""
     parser = OneLineParser(
         prog=prog,
         description="TacForcing: streaming tactile action generation — server, robot client, simulator.",
     )
     parser.add_argument("--version", action="version", version=f"tacforcing {__version__}")
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
-    register_plugins(subparsers, group)
+    register_plugins(subparsers, group, only)
     return parser
 
 
-def register_plugins(subparsers: argparse._SubParsersAction, group: str) -> None:
-    """Add every plugin of ``group``; one that cannot load becomes a command that explains why."""
-    for ep in _load_group(group):
+def register_plugins(subparsers: argparse._SubParsersAction, group: str, only: str | None = None) -> None:
+    """Add every plugin of ``group`` (just ``only`` if one has that name); one that cannot load
+    becomes a command that explains why."""
+    plugins = _load_group(group)
+    if any(ep.name == only for ep in plugins):
+        plugins = [ep for ep in plugins if ep.name == only]
+    for ep in plugins:
         try:
             register = ep.load()
         except Exception as exc:  # a broken or half-installed plugin must not take the CLI down
@@ -74,7 +81,8 @@ def missing_extra(exc: ModuleNotFoundError) -> str:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
+    words = list(sys.argv[1:] if argv is None else argv)
+    parser = build_parser(only=words[0] if words else None)  # "serve ...": serve's parser alone
     try:
         args = parser.parse_args(argv)
     except SystemExit as exc:  # --help, --version (0) or a mistake (2): a status, not an exception

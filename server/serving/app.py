@@ -53,7 +53,6 @@ class ServingApp:
             opt.session_ttl_s,
             opt.max_session_age_s,
             max_bytes=session_budget(opt.session_memory_mb, str(policy.device)),
-            session_bytes=policy.session_bytes(),
         )
         self.core: PolicyCore = new_core(
             policy,
@@ -88,7 +87,16 @@ class ServingApp:
         self._stopped = threading.Event()
         self._sweeper = threading.Thread(target=self._sweep, name="session-sweeper", daemon=True)
         self._sweeper.start()
+        # The memory estimate runs a model call: after the listeners serve, not before (a restart
+        # is back sooner; the store learns every session's size anyway, and this call warms up).
+        threading.Thread(
+            target=self._measure_session, args=(policy,), name="session-size", daemon=True
+        ).start()
         self._log_ready(policy)
+
+    def _measure_session(self, policy: TacForcingPolicy) -> None:
+        size = policy.session_bytes()
+        self.store.session_bytes = max(self.store.session_bytes, size)
 
     def address(self, transport: str) -> str:
         """Where clients of ``transport`` (a key of ``TRANSPORTS``) connect."""
