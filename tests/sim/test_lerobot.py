@@ -168,6 +168,42 @@ def test_a_full_data_file_is_followed_by_the_next(tmp_path, monkeypatch):
     assert demos.verify() == [] and files.next_file(0, 999) == (1, 0)
 
 
+def _as_one_episode_a_file(root) -> None:
+    """The layout written before packing: episode e alone in file e, its row checksumming the file."""
+    from tacforcing.sim import lerobot_files as files
+    from tacforcing.sim.dataset import sha256
+    from tacforcing.sim.lerobot_format import read_episode_rows
+
+    packed, table = (
+        root / "data/chunk-000/file-000.parquet",
+        root / "meta/episodes/chunk-000/file-000.parquet",
+    )
+    groups, rows = files.row_groups(packed), read_episode_rows(root)
+    for e, (group, row) in enumerate(zip(groups, rows, strict=True)):
+        data = root / f"data/chunk-000/file-{e:03d}.parquet"
+        pq.write_table(group, data)
+        del row["tacforcing/frames_sha256"]
+        row |= {"data/file_index": e, "meta/episodes/file_index": e, "tacforcing/sha256": sha256(data)}
+        pq.write_table(pa.Table.from_pylist([row]), root / f"meta/episodes/chunk-000/file-{e:03d}.parquet")
+    assert table.exists() and len(rows) == 2
+
+
+def test_a_folder_of_one_episode_a_file_still_reads_and_resumes_packed(recorded, tmp_path):
+    out = tmp_path / "old"
+    shutil.copytree(recorded[1], out)
+    _as_one_episode_a_file(out)
+    old = open_lerobot(out)
+    assert [e["packed"] for e in old.episodes] == [False, False] and old.verify() == []
+    again = collect_lerobot([TASK], 3, str(out), seed=SEED, image_size=SIZE, progress=False)
+    demos = open_lerobot(out)
+    assert [r["tacforcing/seed"] for r in again] == [SEED, SEED + 1, SEED + 2]
+    assert [e["file"] for e in demos.episodes][1:] == [
+        "data/chunk-000/file-001.parquet",
+        "data/chunk-000/file-002.parquet",
+    ]
+    assert [e["packed"] for e in demos.episodes] == [False, False, True] and demos.verify() == []
+
+
 def test_other_camera_size_in_the_same_folder_is_refused(recorded):
     with pytest.raises(ValueError, match="other features"):
         collect_lerobot([TASK], 1, str(recorded[1]), seed=SEED, image_size=SIZE * 2, progress=False)
