@@ -17,9 +17,12 @@ scratch with the same options: rounds differ only in their data.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import json
+import logging
 from collections import Counter
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -93,12 +96,26 @@ def rollout_run(policy: Any, task: str, first: int, count: int, store: RolloutSt
         return robots[-1]
 
     try:
-        evaluate(policy, EvalPlan([task], count, first), progress, robot_for=robot_for)
+        with quiet_loop():
+            evaluate(policy, EvalPlan([task], count, first), progress, robot_for=robot_for)
         for robot in robots:
             robot.store_pending()  # the last episode, if the control loop gave it up
     finally:
         for robot in robots:
             robot.close()
+
+
+@contextlib.contextmanager
+def quiet_loop() -> Iterator[None]:
+    """The control loop's per-block warnings off: an early round's policy has many blocks refused by
+    the safety checks, and the episodes it aborts are counted per round instead."""
+    logger = logging.getLogger("tacforcing.client.loop")
+    level = logger.level
+    logger.setLevel(logging.ERROR)
+    try:
+        yield
+    finally:
+        logger.setLevel(level)
 
 
 def round_summary(manifest: dict[str, Any], r: int, trained_on: int, checkpoint: Path) -> dict[str, Any]:

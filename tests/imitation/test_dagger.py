@@ -11,7 +11,12 @@ import pytest
 
 pytest.importorskip("mujoco")
 
-from tacforcing.server.imitation.dagger import collect_rollouts, contiguous_runs, run_dagger  # noqa: E402
+from tacforcing.server.imitation.dagger import (  # noqa: E402
+    collect_rollouts,
+    contiguous_runs,
+    quiet_loop,
+    run_dagger,
+)
 from tacforcing.server.imitation.options import DaggerOptions  # noqa: E402
 from tacforcing.server.imitation.store import RolloutStore, round_view, seed_data  # noqa: E402
 from tacforcing.server.model import TacForcingPolicy  # noqa: E402
@@ -79,6 +84,19 @@ def test_an_episode_the_loop_gave_up_is_stored_as_aborted_and_an_interrupted_one
     robot.apply(robot.last_target())
     robot.close()  # an interrupted run: nothing stored
     assert len(stored) == 1 and robot.dropped == 1
+
+
+def test_rollouts_keep_the_loops_per_block_warnings_quiet_and_restore_them(caplog):
+    import logging
+
+    loop = logging.getLogger("tacforcing.client.loop")
+    with caplog.at_level(logging.WARNING, logger="tacforcing.client.loop"):
+        with quiet_loop():
+            loop.warning("step 3: REJECTED")
+            loop.error("a real error")
+        assert loop.level == logging.WARNING  # what it was before
+        loop.warning("after the rollouts")
+    assert [r.getMessage() for r in caplog.records] == ["a real error", "after the rollouts"]
 
 
 def test_contiguous_runs():
