@@ -4,7 +4,7 @@ Never imports torch, mujoco, rerun or the server/simulator packages at import ti
 below load their module on first use (so ``import tacforcing.client`` stays instant).
 
     from tacforcing.client import connect, run_episode, LoopOptions
-    from tacforcing.client.robots.sim import SimRobot
+    from tacforcing.sim.robot import SimRobot
     robot = SimRobot("lift_can", image_size=64); robot.reset(seed=0)
     client = connect("127.0.0.1:50051", "grpc")
     stats = run_episode(robot, client, LoopOptions(seed=0))

@@ -1,10 +1,12 @@
-"""The body of `tacforcing run`: episodes on the simulator, a per-episode line, a summary."""
+"""The body of `tacforcing run`: episodes on a robot the caller makes (the simulator's command passes
+its :class:`~tacforcing.sim.robot.SimRobot`), a per-episode line, a summary."""
 
 from __future__ import annotations
 
 import json
 import logging
 import sys
+from collections.abc import Callable
 from contextlib import ExitStack
 from pathlib import Path
 
@@ -15,6 +17,7 @@ from tacforcing.client.connection import connect
 from tacforcing.client.loop import SERVER_GONE, ControlLoop, LoopOptions
 from tacforcing.client.policy_client import ClientOptions, PolicyClient
 from tacforcing.client.redact import protect, quiet_chatty
+from tacforcing.client.robots.base import Robot
 from tacforcing.client.run_options import RunOptions, VizOptions
 from tacforcing.client.stats import EpisodeStats, latency_summary
 from tacforcing.client.transports import Security
@@ -69,7 +72,16 @@ EXIT_ABORTED = 3  # every episode ran, but some were cut short (faults, an outag
 EXIT_REFUSED = 4  # the server refused, or could not be reached: the run stopped
 
 
-def run(opts: RunOptions, viz: VizOptions | None = None, security: Security | None = None) -> int:
+# (task, image size) -> a robot that plays that task's episodes
+RobotFactory = Callable[..., Robot]
+
+
+def run(
+    opts: RunOptions,
+    make_robot: RobotFactory,
+    viz: VizOptions | None = None,
+    security: Security | None = None,
+) -> int:
     """Run the episodes, print one line each and a summary; 0 when every episode ran to its end,
     3 when every episode ran but some were cut short (``aborted`` says why), 4 when the server refused
     or could not be reached (the run stopped), 130 on Ctrl-C. The ``--json`` summary is written on
@@ -85,7 +97,7 @@ def run(opts: RunOptions, viz: VizOptions | None = None, security: Security | No
     episodes: list[EpisodeStats] = []
     rc = 0
     try:
-        _episodes(opts, viz or VizOptions(), security or Security(), episodes)
+        _episodes(opts, make_robot, viz or VizOptions(), security or Security(), episodes)
         cut = sum(e.aborted is not None for e in episodes)
         if cut:
             print(f"tacforcing run: {cut} of {len(episodes)} episodes cut short", file=sys.stderr)
@@ -106,16 +118,18 @@ def run(opts: RunOptions, viz: VizOptions | None = None, security: Security | No
 
 
 def _episodes(
-    opts: RunOptions, viz_opts: VizOptions, security: Security, episodes: list[EpisodeStats]
+    opts: RunOptions,
+    make_robot: RobotFactory,
+    viz_opts: VizOptions,
+    security: Security,
+    episodes: list[EpisodeStats],
 ) -> None:
-    from tacforcing.client.robots.sim import SimRobot
-
     with ExitStack() as stack:
         client = _client(opts, security)
         stack.callback(client.close)
         # Cameras as the served model wants them, unless told otherwise (then the check may refuse).
         image_size = opts.image_size or client.server_info().image_size
-        robot = SimRobot(opts.task, image_size=image_size)
+        robot = make_robot(opts.task, image_size=image_size)
         stack.callback(robot.close)
         viz = _viz(viz_opts, stack)
         for i in range(opts.episodes):

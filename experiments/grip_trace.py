@@ -32,8 +32,8 @@ def policy_trace(
     """(thumb, index closure m, force N) per step of the policy's episode, and its stats."""
     from tacforcing.client.loop import LoopOptions, run_episode
     from tacforcing.client.policy_client import ClientOptions, PolicyClient
-    from tacforcing.client.robots.sim import SimRobot
     from tacforcing.server.evaluation.rollout import load_policy, transport_factory
+    from tacforcing.sim.robot import SimRobot
 
     policy = load_policy(checkpoint, continuity_actions=continuity_actions)
     rows: list[tuple[float, float, float]] = []

@@ -31,6 +31,8 @@ ACTION_HIGH = np.concatenate([_HAND_HIGH, _HAND_HIGH])
 ACTION_NAMES = tuple(f"{h}_{n}" for h in HANDS for n in HAND_ACTION_NAMES)
 # Proprio: per hand the 8 joint positions (same layout as the action), then their 8 velocities.
 PROPRIO_NAMES = tuple(f"{h}_{n}_{kind}" for h in HANDS for kind in ("pos", "vel") for n in HAND_ACTION_NAMES)
+# Where each action dimension's measured joint position sits in proprio.
+POSITION_IN_PROPRIO = tuple(PROPRIO_NAMES.index(f"{a}_pos") for a in ACTION_NAMES)
 
 
 @dataclass(frozen=True)
@@ -55,6 +57,7 @@ class SimSpec:
     horizon: int = HORIZON
     action_names: tuple[str, ...] = ACTION_NAMES
     proprio_names: tuple[str, ...] = PROPRIO_NAMES
+    position_in_proprio: tuple[int, ...] = POSITION_IN_PROPRIO
     action_low: tuple[float, ...] = field(default_factory=lambda: tuple(float(x) for x in ACTION_LOW))
     action_high: tuple[float, ...] = field(default_factory=lambda: tuple(float(x) for x in ACTION_HIGH))
 

@@ -4,6 +4,7 @@ result file (those live in experiments/ and results/ of the checkout)."""
 from __future__ import annotations
 
 import re
+import shutil
 import subprocess
 import sys
 import zipfile
@@ -17,14 +18,33 @@ EXPERIMENT_MODULES = re.compile(
 RESULT_FILES = re.compile(r"(^|/)(eval-[^/]*\.json|bench_[^/]*\.json|table\.md|[^/]*\.jsonl)$")
 
 
+def checkout_copy(target: Path) -> Path:
+    """The working tree's files (tracked and new, not ignored) in ``target``: a build there cannot
+    pick up a stale ``build/`` folder of the checkout."""
+    names = subprocess.run(
+        ["git", "ls-files", "-z", "--cached", "--others", "--exclude-standard"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout.split("\0")
+    for name in filter(None, names):
+        source = ROOT / name
+        if source.is_file() and not source.is_symlink():
+            (target / name).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(source, target / name)
+    return target
+
+
 def built_wheel(out: Path) -> list[str]:
+    source = checkout_copy(out / "src")
     subprocess.run(
         [
             sys.executable,
             "-m",
             "pip",
             "wheel",
-            str(ROOT),
+            str(source),
             "--no-deps",
             "--no-build-isolation",
             "-q",

@@ -52,7 +52,7 @@ def eval_command(args: EvalOptions) -> int:
         Path(args.json).write_text(json.dumps(record, indent=2))
         print(f"wrote {args.json}")
     if args.card:
-        from tacforcing.server.model.model_card import add_eval_record
+        from tacforcing.server.training.model_card import add_eval_record
 
         print(f"wrote {add_eval_record(args.checkpoint, record)}")
     return 0

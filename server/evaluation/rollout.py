@@ -17,7 +17,6 @@ from tacforcing.client.api import PolicyTransport
 from tacforcing.client.loop import LoopObserver, LoopOptions, run_episode
 from tacforcing.client.policy_client import ClientOptions, PolicyClient
 from tacforcing.client.progress import Progress
-from tacforcing.client.robots.sim import SimRobot
 from tacforcing.client.transports import TRANSPORTS, open_transport
 from tacforcing.server.evaluation.inproc import InProcessTransport
 from tacforcing.server.evaluation.options import EVAL_SEED0
@@ -31,6 +30,7 @@ from tacforcing.server.serving.grpc_service import GrpcOptions
 from tacforcing.server.serving.sessions import SessionStore
 from tacforcing.server.serving.zmq_service import ZmqOptions
 from tacforcing.sim.commands import ALL_TASKS
+from tacforcing.sim.robot import SimRobot
 
 
 def task_list(task: str) -> list[str]:

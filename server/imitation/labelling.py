@@ -19,8 +19,8 @@ from typing import Any
 import numpy as np
 
 from tacforcing.client.robots.base import Observation
-from tacforcing.client.robots.sim import SimRobot
 from tacforcing.server.imitation.reactions import closed_loop_reactions
+from tacforcing.sim.robot import SimRobot
 from tacforcing.sim.spec import BLOCK
 
 # (seed, arrays, info) of one finished episode

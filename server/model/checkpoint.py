@@ -2,7 +2,7 @@
 
 Loadable without any training code: the config rebuilds the model, safetensors holds the weights
 (no pickle), the statistics (de)normalise proprio and actions. ``README.md`` is the model card
-(:mod:`tacforcing.server.model.model_card`), written with every checkpoint.
+(:mod:`tacforcing.server.training.model_card`), which training writes beside every checkpoint it saves.
 """
 
 from __future__ import annotations
@@ -72,9 +72,6 @@ def save_weights(
     (out / CONFIG).write_text(config.to_json())
     (out / NORM).write_text(json.dumps(norm.to_dict()))
     (out / META).write_text(json.dumps(meta or {}, indent=2, sort_keys=True))
-    from tacforcing.server.model.model_card import write_model_card  # plain text, no torch
-
-    write_model_card(out)
     return out
 
 

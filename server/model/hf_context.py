@@ -32,7 +32,7 @@ from torch import nn
 
 from tacforcing.server.model.backbone_folder import check_backbone_folder
 from tacforcing.server.model.config import ModelConfig
-from tacforcing.server.model.encoders import decode_instructions
+from tacforcing.server.model.instructions import decode_instructions
 
 INSTALL_HINT = "the hf context encoder needs transformers: pip install 'tacforcing[vlm]'"
 

@@ -18,7 +18,7 @@ from tacforcing.server.model import schedule
 from tacforcing.server.model.config import ModelConfig
 from tacforcing.server.model.continuity import Anchor, make_anchor
 from tacforcing.server.model.device import check_device
-from tacforcing.server.model.encoders import encode_instructions
+from tacforcing.server.model.instructions import encode_instructions
 from tacforcing.server.model.normalization import NormStats
 from tacforcing.server.model.state import StreamState
 from tacforcing.server.model.tacforcing import ContextInputs, TacForcingModel

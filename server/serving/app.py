@@ -69,8 +69,9 @@ class ServingApp:
         observers: list[Observer] = [SessionLog()]
         if opt.rerun is not None:  # rerun is imported only when a recording is asked for
             from tacforcing.server.serving.rerun_log import RerunObserver
+            from tacforcing.server.serving.rerun_writer import RerunWriter
 
-            self.rerun = RerunObserver(opt.rerun, policy.config)
+            self.rerun = RerunObserver(opt.rerun, RerunWriter(opt.rerun, policy.config))
             observers.append(self.rerun)
         if opt.metrics is not None:  # prometheus_client is imported only when metrics are on
             from tacforcing.server.serving.metrics import ServingMetrics

@@ -1,6 +1,7 @@
 """The fleet in Rerun, from the server side (``tacforcing serve --rerun-save F.rrd / --rerun-connect URL``).
 
-Rerun itself is imported by :mod:`.rerun_writer` only, when a recording is asked for. Off the hot path:
+Rerun itself is imported by :mod:`.rerun_writer` only, which the app makes when a recording is asked
+for and hands to the observer (the writer reads this module's events; this module never imports it). Off the hot path:
 :class:`RerunObserver` runs on the request's thread and only puts a small event (the reply, which the
 session keeps anyway, and a copy of the touch maps) into a bounded queue; one background thread makes
 every Rerun call. A full queue drops the event and counts it (``tacforcing_rerun_dropped_total``).
@@ -93,12 +94,8 @@ _STOP = object()
 class RerunObserver:
     """The :class:`~tacforcing.server.serving.observe.Observer` that records to Rerun off the hot path."""
 
-    def __init__(self, opt: RerunOptions, config: ServedConfig, writer: Writer | None = None) -> None:
+    def __init__(self, opt: RerunOptions, writer: Writer) -> None:
         self.opt = opt
-        if writer is None:
-            from tacforcing.server.serving.rerun_writer import RerunWriter
-
-            writer = RerunWriter(opt, config)
         self.writer: Writer = writer
         self.queue: queue.Queue[object] = queue.Queue(max(1, opt.queue_size))
         self.dropped = 0  # events the full queue refused

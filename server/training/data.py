@@ -16,7 +16,7 @@ import numpy as np
 import torch
 
 from tacforcing.server.model import ModelConfig, NormStats
-from tacforcing.server.model.encoders import encode_instructions
+from tacforcing.server.model.instructions import encode_instructions
 
 
 @dataclass

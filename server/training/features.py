@@ -16,8 +16,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from tacforcing.server.model.encoders import encode_instructions
 from tacforcing.server.model.hf_context import HFContextEncoder
+from tacforcing.server.model.instructions import encode_instructions
 from tacforcing.server.training.data import Episode
 
 _BATCH = 16  # frames per backbone call while filling the cache

@@ -19,7 +19,7 @@ import numpy as np
 import torch
 
 from tacforcing.server.model import ModelConfig, NormStats
-from tacforcing.server.model.encoders import encode_instructions
+from tacforcing.server.model.instructions import encode_instructions
 from tacforcing.server.training.data import Episode, collate, make_chunk, split_order
 
 RESIDENT = 16  # episodes in memory at once (200 demos of 32 px: ~1/12 of the npz path's memory)

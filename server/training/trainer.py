@@ -21,6 +21,7 @@ from collections import Counter
 from collections.abc import Iterator
 from dataclasses import asdict
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import torch
@@ -44,6 +45,7 @@ from tacforcing.server.training.data import (
     split_episodes,
 )
 from tacforcing.server.training.devices import Placement, placement
+from tacforcing.server.training.model_card import write_model_card
 from tacforcing.server.training.optim import EMA, lr_at
 from tacforcing.server.training.options import TrainOptions, parse_context_encoder
 from tacforcing.server.training.streaming import (
@@ -165,47 +167,49 @@ def validate(model: TacForcingModel, batches: list[dict[str, torch.Tensor]], see
     return {"val_loss": sum(losses) / len(losses), "val_per_block": torch.stack(blocks).mean(0).tolist()}
 
 
+def _split_data(opts: TrainOptions) -> tuple[list[Episode] | DiskEpisodes, Any, Any, NormStats, type]:
+    """(all episodes, training split, validation split, their statistics, the sampler type): a
+    LeRobot folder streamed from disk, an npz folder held in memory."""
+    from tacforcing.sim.lerobot_format import is_lerobot_dataset
+
+    if is_lerobot_dataset(opts.data):
+        disk = disk_episodes(opts.data)
+        train_eps, val_eps = split_disk(disk, 0.1, opts.seed)
+        return disk, train_eps, val_eps, fit_norm_disk(train_eps), StreamingChunkSampler
+    # npz: every episode in memory, exactly as before LeRobot folders existed
+    episodes = load_episodes(opts.data)
+    train_eps, val_eps = split_episodes(episodes, 0.1, opts.seed)
+    return episodes, train_eps, val_eps, fit_norm_stats(train_eps), ChunkSampler
+
+
+def _with_offsets(norm: NormStats, train_eps: Any, config: ModelConfig) -> NormStats:
+    """Relative actions: the statistics of actions about the command before each chunk."""
+    if not config.relative_actions:
+        return norm
+    actions = (
+        [train_eps.low_dim(i)["actions"] for i in range(len(train_eps))]
+        if isinstance(train_eps, DiskEpisodes)
+        else [e.actions for e in train_eps]
+    )
+    mean, std = NormStats.fit_offsets(actions, config.horizon)
+    return dataclasses.replace(norm, offset_mean=mean, offset_std=std)
+
+
 class Trainer:
     def __init__(self, opts: TrainOptions) -> None:
         self.opts, self.out = opts, Path(opts.out)
         self.rank, self.world, where = _distributed(opts.device)
         self.device = where.device
-        from tacforcing.sim.lerobot_format import is_lerobot_dataset
-
-        streamed = is_lerobot_dataset(opts.data)
-        sampler_type = StreamingChunkSampler if streamed else ChunkSampler
-        episodes: list[Episode] | DiskEpisodes
-        if streamed:
-            episodes = disk_episodes(opts.data)
-            train_eps, val_eps = split_disk(episodes, 0.1, opts.seed)
-            norm = fit_norm_disk(train_eps)
-        else:  # npz: every episode in memory, exactly as before LeRobot folders existed
-            episodes = load_episodes(opts.data)
-            train_eps, val_eps = split_episodes(episodes, 0.1, opts.seed)
-            norm = fit_norm_stats(train_eps)
+        episodes, train_eps, val_eps, norm, sampler_type = _split_data(opts)
         labels = episode_labels(episodes)
         self.data_summary = {
             "episodes": len(labels),
             "tasks": dict(Counter(task for task, _ in labels)),
             "instructions": sorted({text for _, text in labels}),
         }
-        self.norm: NormStats = within_robot_limits(norm)
         self.config = build_config(episodes, opts, started_instruction_bytes(self.out))
-        if self.config.relative_actions:  # the spread of actions about the command before each chunk
-            actions = (
-                [train_eps.low_dim(i)["actions"] for i in range(len(train_eps))]
-                if isinstance(train_eps, DiskEpisodes)
-                else [e.actions for e in train_eps]
-            )
-            mean, std = NormStats.fit_offsets(actions, self.config.horizon)
-            self.norm = dataclasses.replace(self.norm, offset_mean=mean, offset_std=std)
-        too_long = check_instructions([text for _, text in labels], self.config)
-        if too_long and self.rank == 0:
-            print(
-                f"warning: this run's model takes {self.config.max_instruction_bytes} instruction bytes "
-                f"(set when it started); {len(too_long)} instruction(s) of the data are longer and are "
-                f"truncated, e.g. {too_long[0]!r}. A fresh --out sizes the limit from the data."
-            )
+        self.norm: NormStats = _with_offsets(within_robot_limits(norm), train_eps, self.config)
+        self._warn_truncated([text for _, text in labels])
         torch.manual_seed(opts.seed)  # identical initial weights on every rank
         self.model = TacForcingModel(self.config).to(self.device).train()
         if opts.feature_cache:
@@ -218,8 +222,25 @@ class Trainer:
             if self.world > 1
             else self.model
         )
+        self._samplers(sampler_type, train_eps, val_eps)
+        self.generator = torch.Generator(self.device).manual_seed(opts.seed * 1000 + self.rank)
+        self.step = 0
+        self._resume()
+
+    def _warn_truncated(self, instructions: list[str]) -> None:
+        too_long = check_instructions(instructions, self.config)
+        if too_long and self.rank == 0:
+            print(
+                f"warning: this run's model takes {self.config.max_instruction_bytes} instruction bytes "
+                f"(set when it started); {len(too_long)} instruction(s) of the data are longer and are "
+                f"truncated, e.g. {too_long[0]!r}. A fresh --out sizes the limit from the data."
+            )
+
+    def _samplers(self, sampler_type: type, train_eps: Any, val_eps: Any) -> None:
+        """The training sampler and the fixed validation batches."""
+        opts = self.opts
         self.sampler = sampler_type(
-            train_eps,  # type: ignore[arg-type]
+            train_eps,
             self.config,
             self.norm,
             seed=opts.seed * 1000 + self.rank,
@@ -227,19 +248,12 @@ class Trainer:
         )
         # Validation chunks start at block boundaries, as evaluation's chunks do, whatever training uses.
         val_sampler = sampler_type(
-            val_eps or train_eps,  # type: ignore[arg-type]
-            self.config,
-            self.norm,
-            seed=0,
-            start_stride=self.config.block_size,
+            val_eps or train_eps, self.config, self.norm, seed=0, start_stride=self.config.block_size
         )
         self.val_batches = [
             {k: v.to(self.device) for k, v in b.items()}
             for b in val_sampler.fixed_batches(opts.batch_size, 4, seed=opts.seed)
         ]
-        self.generator = torch.Generator(self.device).manual_seed(opts.seed * 1000 + self.rank)
-        self.step = 0
-        self._resume()
 
     def _cache_features(self, episodes: list[Episode], folder: str) -> None:
         """Frozen backbone: its features at every chunk start either sampler uses, once, on disk."""
@@ -298,7 +312,7 @@ class Trainer:
         }
         shipped = self.out / "checkpoint"
         config = bundle_backbone(shipped, self.config) if self.opts.bundle_backbone else self.config
-        save_weights(shipped, config, self.ema.state_dict(), self.norm, meta=meta)
+        write_model_card(save_weights(shipped, config, self.ema.state_dict(), self.norm, meta=meta))
 
     def _log(self, record: dict) -> None:
         if self.rank == 0:

@@ -88,7 +88,7 @@ def address(app: ServingApp, transport: str) -> str:
 
 @pytest.fixture(scope="module")
 def sim_robot():
-    from tacforcing.client.robots.sim import SimRobot
+    from tacforcing.sim.robot import SimRobot
 
     robot = SimRobot(
         "lift_can", image_size=IMAGE, max_step_fraction=0.25

@@ -17,10 +17,8 @@ MODULES = (
     "stats",
     "compat",
     "images",
-    "commands",
     "run_main",
     "robots",
-    "robots.sim",
     "robots.hardware_template",
     "viz",
 )

@@ -53,4 +53,5 @@ def test_a_priority_out_of_range_is_refused():
         pass
     with pytest.raises(ValueError, match="rt_priority"):
         LoopOptions(rt_priority=-1)
-    assert run(RunOptions(task="lift_can", server="127.0.0.1:1", rt_priority=120)) == 2
+    no_robot = lambda *a, **k: pytest.fail("refused before any robot is made")  # noqa: E731
+    assert run(RunOptions(task="lift_can", server="127.0.0.1:1", rt_priority=120), no_robot) == 2

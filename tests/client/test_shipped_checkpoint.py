@@ -7,8 +7,8 @@ import logging
 import pytest
 
 from tacforcing.client import LoopOptions, connect, run_episode
-from tacforcing.client.robots.sim import SimRobot
 from tacforcing.server.serving.app import ServingApp
+from tacforcing.sim.robot import SimRobot
 from tests.client.conftest import app_options
 
 

@@ -14,7 +14,7 @@ from safetensors.torch import load_file
 
 from tacforcing.client.errors import UsageError
 from tacforcing.server.model import ModelConfig, load_checkpoint, save_checkpoint
-from tacforcing.server.model.encoders import decode_instructions, encode_instructions
+from tacforcing.server.model.instructions import decode_instructions, encode_instructions
 from tacforcing.server.model.normalization import NormStats
 from tacforcing.server.model.policy import TacForcingPolicy, fake_observation
 from tests.model.helpers import make_inputs, make_model, stream_chunk

@@ -120,7 +120,7 @@ def openpi_observation(robot) -> dict:
 
 
 def test_openpi_client_drives_a_full_simulated_episode():
-    from tacforcing.client.robots.sim import SimRobot
+    from tacforcing.sim.robot import SimRobot
 
     python = openpi_python()
     server = Server()

@@ -50,6 +50,7 @@ def test_train_logs_per_block_validation_and_resumes(tmp_path):
     model, norm, meta = load_checkpoint(tmp_path / "run" / "checkpoint")
     assert meta["step"] == 6 and model.config.image_size == (16, 16) and model.config.action_dim == 16
     assert norm.action_std.shape == (16,)
+    assert "Optimiser steps: 6" in (tmp_path / "run" / "checkpoint" / "README.md").read_text()  # the card
 
 
 def _free_port() -> int:

@@ -1,5 +1,5 @@
-"""`tacforcing run`: simulator episodes through a live policy server. Parser only; the work is in
-:mod:`tacforcing.client.run_main` (which imports the simulator when it runs)."""
+"""`tacforcing run`: simulator episodes through a live policy server. Parser only; the episodes are
+the client's (:mod:`tacforcing.client.run_main`), played on a :class:`~tacforcing.sim.robot.SimRobot`."""
 
 from __future__ import annotations
 
@@ -26,9 +26,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def _run(args: argparse.Namespace) -> int:
     from tacforcing.client.run_main import run
-    from tacforcing.sim.registry import check_task  # the simulator runs this command anyway
+    from tacforcing.sim.registry import check_task
+    from tacforcing.sim.robot import SimRobot
 
     check_task(args.task)  # before connecting: a misspelt task is the user's to fix (exit 2)
     check_address(args.server)
     security = options_from(args, Security).with_env_token()
-    return run(options_from(args, RunOptions), options_from(args, VizOptions), security)
+    return run(options_from(args, RunOptions), SimRobot, options_from(args, VizOptions), security)

@@ -1,7 +1,7 @@
-"""The MuJoCo simulator (``tacforcing.sim``) as a :class:`~tacforcing.client.robots.base.Robot`.
+"""The MuJoCo simulator as a :class:`~tacforcing.client.robots.base.Robot`: the simulated robot lives
+with the simulator, which may use the client's small types; the client never imports the simulator.
 
-``tacforcing.sim`` (and with it MuJoCo) is imported when a :class:`SimRobot` is made, never when
-this module is imported, so the light client install can import it without the ``sim`` extra.
+MuJoCo is imported when a :class:`SimRobot` is made, never when this module is imported.
 """
 
 from __future__ import annotations
@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 
 from tacforcing.client.robots.base import Observation, RobotSpec, RobotStatus
+from tacforcing.sim.spec import SPEC, sim_spec
 
 # Of each action dimension's range per control tick. The scripted experts move a finger target by up to
 # 0.285 of its range in one tick (open → pre-shape at the first step, measured on data/demos32), so the
@@ -19,8 +20,6 @@ MAX_STEP_FRACTION = 0.5
 
 
 def sim_robot_spec(image_size: int, max_step_fraction: float = MAX_STEP_FRACTION) -> RobotSpec:
-    from tacforcing.sim import sim_spec
-
     s = sim_spec(image_size)
     low, high = np.asarray(s.action_low, np.float32), np.asarray(s.action_high, np.float32)
     return RobotSpec(
@@ -46,7 +45,7 @@ class SimRobot:
         render: bool = True,
         max_step_fraction: float = MAX_STEP_FRACTION,
     ) -> None:
-        from tacforcing.sim import SPEC, make_env
+        from tacforcing.sim import make_env
 
         image_size = SPEC.image_size if image_size is None else image_size  # None: the simulator's
         self.task = task
@@ -78,9 +77,8 @@ class SimRobot:
         return self._current()["tactile"]
 
     def measured_position(self) -> np.ndarray:
-        """Joint positions in the action layout (proprio: per hand 8 positions, then 8 velocities)."""
-        p = self._current()["proprio"]
-        pos = np.concatenate([p[0:8], p[16:24]]).astype(np.float32)
+        """Joint positions in the action layout, picked out of proprio by the simulator's spec."""
+        pos = self._current()["proprio"][list(SPEC.position_in_proprio)].astype(np.float32)
         return np.clip(pos, self.spec.action_low, self.spec.action_high)
 
     def last_target(self) -> np.ndarray:

@@ -3,7 +3,7 @@ made it, how it scored (per task, 95 % intervals) where an evaluation was record
 
 Made from the folder's own files: ``config.json``, ``meta.json`` (the trainer's options and data) and
 ``eval.json`` (records in the ``tacforcing eval --json`` format, added by ``tacforcing eval --card``).
-Regenerate a card by hand: ``python -m tacforcing.server.model.model_card DIR [--eval FILE ...]``.
+Regenerate a card by hand: ``python -m tacforcing.server.training.model_card DIR [--eval FILE ...]``.
 """
 
 from __future__ import annotations

@@ -1,4 +1,5 @@
-"""Every checkpoint carries a model card; ``TacForcingPolicy.from_pretrained`` loads one in one call."""
+"""Every checkpoint training saves carries a model card; ``TacForcingPolicy.from_pretrained`` loads one
+in one call."""
 
 from __future__ import annotations
 
@@ -16,7 +17,7 @@ from tacforcing.server.model import (
     tiny_config,
 )
 from tacforcing.server.model.checkpoint import CheckpointNotFound
-from tacforcing.server.model.model_card import add_eval_record, train_command
+from tacforcing.server.training.model_card import add_eval_record, train_command, write_model_card
 
 OPTIONS = {"data": "data/demos", "out": "runs/x", "mode": "base", "steps": 3000, "seed": 2}
 
@@ -25,7 +26,8 @@ OPTIONS = {"data": "data/demos", "out": "runs/x", "mode": "base", "steps": 3000,
 def checkpoint(tmp_path):
     policy = random_policy(tiny_config(), seed=3)
     meta = {"train_options": OPTIONS, "step": 3000, "data": {"episodes": 7, "tasks": {"lift_can": 7}}}
-    return save_checkpoint(tmp_path / "run" / "checkpoint", policy.model, policy.norm, meta=meta), policy
+    folder = save_checkpoint(tmp_path / "run" / "checkpoint", policy.model, policy.norm, meta=meta)
+    return write_model_card(folder).parent, policy
 
 
 def test_the_card_says_data_command_and_limits(checkpoint):
