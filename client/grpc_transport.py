@@ -153,7 +153,7 @@ class GrpcTransport:
             reply = stream.ask(stream_codec.request_to_proto(request, timeout_s), timeout_s)
         except grpc.RpcError as exc:
             self._drop_stream()
-            if _status(exc) == grpc.StatusCode.UNIMPLEMENTED:  # an older server: unary from now on
+            if _status(exc) == grpc.StatusCode.UNIMPLEMENTED:  # a server without Stream: unary from now on
                 self.use_stream = False
                 return self._block(request, timeout_s)
             if stream.timed_out:

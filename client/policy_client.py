@@ -124,8 +124,7 @@ class PolicyClient:
 
     def _start(self, request: StartRequest) -> Block:
         if not request.session_id:  # an opening: named, so that its retry finds the same session
-            # The name is also the session's id (a proxy routes the opening by it, x-session-id);
-            # servers before open_session_id ignore it and still find the retry by request_id.
+            # The name is also the session's id (a proxy routes the opening by it, x-session-id).
             self._opening = self._opening or secrets.token_hex(16)
             request = replace(request, request_id=self._opening, open_session_id=self._opening)
         request = replace(request, sequence=self._next_sequence())

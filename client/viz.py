@@ -41,7 +41,7 @@ TOUCH_COLORMAPS = {"normal": "turbo", "shear": "viridis", "slip": "magma"}
 def chunk_flow_times(block: Block, num_blocks: int) -> np.ndarray | None:
     """Flow time of every block of the chunk once ``block`` was sent, as the server reported it:
     1 for blocks 1 … ``block_index``, then the reply's ``flow_times`` of the unfinished ones.
-    None when the reply carries none for a block that is not the last (an older server)."""
+    None when the reply carries none for a block that is not the last."""
     if len(block.flow_times) != num_blocks - block.block_index:
         return None
     return np.concatenate([np.ones(block.block_index), np.asarray(block.flow_times, np.float64)])

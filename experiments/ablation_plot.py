@@ -54,6 +54,49 @@ def selected(names: list[str], glob: str | None) -> list[str]:
     return [n for n in names if fnmatch.fnmatchcase(n, glob)]
 
 
+def _text(img: np.ndarray, text: str, at: tuple[int, int], scale: float, colour: tuple = (0, 0, 0)) -> None:
+    import cv2
+
+    cv2.putText(img, text, at, cv2.FONT_HERSHEY_SIMPLEX, scale, colour, 1, cv2.LINE_AA)
+
+
+def _bars(
+    img: np.ndarray, runs: dict, names: list[str], tasks: list[str], frame: tuple[int, int, int, int]
+) -> None:
+    """One group of bars per task, a bar per configuration with its interval; the y grid."""
+    import cv2
+
+    left, top, plot_h, w = frame
+    for pct in range(0, 101, 25):
+        y = top + int(plot_h * (1 - pct / 100))
+        cv2.line(img, (left, y), (w - 10, y), (225, 225, 225), 1)
+        _text(img, f"{pct}", (15, y + 5), 0.45, (90, 90, 90))
+    group, bar = 220, max(8, 180 // len(names))
+    for t, task in enumerate(tasks):
+        x0 = left + 10 + t * group
+        _text(img, task, (x0, top + plot_h + 25), 0.55)
+        for i, name in enumerate(names):
+            rate, lo, hi = pooled(runs[name], task)
+            x = x0 + i * bar
+            cv2.rectangle(
+                img, (x, top + int(plot_h * (1 - rate))), (x + bar - 3, top + plot_h), colour(name), -1
+            )
+            cx = x + (bar - 3) // 2
+            cv2.line(
+                img, (cx, top + int(plot_h * (1 - hi))), (cx, top + int(plot_h * (1 - lo))), (0, 0, 0), 1
+            )
+
+
+def _legend(img: np.ndarray, runs: dict, names: list[str], left: int, y0: int) -> None:
+    import cv2
+
+    for i, name in enumerate(names):
+        x, y = left + 10 + (i % 4) * 230, y0 + 55 + (i // 4) * 22
+        cv2.rectangle(img, (x, y - 12), (x + 16, y + 2), colour(name), -1)
+        seeds = len(runs[name])
+        _text(img, f"{name} ({seeds} seed{'s' if seeds > 1 else ''})", (x + 22, y), 0.5)
+
+
 def draw(root: Path, out: Path, glob: str | None = None) -> None:
     import cv2
 
@@ -67,50 +110,9 @@ def draw(root: Path, out: Path, glob: str | None = None) -> None:
     w, left, top, bottom = 220 * len(tasks) + 80, 60, 40, 66 + 22 * rows
     h = 350 + bottom
     img = np.full((h, w, 3), 255, np.uint8)
-    plot_h = h - top - bottom
-    for pct in range(0, 101, 25):
-        y = top + int(plot_h * (1 - pct / 100))
-        cv2.line(img, (left, y), (w - 10, y), (225, 225, 225), 1)
-        cv2.putText(img, f"{pct}", (15, y + 5), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (90, 90, 90), 1, cv2.LINE_AA)
-    group, bar = 220, max(8, 180 // len(names))
-    for t, task in enumerate(tasks):
-        x0 = left + 10 + t * group
-        cv2.putText(
-            img, task, (x0, h - bottom + 25), cv2.FONT_HERSHEY_SIMPLEX, 0.55, (0, 0, 0), 1, cv2.LINE_AA
-        )
-        for i, name in enumerate(names):
-            rate, lo, hi = pooled(runs[name], task)
-            x = x0 + i * bar
-            y = top + int(plot_h * (1 - rate))
-            cv2.rectangle(img, (x, y), (x + bar - 3, top + plot_h), colour(name), -1)
-            cx = x + (bar - 3) // 2
-            cv2.line(
-                img, (cx, top + int(plot_h * (1 - hi))), (cx, top + int(plot_h * (1 - lo))), (0, 0, 0), 1
-            )
-    for i, name in enumerate(names):  # legend
-        x, y = left + 10 + (i % 4) * 230, h - bottom + 55 + (i // 4) * 22
-        cv2.rectangle(img, (x, y - 12), (x + 16, y + 2), colour(name), -1)
-        seeds = len(runs[name])
-        cv2.putText(
-            img,
-            f"{name} ({seeds} seed{'s' if seeds > 1 else ''})",
-            (x + 22, y),
-            cv2.FONT_HERSHEY_SIMPLEX,
-            0.5,
-            (0, 0, 0),
-            1,
-            cv2.LINE_AA,
-        )
-    cv2.putText(
-        img,
-        "closed-loop success % (95% Wilson interval, episodes pooled over seeds)",
-        (left, 25),
-        cv2.FONT_HERSHEY_SIMPLEX,
-        0.55,
-        (0, 0, 0),
-        1,
-        cv2.LINE_AA,
-    )
+    _bars(img, runs, names, tasks, (left, top, h - top - bottom, w))
+    _legend(img, runs, names, left, h - bottom)
+    _text(img, "closed-loop success % (95% Wilson interval, episodes pooled over seeds)", (left, 25), 0.55)
     out.parent.mkdir(parents=True, exist_ok=True)
     cv2.imwrite(str(out), img)
 

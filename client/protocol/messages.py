@@ -8,7 +8,7 @@ may be a still-encoded :class:`~tacforcing.client.protocol.tensors.Jpeg` until t
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, fields, replace
 from typing import Protocol
 
 import numpy as np
@@ -41,14 +41,13 @@ class ServerInfo:
     session_ttl_s: float
     max_session_age_s: float
     max_instruction_bytes: int
+    # Optional on the ZeroMQ wire (protos/ZMQ_SPEC.md): a map without them reads these defaults.
     device: str = ""
     active_sessions: int = 0
-    schedule_window: int = 0  # w; 0 = not reported (an older server: the paper schedule, w = K)
-    context_encoder: str = ""  # "scratch" or "hf:FOLDER" (a pretrained VLM); "" = not reported
-    replica_id: str = ""  # this server process's name (tells replicas behind a proxy apart); "" = older
-    reads_last_action: bool = (
-        False  # the model starts each chunk from StartChunk.last_action (input or continuity)
-    )
+    schedule_window: int = 0  # w (1…K): block k is denoised over block-progress [max(0, k−w), k]
+    context_encoder: str = ""  # "scratch" or "hf:FOLDER" (a pretrained VLM)
+    replica_id: str = ""  # this server process's name (tells replicas behind a proxy apart)
+    reads_last_action: bool = False  # the model starts each chunk from StartChunk.last_action
 
     @property
     def image_size(self) -> int:
@@ -157,7 +156,7 @@ class Block:
     """One block of B actions: ``actions`` float32 (B, d_a) in robot units, ``block_index`` 1..K.
 
     ``flow_times``: λ of the chunk's unfinished blocks ``block_index + 1 … K`` after this reply, as
-    the server's schedule left them (empty after the last block, or from an older server).
+    the server's schedule left them (empty after the last block).
     """
 
     session_id: str
@@ -231,3 +230,43 @@ class EndSessionReply:
 
 Request = GetServerInfo | StartChunk | PushTactile | EndSession
 Reply = ServerInfo | Block | EndSessionReply
+
+
+# ---------------------------------------------------------------- the wire's layout of these fields
+# Both codecs derive their field lists from the dataclasses above; only where the wire lays a field
+# out otherwise (protos/tacforcing/v1/policy.proto, protos/ZMQ_SPEC.md: the same layout) is it named here.
+INFO_LIMITS = (
+    "max_message_bytes",
+    "max_sessions",
+    "session_ttl_s",
+    "max_session_age_s",
+    "max_instruction_bytes",
+)
+INFO_TENSOR_SPECS = {
+    "proprio_shape": "proprio",
+    "tactile_shape": "tactile",
+}  # float32 TensorSpecs on the wire
+CLIENT_ONLY = frozenset({"rtt_s"})  # measured by the client, never on the wire
+
+
+def field_names(cls: type, leave_out: frozenset[str] | set[str] = frozenset()) -> tuple[str, ...]:
+    """The dataclass's field names in their order, without ``leave_out``."""
+    return tuple(f.name for f in fields(cls) if f.name not in leave_out)
+
+
+# A Block's scalar fields (the wire holds them under their own names), and the Block made from their
+# values positionally (a decoder's hot path: keyword arguments cost more than the decoding).
+BLOCK_SCALARS = field_names(Block, {"actions", "timing", "flow_times", *CLIENT_ONLY})
+_ACTIONS_AT = field_names(Block).index("actions")
+assert field_names(Block, CLIENT_ONLY) == (
+    *BLOCK_SCALARS[:_ACTIONS_AT],
+    "actions",
+    *BLOCK_SCALARS[_ACTIONS_AT:],
+    "timing",
+    "flow_times",
+), "block_of assumes this field order"
+
+
+def block_of(scalars: tuple, actions: np.ndarray, timing: Timing, flow_times: tuple[float, ...]) -> Block:
+    """The Block of ``scalars`` (values of :data:`BLOCK_SCALARS`, in that order) and the rest."""
+    return Block(*scalars[:_ACTIONS_AT], actions, *scalars[_ACTIONS_AT:], timing, flow_times)

@@ -8,13 +8,17 @@ transport that decodes a reply turns any error into INTERNAL. The bytes of a map
 
 from __future__ import annotations
 
-from dataclasses import asdict, fields
-from typing import Any
+from dataclasses import MISSING, asdict, fields
+from typing import Any, get_type_hints
 
 import numpy as np
 
 from tacforcing.client.protocol.errors import Code, PolicyError, invalid
 from tacforcing.client.protocol.messages import (
+    BLOCK_SCALARS,
+    CLIENT_ONLY,
+    INFO_LIMITS,
+    INFO_TENSOR_SPECS,
     Block,
     EndSession,
     EndSessionReply,
@@ -25,6 +29,8 @@ from tacforcing.client.protocol.messages import (
     ServerInfo,
     StartChunk,
     Timing,
+    block_of,
+    field_names,
 )
 from tacforcing.client.protocol.msgpack_ndarray import CodecError, first_error, packb, unpackb
 from tacforcing.client.protocol.tensors import DTYPE_NAMES, Jpeg, TensorError, check_shape, from_raw
@@ -47,7 +53,6 @@ __all__ = [
 ]
 
 _DTYPES = {name: np.dtype(name).newbyteorder("<") for name in DTYPE_NAMES.values()}
-_LIMITS = ("max_message_bytes", "max_sessions", "session_ttl_s", "max_session_age_s", "max_instruction_bytes")
 OPS: dict[type, str] = {
     GetServerInfo: "get_server_info",
     StartChunk: "start_chunk",
@@ -55,25 +60,10 @@ OPS: dict[type, str] = {
     EndSession: "end_session",
 }
 ENVELOPE_KEYS = frozenset({"op", "id", "token", "timeout_ms"})  # any request may carry these
-FIELDS: dict[str, frozenset[str]] = {  # and these per op; any other key is refused
+# and each op its message's fields; any other key is refused
+FIELDS: dict[str, frozenset[str]] = {
     "ping": frozenset(),
-    "get_server_info": frozenset(),
-    "start_chunk": frozenset(
-        {
-            "session_id",
-            "sequence",
-            "images",
-            "proprio",
-            "instruction",
-            "tactile",
-            "seed",
-            "request_id",
-            "open_session_id",
-            "last_action",
-        }
-    ),
-    "push_tactile": frozenset({"session_id", "sequence", "chunk_id", "tactile"}),
-    "end_session": frozenset({"session_id"}),
+    **{op: frozenset(field_names(t)) for t, op in OPS.items()},
 }
 TENSOR_KEYS = frozenset({"dtype", "shape", "data", "encoding"})
 ID_TYPES = (int, str, bytes)  # an ``id`` is nil or one of these (echoed as it came)
@@ -210,15 +200,10 @@ def request_to_map(request: Request) -> tuple[str, dict]:
             "proprio": _tensor_to_map(request.proprio),
             "tactile": _tensor_to_map(request.tactile),
         }
-        if request.last_action is not None:  # left out when unset: servers before it refuse the key
+        if request.last_action is not None:  # left out when unset (protos/ZMQ_SPEC.md)
             out["last_action"] = _tensor_to_map(request.last_action)
     elif isinstance(request, PushTactile):
-        out = {
-            "session_id": request.session_id,
-            "sequence": request.sequence,
-            "chunk_id": request.chunk_id,
-            "tactile": _tensor_to_map(request.tactile),
-        }
+        out = {**_shallow(request), "tactile": _tensor_to_map(request.tactile)}
     else:
         out = _shallow(request)
     return OPS[type(request)], out
@@ -253,41 +238,36 @@ def request_from_map(op: str, msg: dict) -> Request:
 
 
 # ---------------------------------------------------------------- replies
+_TIMING = field_names(Timing)
+# ServerInfo's fields the map holds under their own name; the optional ones have a default.
+_INFO_PLAIN = field_names(ServerInfo, {"cameras", "image_encodings", *INFO_LIMITS, *INFO_TENSOR_SPECS})
+_DEFAULTS = {f.name: f.default for t in (ServerInfo, Block) for f in fields(t) if f.default is not MISSING}
+_CASTS = {n: t for n, t in get_type_hints(ServerInfo).items() if t in (float, bool)}  # an int 30 is 30.0
+
+
 def _spec(dtype: str, shape: tuple[int, ...]) -> dict:
     return {"dtype": dtype, "shape": list(shape)}
 
 
 def _info_to_map(info: ServerInfo) -> dict:
     out = asdict(info)
-    out["limits"] = {k: out.pop(k) for k in _LIMITS}
+    out["limits"] = {k: out.pop(k) for k in INFO_LIMITS}
     out["cameras"] = [{"name": n, "image": _spec("uint8", s)} for n, s in info.cameras.items()]
-    out["proprio"] = _spec("float32", out.pop("proprio_shape"))
-    out["tactile"] = _spec("float32", out.pop("tactile_shape"))
+    for name, wire in INFO_TENSOR_SPECS.items():
+        out[wire] = _spec("float32", out.pop(name))
     out["image_encodings"] = list(info.image_encodings)
     return out
 
 
 def _block_to_map(block: Block) -> dict:
-    # Built by hand, in the dataclass's field order (the hot path: no ``asdict``, no field walk).
-    t = block.timing
-    return {
-        "session_id": block.session_id,
-        "sequence": block.sequence,
-        "chunk_id": block.chunk_id,
-        "block_index": block.block_index,
-        "first_step": block.first_step,
-        "actions": np.asarray(block.actions, np.float32),
-        "last_block": block.last_block,
-        "seed": block.seed,
-        "replayed": block.replayed,
-        "timing": {
-            "queue_us": t.queue_us,
-            "compute_us": t.compute_us,
-            "total_us": t.total_us,
-            "batch_size": t.batch_size,
-        },
-        "flow_times": list(block.flow_times),
-    }
+    # The instance's own dict, in field order (the hot path: no ``asdict``, no field walk).
+    out = dict(block.__dict__)
+    for name in CLIENT_ONLY:
+        del out[name]
+    out["actions"] = np.asarray(block.actions, np.float32)
+    out["timing"] = dict(block.timing.__dict__)
+    out["flow_times"] = list(block.flow_times)
+    return out
 
 
 def reply_to_map(reply: Reply) -> dict:
@@ -301,36 +281,20 @@ def reply_to_map(reply: Reply) -> dict:
     raise TypeError(f"no map form for {type(reply).__name__}")
 
 
+def _plain(r: dict, name: str) -> Any:
+    value = r[name] if name not in _DEFAULTS else r.get(name, _DEFAULTS[name])
+    return _CASTS[name](value) if name in _CASTS else value
+
+
 def info_from_map(r: dict) -> ServerInfo:
     try:
-        lim = r["limits"]
+        limits = r["limits"]
         return ServerInfo(
-            protocol_version=r["protocol_version"],
-            model_id=r["model_id"],
-            mode=r["mode"],
-            horizon=r["horizon"],
-            num_blocks=r["num_blocks"],
-            block_size=r["block_size"],
-            steps_per_block=r["steps_per_block"],
-            action_dim=r["action_dim"],
-            control_hz=float(r["control_hz"]),
+            **{name: _plain(r, name) for name in _INFO_PLAIN},
+            **{name: tuple(r[wire]["shape"]) for name, wire in INFO_TENSOR_SPECS.items()},
+            **{name: limits[name] for name in INFO_LIMITS},
             cameras={c["name"]: tuple(c["image"]["shape"]) for c in r["cameras"]},
-            proprio_shape=tuple(r["proprio"]["shape"]),
-            tactile_shape=tuple(r["tactile"]["shape"]),
-            tactile_on_start=r["tactile_on_start"],
-            tactile_on_push=r["tactile_on_push"],
             image_encodings=tuple(r["image_encodings"]),
-            max_message_bytes=lim["max_message_bytes"],
-            max_sessions=lim["max_sessions"],
-            session_ttl_s=lim["session_ttl_s"],
-            max_session_age_s=lim["max_session_age_s"],
-            max_instruction_bytes=lim["max_instruction_bytes"],
-            device=r.get("device", ""),
-            active_sessions=r.get("active_sessions", 0),
-            schedule_window=r.get("schedule_window", 0),
-            context_encoder=r.get("context_encoder", ""),
-            replica_id=r.get("replica_id", ""),
-            reads_last_action=bool(r.get("reads_last_action", False)),
         )
     except (KeyError, TypeError) as exc:
         raise invalid(f"malformed server info: {exc!r}") from None
@@ -342,22 +306,9 @@ def block_from_map(r: dict) -> Block:
         if not isinstance(actions, np.ndarray):
             raise TypeError("actions is not an ndarray")
         t = r.get("timing") or {}
-        timing = Timing(
-            t.get("queue_us", 0), t.get("compute_us", 0), t.get("total_us", 0), t.get("batch_size", 0)
-        )
-        return Block(
-            r["session_id"],
-            r["sequence"],
-            r["chunk_id"],
-            r["block_index"],
-            r["first_step"],
-            actions,
-            r["last_block"],
-            r["seed"],
-            r.get("replayed", False),
-            timing,
-            tuple(float(x) for x in r.get("flow_times") or ()),
-        )
+        scalars = tuple([r[n] if n not in _DEFAULTS else r.get(n, _DEFAULTS[n]) for n in BLOCK_SCALARS])
+        timing = Timing(**{name: t[name] for name in _TIMING if name in t})
+        return block_of(scalars, actions, timing, tuple(float(x) for x in r.get("flow_times") or ()))
     except (KeyError, TypeError, ValueError) as exc:
         raise invalid(f"malformed block reply: {exc!r}") from None
 

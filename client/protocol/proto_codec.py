@@ -6,11 +6,16 @@ decodes a reply turns any error into INTERNAL (the server sent something this cl
 
 from __future__ import annotations
 
+from operator import attrgetter
+
 import numpy as np
 
 from tacforcing.client.protocol import policy_pb2 as pb
 from tacforcing.client.protocol.errors import invalid
 from tacforcing.client.protocol.messages import (
+    BLOCK_SCALARS,
+    INFO_LIMITS,
+    INFO_TENSOR_SPECS,
     Block,
     EndSession,
     EndSessionReply,
@@ -18,6 +23,8 @@ from tacforcing.client.protocol.messages import (
     ServerInfo,
     StartChunk,
     Timing,
+    block_of,
+    field_names,
 )
 from tacforcing.client.protocol.tensors import (
     DTYPE_NAMES,
@@ -31,6 +38,10 @@ from tacforcing.client.protocol.tensors import (
 
 _ENCODING_CODES = {"raw": pb.ENCODING_RAW, "jpeg": pb.ENCODING_JPEG}
 _ENCODING_NAMES = {code: name for name, code in _ENCODING_CODES.items()}
+# Fields the proto message holds under the dataclass's name, as scalars: copied one to one.
+_INFO_PLAIN = field_names(ServerInfo, {"cameras", "image_encodings", *INFO_LIMITS, *INFO_TENSOR_SPECS})
+_TIMING = field_names(Timing)
+_block_values, _timing_values = attrgetter(*BLOCK_SCALARS), attrgetter(*_TIMING)
 
 
 def _tensor(msg: pb.Tensor, name: str, present: bool = True) -> np.ndarray | Jpeg | None:
@@ -114,14 +125,13 @@ def block_to_proto(block: Block, out: pb.BlockReply | None = None) -> pb.BlockRe
     """The reply, into ``out`` when given (see :func:`start_to_proto`)."""
     msg = pb.BlockReply() if out is None else out
     msg.SetInParent()
-    msg.session_id, msg.sequence, msg.chunk_id = block.session_id, block.sequence, block.chunk_id
-    msg.block_index, msg.first_step, msg.last_block = block.block_index, block.first_step, block.last_block
-    msg.seed, msg.replayed = block.seed, block.replayed
+    for name, value in zip(BLOCK_SCALARS, _block_values(block), strict=True):
+        setattr(msg, name, value)
     msg.flow_times.extend(block.flow_times)
-    t, timing = block.timing, msg.timing
+    timing = msg.timing
     timing.SetInParent()  # always sent, zeros included
-    timing.queue_us, timing.compute_us, timing.total_us = t.queue_us, t.compute_us, t.total_us
-    timing.batch_size = t.batch_size
+    for name, value in zip(_TIMING, _timing_values(block.timing), strict=True):
+        setattr(timing, name, value)
     to_proto(np.asarray(block.actions, np.float32), msg.actions)
     return msg
 
@@ -130,20 +140,8 @@ def block_from_proto(m: pb.BlockReply) -> Block:
     actions = _tensor(m.actions, "actions")
     if not isinstance(actions, np.ndarray):
         raise invalid("actions: not a RAW tensor")
-    t = m.timing
-    return Block(
-        m.session_id,
-        m.sequence,
-        m.chunk_id,
-        m.block_index,
-        m.first_step,
-        actions,
-        m.last_block,
-        m.seed,
-        m.replayed,
-        Timing(t.queue_us, t.compute_us, t.total_us, t.batch_size),
-        tuple(m.flow_times[:]),  # a slice copies in C (~4x cheaper than iterating the container)
-    )
+    flow_times = tuple(m.flow_times[:])  # a slice copies in C (~4x cheaper than iterating the container)
+    return block_of(_block_values(m), actions, Timing(*_timing_values(m.timing)), flow_times)
 
 
 def end_reply_to_proto(reply: EndSessionReply) -> pb.EndSessionReply:
@@ -166,64 +164,19 @@ def _shape(spec: pb.TensorSpec, dtype: str) -> tuple[int, ...]:
 
 def info_to_proto(info: ServerInfo) -> pb.ServerInfo:
     return pb.ServerInfo(
-        protocol_version=info.protocol_version,
-        model_id=info.model_id,
-        mode=info.mode,
-        horizon=info.horizon,
-        num_blocks=info.num_blocks,
-        block_size=info.block_size,
-        steps_per_block=info.steps_per_block,
-        action_dim=info.action_dim,
-        control_hz=info.control_hz,
+        **{name: getattr(info, name) for name in _INFO_PLAIN},
+        **{wire: _spec("float32", getattr(info, name)) for name, wire in INFO_TENSOR_SPECS.items()},
         cameras=[pb.CameraSpec(name=n, image=_spec("uint8", s)) for n, s in info.cameras.items()],
-        proprio=_spec("float32", info.proprio_shape),
-        tactile=_spec("float32", info.tactile_shape),
-        tactile_on_start=info.tactile_on_start,
-        tactile_on_push=info.tactile_on_push,
         image_encodings=[_ENCODING_CODES[e] for e in info.image_encodings],
-        limits=pb.Limits(
-            max_message_bytes=info.max_message_bytes,
-            max_sessions=info.max_sessions,
-            session_ttl_s=info.session_ttl_s,
-            max_session_age_s=info.max_session_age_s,
-            max_instruction_bytes=info.max_instruction_bytes,
-        ),
-        device=info.device,
-        active_sessions=info.active_sessions,
-        schedule_window=info.schedule_window,
-        context_encoder=info.context_encoder,
-        replica_id=info.replica_id,
-        reads_last_action=info.reads_last_action,
+        limits=pb.Limits(**{name: getattr(info, name) for name in INFO_LIMITS}),
     )
 
 
 def info_from_proto(m: pb.ServerInfo) -> ServerInfo:
-    lim = m.limits
     return ServerInfo(
-        protocol_version=m.protocol_version,
-        model_id=m.model_id,
-        mode=m.mode,
-        horizon=m.horizon,
-        num_blocks=m.num_blocks,
-        block_size=m.block_size,
-        steps_per_block=m.steps_per_block,
-        action_dim=m.action_dim,
-        control_hz=m.control_hz,
+        **{name: getattr(m, name) for name in _INFO_PLAIN},
+        **{name: _shape(getattr(m, wire), "float32") for name, wire in INFO_TENSOR_SPECS.items()},
+        **{name: getattr(m.limits, name) for name in INFO_LIMITS},
         cameras={c.name: _shape(c.image, "uint8") for c in m.cameras},
-        proprio_shape=_shape(m.proprio, "float32"),
-        tactile_shape=_shape(m.tactile, "float32"),
-        tactile_on_start=m.tactile_on_start,
-        tactile_on_push=m.tactile_on_push,
         image_encodings=tuple(_ENCODING_NAMES.get(e, str(e)) for e in m.image_encodings),
-        max_message_bytes=lim.max_message_bytes,
-        max_sessions=lim.max_sessions,
-        session_ttl_s=lim.session_ttl_s,
-        max_session_age_s=lim.max_session_age_s,
-        max_instruction_bytes=lim.max_instruction_bytes,
-        device=m.device,
-        active_sessions=m.active_sessions,
-        schedule_window=m.schedule_window,
-        context_encoder=m.context_encoder,
-        replica_id=m.replica_id,
-        reads_last_action=m.reads_last_action,
     )

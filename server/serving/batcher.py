@@ -37,11 +37,12 @@ import numpy as np
 from tacforcing.client.protocol.errors import Code, PolicyError
 from tacforcing.client.protocol.messages import Timing
 from tacforcing.server.model import StreamState, TacForcingPolicy
+from tacforcing.server.serving.jobs import Job, Kind, Result, StartJob, StepJob
+from tacforcing.server.serving.options import AppOptions
 from tacforcing.server.serving.threads import CallThreads
 
 log = logging.getLogger(__name__)
 _ANY_THREADS = contextlib.nullcontext()  # a batcher without CallThreads leaves them as they are
-Result = tuple[StreamState, np.ndarray, Timing]
 
 
 @dataclass
@@ -59,42 +60,6 @@ def _locked() -> threading.Lock:
     lock = threading.Lock()
     lock.acquire()
     return lock
-
-
-class Job:
-    """One model request: ``start`` (obs, tactile, seed) or ``step`` (state, tactile). After
-    :meth:`MicroBatcher.run_all` it holds either ``result`` or ``error``. A plain class with slots,
-    not a dataclass: one is built for every request, and a lone one never needs its ``wake`` lock
-    (made when the job queues)."""
-
-    __slots__ = (
-        "kind",
-        "args",
-        "deadline",
-        "enqueued",
-        "wake",
-        "result",
-        "error",
-        "owner",
-        "on_done",
-        "reported",
-    )
-
-    def __init__(self, kind: str, args: tuple, deadline: float | None) -> None:
-        self.kind = kind  # "start" | "step"
-        self.args = args
-        self.deadline = deadline
-        self.enqueued = time.perf_counter()
-        self.wake: threading.Lock | None = None  # locked while queued; released: result ready, or lead
-        self.result: Result | None = None
-        self.error: BaseException | None = None
-        self.owner = 0  # the thread that submitted it (run_all)
-        self.on_done: Callable[[Job], None] | None = None  # run on the owner's thread, once, when done
-        self.reported = False
-
-    @property
-    def done(self) -> bool:
-        return self.result is not None or self.error is not None
 
 
 class _Arriving:
@@ -121,8 +86,8 @@ class MicroBatcher:
     def __init__(
         self,
         policy: TacForcingPolicy,
-        max_batch: int = 32,
-        max_wait_s: float = 0.002,
+        max_batch: int = AppOptions.max_batch,
+        max_wait_s: float = AppOptions.max_wait_s,
         threads: CallThreads | None = None,
     ) -> None:
         self.policy, self.max_batch, self.max_wait_s = policy, max(1, max_batch), max_wait_s
@@ -142,10 +107,10 @@ class MicroBatcher:
     def start(
         self, obs: dict, tactile: np.ndarray | None, seed: int, deadline: float | None = None
     ) -> Result:
-        return self._result(self.run_all([Job("start", (obs, tactile, seed), deadline)])[0])
+        return self._result(self.run_all([StartJob(obs, tactile, seed, deadline)])[0])
 
     def step(self, state: StreamState, tactile: np.ndarray | None, deadline: float | None = None) -> Result:
-        return self._result(self.run_all([Job("step", (state, tactile), deadline)])[0])
+        return self._result(self.run_all([StepJob(state, tactile, deadline)])[0])
 
     @staticmethod
     def _result(job: Job) -> Result:
@@ -221,7 +186,7 @@ class MicroBatcher:
             if self._mixes:
                 self._run_batch(self._take(None, linger=True), own)
                 return
-            kinds = ("step",) if own.kind == "step" else ("step", own.kind)
+            kinds = (Kind.PUSH,) if own.kind is Kind.PUSH else (Kind.PUSH, own.kind)
             for first, kind in enumerate(kinds):
                 if own.done:
                     break
@@ -259,7 +224,7 @@ class MicroBatcher:
                 if job is not own:
                     job.wake.release()  # type: ignore[union-attr]  # queued: it has one
 
-    def _take(self, kind: str | None, linger: bool) -> list[Job]:
+    def _take(self, kind: Kind | None, linger: bool) -> list[Job]:
         """Up to ``max_batch`` pending jobs of ``kind`` (None: of any kind), oldest first; with
         ``linger``, first wait (at most ``max_wait_s``) for requests already received and still
         being decoded."""
@@ -274,7 +239,7 @@ class MicroBatcher:
                     self._cond.wait(remaining)
             batch, rest = [], []
             for job in self._pending:
-                ok = kind is None or job.kind == kind
+                ok = kind is None or job.kind is kind
                 (batch if ok and len(batch) < self.max_batch else rest).append(job)
             self._pending = rest
         return batch
@@ -308,7 +273,7 @@ class MicroBatcher:
                 for job in jobs:
                     self._execute([job])
                 return
-            log.exception("model %s failed", jobs[0].kind)
+            log.exception("model %s failed", jobs[0].kind.value)
             jobs[0].error = PolicyError(Code.INTERNAL, "the model failed on this request")
             return
         done = time.perf_counter()
@@ -322,17 +287,18 @@ class MicroBatcher:
 
     def _call(self, jobs: list[Job]) -> tuple[list[Job], list[StreamState], list[np.ndarray]]:
         """One model call: (the jobs in the order of the results, their states, their blocks)."""
-        if len(jobs) == 1 and jobs[0].kind == "step":  # a lone push: no lists to sort it into
-            state, tactile = jobs[0].args
-            states, blocks = self.policy.step_batch([state], None if tactile is None else [tactile])
+        lone = jobs[0]
+        if len(jobs) == 1 and isinstance(lone, StepJob):  # a lone push: no lists to sort it into
+            tactile = lone.tactile
+            states, blocks = self.policy.step_batch([lone.state], None if tactile is None else [tactile])
             return jobs, states, list(blocks)
-        starts = [j for j in jobs if j.kind == "start"]
-        steps = [j for j in jobs if j.kind != "start"]
-        step_args = ([j.args[0] for j in steps], _touch(steps))
+        starts = [j for j in jobs if isinstance(j, StartJob)]
+        steps = [j for j in jobs if isinstance(j, StepJob)]
+        step_args = ([j.state for j in steps], _touch(steps))
         if not starts:
             states, blocks = self.policy.step_batch(*step_args)
             return steps, states, list(blocks)
-        start_args = ([j.args[0] for j in starts], _touch(starts), [j.args[2] for j in starts])
+        start_args = ([j.obs for j in starts], _touch(starts), [j.seed for j in starts])
         if not steps:
             states, blocks = self.policy.start_batch(*start_args)
             return starts, states, list(blocks)
@@ -341,9 +307,9 @@ class MicroBatcher:
         return starts + steps, opened + stepped, [*first, *nxt]
 
 
-def _touch(jobs: list[Job]) -> list[np.ndarray] | None:
+def _touch(jobs: list[StartJob] | list[StepJob]) -> list[np.ndarray] | None:
     """The jobs' tactile frames, or None when any is missing (a mode that reads no touch)."""
-    tactiles = [j.args[1] for j in jobs]
+    tactiles = [j.tactile for j in jobs]
     for tactile in tactiles:  # a loop: any() over a generator costs more on every request
         if tactile is None:
             return None
@@ -358,4 +324,4 @@ def _report(jobs: list[Job]) -> None:
             try:
                 job.on_done(job)
             except Exception:
-                log.exception("delivering a %s result failed", job.kind)
+                log.exception("delivering a %s result failed", job.kind.value)

@@ -42,8 +42,9 @@ from tacforcing.client.protocol.messages import (
 )
 from tacforcing.server.model import StreamState, TacForcingPolicy
 from tacforcing.server.serving import validation
-from tacforcing.server.serving.batcher import Job, MicroBatcher
+from tacforcing.server.serving.batcher import MicroBatcher
 from tacforcing.server.serving.images import jpeg_supported
+from tacforcing.server.serving.jobs import Job, Kind, StartJob, StepJob
 from tacforcing.server.serving.messages import CallContext
 from tacforcing.server.serving.observe import NO_OBSERVER, Observer
 from tacforcing.server.serving.options import AppOptions
@@ -199,7 +200,7 @@ class PolicyCore:
     def finish(self, pending: Pending) -> Block:
         """The block of a pending request whose model job has run; stores it in the session and
         releases the session's lock (on failure the session is as before, a new one discarded)."""
-        session, job = pending.session, pending.job
+        session, job = pending.lease.session, pending.job
         try:
             try:
                 if job.error is not None:
@@ -207,11 +208,11 @@ class PolicyCore:
                 if job.result is None:
                     raise PolicyError(Code.INTERNAL, "the model call was interrupted")
                 reply = self._block_reply(pending, *job.result)
-                self._commit(session, pending.sequence, pending.kind, reply, job.result[0])
-                if pending.kind == "start":
+                self._commit(session, pending.sequence, job.kind, reply, job.result[0])
+                if job.kind is Kind.START:
                     session.chunk_id, session.seed = reply.chunk_id, reply.seed
             finally:
-                session.lock.release()
+                pending.lease.release()
         except BaseException:
             if pending.opened:  # the client never learnt this id: do not leave it behind
                 self.store.discard(session.id)
@@ -260,42 +261,32 @@ class PolicyCore:
         received: float,
         opened: bool,
     ) -> Block | Pending:
-        session.lock.acquire()  # held by the Pending until finish; released here otherwise
-        try:
-            replay = self._replay_or_check(session, req.sequence, "start")
+        with Lease(session) as lease:  # handed to the Pending until finish; released here otherwise
+            replay = self._replay_or_check(session, req.sequence, Kind.START)
             if replay is not None:
-                session.lock.release()
                 return replay
             seed = secrets.randbits(63) if req.seed is None else req.seed
             if "last_action" not in obs and session.last_reply is not None:  # unsaid: what we sent last
                 obs = {**obs, "last_action": session.last_reply.actions[-1]}
-            job = Job("start", (obs, tactile, seed), ctx.deadline)
-            return Pending("start", session, req.sequence, job, received, opened, seed)
-        except BaseException:
-            session.lock.release()
-            raise
+            job = StartJob(obs, tactile, seed, ctx.deadline)
+            return Pending(lease.hand_over(), req.sequence, job, received, opened, seed)
 
     def _prepare_push(self, req: PushTactile, ctx: CallContext) -> Block | Pending:
         received = time.perf_counter()
         with self.batcher.arriving():
             tactile = validation.validate_push(self.config, req)
             session = self.store.get(req.session_id, ctx.principal)
-        session.lock.acquire()  # held by the Pending until finish; released here otherwise
-        try:
-            replay = self._replay_or_check(session, req.sequence, "push")
+        with Lease(session) as lease:  # handed to the Pending until finish; released here otherwise
+            replay = self._replay_or_check(session, req.sequence, Kind.PUSH)
             if replay is not None:
-                session.lock.release()
                 return replay
             state = self._current_state(session, req.chunk_id)
-            job = Job("step", (state, tactile), ctx.deadline)
-            return Pending("push", session, req.sequence, job, received, False, session.seed)
-        except BaseException:
-            session.lock.release()
-            raise
+            job = StepJob(state, tactile, ctx.deadline)
+            return Pending(lease.hand_over(), req.sequence, job, received, False, session.seed)
 
     def _block_reply(self, pending: Pending, state: StreamState, block: np.ndarray, timing: Timing) -> Block:
-        session, cfg = pending.session, self.config
-        if pending.kind == "start":
+        session, cfg = pending.lease.session, self.config
+        if pending.job.kind is Kind.START:
             k, chunk_id = 1, session.chunk_id + 1
         else:
             k, chunk_id = int(session.last_reply.block_index) + 1, session.chunk_id  # type: ignore[union-attr]
@@ -324,12 +315,13 @@ class PolicyCore:
         return EndSessionReply(req.session_id, freed)
 
     # ---------------------------------------------------------------- internals
-    def _replay_or_check(self, session: Session, sequence: int, kind: str) -> Block | None:
+    def _replay_or_check(self, session: Session, sequence: int, kind: Kind) -> Block | None:
         if session.closed:
             raise PolicyError(Code.NOT_FOUND, f"session {session.id!r} was ended or expired")
         if sequence == session.last_sequence and session.last_reply is not None:
-            if kind != session.last_kind:
-                raise precondition(f"sequence {sequence} was already used by a {session.last_kind} request")
+            if kind is not session.last_kind:
+                used = session.last_kind.value if session.last_kind else "another"
+                raise precondition(f"sequence {sequence} was already used by a {used} request")
             return session.last_reply.as_replay()
         if sequence <= session.last_sequence:
             raise precondition(f"stale sequence {sequence}: the session is at {session.last_sequence}")
@@ -347,7 +339,7 @@ class PolicyCore:
         return session.state
 
     @staticmethod
-    def _commit(session: Session, sequence: int, kind: str, reply: Block, state: StreamState) -> None:
+    def _commit(session: Session, sequence: int, kind: Kind, reply: Block, state: StreamState) -> None:
         if session.closed:  # evicted or ended while the model ran: drop the result
             raise PolicyError(Code.NOT_FOUND, f"session {session.id!r} was ended or expired")
         session.state, session.last_reply = state, reply
@@ -375,13 +367,40 @@ class PolicyCore:
         )
 
 
+class Lease:
+    """A session's lock from take to release: taken when the lease is made, released once, by
+    :meth:`release` or at the end of its ``with`` block unless :meth:`hand_over` passed it on (to
+    the :class:`Pending` that holds it until :meth:`PolicyCore.finish`)."""
+
+    __slots__ = ("session", "_held", "_handed")
+
+    def __init__(self, session: Session) -> None:
+        session.lock.acquire()
+        self.session, self._held, self._handed = session, True, False
+
+    def __enter__(self) -> Lease:
+        return self
+
+    def __exit__(self, *_: object) -> None:
+        if not self._handed:
+            self.release()
+
+    def hand_over(self) -> Lease:
+        self._handed = True
+        return self
+
+    def release(self) -> None:
+        if self._held:
+            self._held = False
+            self.session.lock.release()
+
+
 @dataclass(eq=False, slots=True)
 class Pending:
-    """A start or push that needs its model call: prepared under its session's lock, which it
-    holds until :meth:`PolicyCore.finish`."""
+    """A start or push that needs its model call: prepared under its session's lease, which it
+    holds until :meth:`PolicyCore.finish`; ``job.kind`` says which."""
 
-    kind: str  # "start" | "push" (the session's ``last_kind``; the job's kind is "start" | "step")
-    session: Session
+    lease: Lease
     sequence: int
     job: Job
     received: float  # when the request reached the core (a reply's total_us counts from here)

@@ -102,7 +102,7 @@ def _guarded(method: Callable) -> Callable:
 
 def _policy_handlers(servicer: PolicyServicer, stream: bool = True) -> grpc.GenericRpcHandler:
     """The generated registration, with a lenient request parser (see :func:`_lenient`); without
-    ``stream`` the server lacks the Stream method (answers UNIMPLEMENTED, like an older server)."""
+    ``stream`` the server lacks the Stream method (answers UNIMPLEMENTED)."""
     methods = {
         "GetServerInfo": (pb.GetServerInfoRequest, servicer.GetServerInfo),
         "StartChunk": (pb.StartChunkRequest, servicer.StartChunk),

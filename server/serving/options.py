@@ -35,7 +35,7 @@ class GrpcOptions:
     max_workers: int = MAX_WORKERS
     max_message_bytes: int = MAX_MESSAGE_BYTES
     keepalive_s: float = 20.0
-    stream: bool = True  # offer the bidirectional Stream method (False: unary only, like older servers)
+    stream: bool = True  # offer the bidirectional Stream method (False: unary only)
     reflection: bool = True
     token: str | None = None
     tokens: tuple[tuple[str, str], ...] = ()  # (principal, token) pairs, beside ``token``

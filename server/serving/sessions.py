@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 from tacforcing.client.protocol.errors import Code, PolicyError
 from tacforcing.client.protocol.messages import Block
 from tacforcing.server.model import StreamState
+from tacforcing.server.serving.jobs import Kind
 from tacforcing.server.serving.options import AppOptions
 
 log = logging.getLogger("tacforcing.serve.sessions")
@@ -46,7 +47,7 @@ class Session:
     seed: int = 0
     state: StreamState | None = None  # None before the first chunk
     last_sequence: int = 0
-    last_kind: str = ""  # "start" | "push": which request produced last_reply
+    last_kind: Kind | None = None  # which request produced last_reply
     last_reply: Block | None = None
     closed: bool = False  # set when evicted or ended while a request waited for the lock
 

@@ -8,8 +8,9 @@ import pytest
 import torch
 
 from tacforcing.client.protocol.messages import PushTactile, StartChunk
-from tacforcing.server.serving.batcher import Job, MicroBatcher
+from tacforcing.server.serving.batcher import MicroBatcher
 from tacforcing.server.serving.core import new_core
+from tacforcing.server.serving.jobs import StepJob
 from tacforcing.server.serving.sessions import SessionStore
 from tacforcing.server.serving.threads import CallThreads
 from tests.serving.helpers import episode_inputs
@@ -63,8 +64,8 @@ def test_the_batcher_sets_each_calls_threads_by_its_size(policy, restore_threads
     states = [policy.start(obs, frames[0], seed)[0] for seed in range(3)]
     batcher = MicroBatcher(counting, max_batch=8, max_wait_s=0.0, threads=CallThreads(3, most=2))
     torch.set_num_threads(2)
-    batcher.run_all([Job("step", (states[0], frames[1]), None)])
-    batcher.run_all([Job("step", (s, frames[1]), None) for s in states])  # one caller, one call of 3
+    batcher.run_all([StepJob(states[0], frames[1], None)])
+    batcher.run_all([StepJob(s, frames[1], None) for s in states])  # one caller, one call of 3
     assert counting.seen == [(1, 1), (3, 2)]
     assert torch.get_num_threads() == 2  # the calling thread's own count, after the lone call too
 

@@ -67,35 +67,42 @@ def capacity_side_by_side(
     per model call (``mean_batch``)."""
     top, passes = max(budgets_ms), max(1, repeats)
     runs: dict[str, dict[int, list[dict]]] = {name: {} for name in addresses}
+
+    def run_at(name: str, n: int) -> dict:
+        pid, counts = (pids or {}).get(name), (batch_counts or {}).get(name)
+        return sustained.run_level(
+            addresses[name], n, level_seconds(n, seconds, samples), obs, tactile, pid, counts
+        )
+
     for k in range(passes):
         active, n = list(addresses), 1
         while active and n <= max_level:
             for name in list(active):
-                run_s = level_seconds(n, seconds, samples)
-                run = sustained.run_level(
-                    addresses[name],
-                    n,
-                    run_s,
-                    obs,
-                    tactile,
-                    (pids or {}).get(name),
-                    (batch_counts or {}).get(name),
-                )
+                run = run_at(name, n)
                 runs[name].setdefault(n, []).append(run)
-                log(
-                    f"  pass {k + 1}/{passes} {n:3d} sessions, {name:>12}: p50 {_ms(run['p50_ms']):>6}  "
-                    f"p99 {_ms(run['p99_ms']):>6} ms (pushes {_ms(run['push_p99_ms'])}, starts "
-                    f"{_ms(run['start_p99_ms'])})  blocks {run['blocks']}/{run['expected_blocks']}  CPU ms "
-                    f"per reply: server {_ms(run.get('server_cpu_ms_per_reply'))}, robots "
-                    f"{_ms(run.get('client_cpu_ms_per_reply'))}; sessions per model call "
-                    f"{_ms(run.get('mean_batch'))}"
-                )
+                log(f"  pass {k + 1}/{passes} {n:3d} sessions, {name:>12}: {_level_line(run)}")
                 if not _within(run, top):
                     active.remove(name)
             n = next_level(n)
+    return _capacities(runs, passes, budgets_ms, log)
+
+
+def _level_line(run: dict) -> str:
+    return (
+        f"p50 {_ms(run['p50_ms']):>6}  p99 {_ms(run['p99_ms']):>6} ms (pushes {_ms(run['push_p99_ms'])}, "
+        f"starts {_ms(run['start_p99_ms'])})  blocks {run['blocks']}/{run['expected_blocks']}  CPU ms "
+        f"per reply: server {_ms(run.get('server_cpu_ms_per_reply'))}, robots "
+        f"{_ms(run.get('client_cpu_ms_per_reply'))}; sessions per model call {_ms(run.get('mean_batch'))}"
+    )
+
+
+def _capacities(
+    runs: dict[str, dict[int, list[dict]]], passes: int, budgets_ms: tuple[float, ...], log
+) -> dict:  # noqa: ANN001
+    """Each server's levels (medians over the passes) and its capacity under each budget."""
     found = {
-        name: [_median_level(level_runs, passes) for _, level_runs in sorted(runs[name].items())]
-        for name in addresses
+        name: [_median_level(lv, passes) for _, lv in sorted(by_level.items())]
+        for name, by_level in runs.items()
     }
     for name, levels in found.items():
         log(

@@ -19,6 +19,7 @@ import platform
 import sys
 import tempfile
 import time
+from typing import Any
 
 import numpy as np
 
@@ -269,41 +270,26 @@ def _ratios(r: dict) -> dict:
     return out
 
 
-def run_bench(args: BenchServeOptions) -> int:
-    opt = args.effective()
-    if opt.device != "cpu":  # one line with the fix before any server starts (torch loads only here)
-        from tacforcing.server.model.device import check_device
+NOTES = (
+    "loopback, one client process. *_echo_*: bare transports echoing the same PushTactile "
+    "(TCP raw bytes; ZeroMQ ROUTER/DEALER + our msgpack codec; grpcio unary / bidi stream + protobuf). "
+    "<path>_p50_us: our path with a no-op model (zmq; grpc = the client's default method, the Stream; "
+    "grpc_unary); <path>_idle<N>_p50_us: the same with N idle sessions open, <floor>_at_idle<N>_p50_us "
+    "the floors of those rounds; floors and no-op paths interleaved (`interleave` rounds, medians of "
+    "their p50s, every round's p50 in rounds_p50_us), <path>_to_echo and <path>_idle<N>_to_echo the "
+    "medians of each round's ratio of the path to its floor (<path>_to_echo_rounds); <path>_model_*: the real "
+    "model, overhead = round trip - server model time; <path>_rerun_p50_us: the no-op paths again with the "
+    "server recording every session to a temporary .rrd (--rerun-save). Capacity: batching on and off, two servers taking turns at each level, a level's p99 the median over `repeats` passes over the levels (minutes apart; a pass that stopped below a level counts as over budget there), each run at least `level_seconds` long and long enough for `level_samples` replies (a level's `seconds`), its server_cpu_ms_per_reply and client_cpu_ms_per_reply the CPU time of the server process and of the bench process (the robots) over the level per reply, its mean_batch the sessions per model call of that server's batcher over the level; model_step_ms_by_sessions: the model's push of n sessions timed inside the batching server before the capacity search (n in turns, medians), model_batching_gain_by_sessions = n * step_ms[1] / step_ms[n], the factor by which batching cheapens a session's push, which bounds capacity_ratio; capacity_ratio under budget_ms, capacity_ratio_by_budget under each budget. The real model's two servers run `server_torch_threads` torch threads (OMP_WAIT_POLICY=PASSIVE, as `serve`), a model call over fewer than `parallel_from` sessions on one of them. "
+    "stall_*: `stall_robots` synthetic robots (no physics) in this process, each running the real "
+    "ControlLoop(realtime=True) at 30 Hz over ZeroMQ for `stall_seconds`; stall = the loop's EpisodeStats.stall_s "
+    "(see stall_definition), stall_rtt_* = its rtt_s, pooled over robots; medians of `repeats` runs."
+)
 
-        check_device(opt.device)
-    began = time.perf_counter()
-    obs, tactile, shape = _inputs(opt.size)
-    result: dict = {
-        "size": opt.size,
-        "quick": opt.quick,
-        "model": shape,
-        "machine": platform.processor() or platform.machine(),
-        "device": opt.device,
-        "server_torch_threads": _threads(opt),
-        "parallel_from": opt.parallel_from,
-        "notes": "loopback, one client process. *_echo_*: bare transports echoing the same PushTactile "
-        "(TCP raw bytes; ZeroMQ ROUTER/DEALER + our msgpack codec; grpcio unary / bidi stream + protobuf). "
-        "<path>_p50_us: our path with a no-op model (zmq; grpc = the client's default method, the Stream; "
-        "grpc_unary); <path>_idle<N>_p50_us: the same with N idle sessions open, <floor>_at_idle<N>_p50_us "
-        "the floors of those rounds; floors and no-op paths interleaved (`interleave` rounds, medians of "
-        "their p50s, every round's p50 in rounds_p50_us), <path>_to_echo and <path>_idle<N>_to_echo the "
-        "medians of each round's ratio of the path to its floor (<path>_to_echo_rounds); <path>_model_*: the real "
-        "model, overhead = round trip - server model time; <path>_rerun_p50_us: the no-op paths again with the "
-        "server recording every session to a temporary .rrd (--rerun-save). Capacity: batching on and off, two servers taking turns at each level, a level's p99 the median over `repeats` passes over the levels (minutes apart; a pass that stopped below a level counts as over budget there), each run at least `level_seconds` long and long enough for `level_samples` replies (a level's `seconds`), its server_cpu_ms_per_reply and client_cpu_ms_per_reply the CPU time of the server process and of the bench process (the robots) over the level per reply, its mean_batch the sessions per model call of that server's batcher over the level; model_step_ms_by_sessions: the model's push of n sessions timed inside the batching server before the capacity search (n in turns, medians), model_batching_gain_by_sessions = n * step_ms[1] / step_ms[n], the factor by which batching cheapens a session's push, which bounds capacity_ratio; capacity_ratio under budget_ms, capacity_ratio_by_budget under each budget. The real model's two servers run `server_torch_threads` torch threads (OMP_WAIT_POLICY=PASSIVE, as `serve`), a model call over fewer than `parallel_from` sessions on one of them. "
-        "stall_*: `stall_robots` synthetic robots (no physics) in this process, each running the real "
-        "ControlLoop(realtime=True) at 30 Hz over ZeroMQ for `stall_seconds`; stall = the loop's EpisodeStats.stall_s "
-        "(see stall_definition), stall_rtt_* = its rtt_s, pooled over robots; medians of `repeats` runs.",
-    }
-    _log(f"floors (echo servers) and our paths (no-op model), interleaved {opt.interleave}x ...")
-    result.update(side_by_side.measure(opt, obs, tactile, _clients, _log))
-    if opt.rerun_cost:
-        _log("our paths, no-op model, Rerun recording on ...")
-        result.update(_rerun_paths(opt, obs, tactile))
+
+def _real_model(opt: Any, obs: dict, tactile: np.ndarray) -> dict:
+    """Every figure of the real model's servers: paths, memory, the model's own gain, capacity, stall."""
     _log("our paths, real model ...")
+    result: dict = {}
     server = _model_server(opt, batching=True)
     try:
         result.update(_model_paths(server, opt, obs, tactile))
@@ -326,6 +312,33 @@ def run_bench(args: BenchServeOptions) -> int:
                 result.update(_replica_stall(server, opt, obs, tactile))
     finally:
         server.close()
+    return result
+
+
+def run_bench(args: BenchServeOptions) -> int:
+    opt = args.effective()
+    if opt.device != "cpu":  # one line with the fix before any server starts (torch loads only here)
+        from tacforcing.server.model.device import check_device
+
+        check_device(opt.device)
+    began = time.perf_counter()
+    obs, tactile, shape = _inputs(opt.size)
+    result: dict = {
+        "size": opt.size,
+        "quick": opt.quick,
+        "model": shape,
+        "machine": platform.processor() or platform.machine(),
+        "device": opt.device,
+        "server_torch_threads": _threads(opt),
+        "parallel_from": opt.parallel_from,
+        "notes": NOTES,
+    }
+    _log(f"floors (echo servers) and our paths (no-op model), interleaved {opt.interleave}x ...")
+    result.update(side_by_side.measure(opt, obs, tactile, _clients, _log))
+    if opt.rerun_cost:
+        _log("our paths, no-op model, Rerun recording on ...")
+        result.update(_rerun_paths(opt, obs, tactile))
+    result.update(_real_model(opt, obs, tactile))
     result["repeats"] = opt.repeats
     result["abnormal_child_exits"] = list(procs.ABNORMAL_EXITS)  # normally []
     result.update(_ratios(result))

@@ -7,6 +7,7 @@ import multiprocessing as mp
 from dataclasses import dataclass
 from multiprocessing.connection import Connection
 from pathlib import Path
+from typing import Any
 
 from tacforcing.server.benchmarks.serving.echo import echo_main
 from tacforcing.server.serving.options import AppOptions
@@ -24,25 +25,16 @@ def _rss_bytes() -> int:
     return 0
 
 
-def _server_main(
-    conn: Connection,
+def _server_app(
     config_name: str,
     batching: bool,
-    torch_threads: int,
     max_sessions: int,
     noop: bool,
     rerun_save: str | None,
     device: str,
     parallel_from: int,
-) -> None:
-    import gc
-    import logging
-
-    from tacforcing.server.serving.options import prefer_passive_openmp
-
-    prefer_passive_openmp()  # as `tacforcing serve`: before torch is imported
-    import torch
-
+) -> tuple[Any, Any]:
+    """(the policy, the serving app) of a bench server child."""
     from tacforcing.server.benchmarks.serving.noop_policy import NoopPolicy
     from tacforcing.server.model import ModelConfig, random_policy, tiny_config
     from tacforcing.server.serving.app import AppOptions, ServingApp
@@ -50,8 +42,6 @@ def _server_main(
     from tacforcing.server.serving.options import RerunOptions
     from tacforcing.server.serving.zmq_service import ZmqOptions
 
-    logging.basicConfig(level=logging.WARNING)
-    torch.set_num_threads(torch_threads)
     config = tiny_config() if config_name == "tiny" else ModelConfig()
     policy = NoopPolicy(config) if noop else random_policy(config, device=device)
     opts = AppOptions(
@@ -67,33 +57,51 @@ def _server_main(
         grace_s=2.0,
         rerun=None if rerun_save is None else RerunOptions(save=Path(rerun_save)),
     )
-    app = ServingApp(policy, opts)  # type: ignore[arg-type]
-    conn.send({name: app.address(name) for name in app.listeners})
-    while True:
-        cmd = conn.recv()
-        if cmd == "rss":
-            conn.send(_rss_bytes())
-        elif cmd == "rerun":  # what the recorder did so far: events written, dropped
-            rec = app.rerun
-            conn.send({"written": rec.written, "dropped": rec.dropped} if rec else None)
-        elif cmd == "batch_counts":  # the batcher's model calls and the requests they served so far
-            stats = app.core.batcher.stats
-            conn.send((stats.calls, stats.jobs))
-        elif isinstance(cmd, tuple) and cmd[0] == "model_step_ms":  # ("model_step_ms", repeats)
-            from tacforcing.server.benchmarks.serving.model_gain import step_ms_by_sessions
+    return policy, ServingApp(policy, opts)  # type: ignore[arg-type]
 
-            conn.send(step_ms_by_sessions(policy, repeats=cmd[1], threads=app.core.batcher.threads))
-        elif cmd == "stop":
-            app.drain()
-            # Release the servers now, while the interpreter is whole. Left to its finalization, a
-            # gRPC server beside a model that had served an overloaded level ended this child with
-            # "terminate called without an active exception" (SIGABRT) in 3 of 5 probes; released
-            # here, in none of 6. `tacforcing serve` after the same overload exits 0 (5 of 5).
-            app.listeners.clear()
-            del app
-            gc.collect()
-            conn.send("stopped")
-            return
+
+def _answer(cmd: object, policy: Any, app: Any) -> object:
+    """The reply to one of the parent's questions about the running server."""
+    if cmd == "rss":
+        return _rss_bytes()
+    if cmd == "rerun":  # what the recorder did so far: events written, dropped
+        rec = app.rerun
+        return {"written": rec.written, "dropped": rec.dropped} if rec else None
+    if cmd == "batch_counts":  # the batcher's model calls and the requests they served so far
+        stats = app.core.batcher.stats
+        return stats.calls, stats.jobs
+    if isinstance(cmd, tuple) and cmd[0] == "model_step_ms":  # ("model_step_ms", repeats)
+        from tacforcing.server.benchmarks.serving.model_gain import step_ms_by_sessions
+
+        return step_ms_by_sessions(policy, repeats=cmd[1], threads=app.core.batcher.threads)
+    raise ValueError(f"unknown command {cmd!r}")
+
+
+def _server_main(conn: Connection, config_name: str, batching: bool, torch_threads: int, *args: Any) -> None:
+    """A bench server child: ``args`` are :func:`_server_app`'s after ``batching``."""
+    import gc
+    import logging
+
+    from tacforcing.server.serving.options import prefer_passive_openmp
+
+    prefer_passive_openmp()  # as `tacforcing serve`: before torch is imported
+    import torch
+
+    logging.basicConfig(level=logging.WARNING)
+    torch.set_num_threads(torch_threads)
+    policy, app = _server_app(config_name, batching, *args)
+    conn.send({name: app.address(name) for name in app.listeners})
+    while (cmd := conn.recv()) != "stop":
+        conn.send(_answer(cmd, policy, app))
+    app.drain()
+    # Release the servers now, while the interpreter is whole. Left to its finalization, a gRPC
+    # server beside a model that had served an overloaded level ended this child with "terminate
+    # called without an active exception" (SIGABRT) in 3 of 5 probes; released here, in none of 6.
+    # `tacforcing serve` after the same overload exits 0 (5 of 5).
+    app.listeners.clear()
+    del app
+    gc.collect()
+    conn.send("stopped")
 
 
 @dataclass

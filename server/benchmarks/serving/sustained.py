@@ -64,7 +64,26 @@ def run_level(
     mean sessions per model call over the level."""
     meter = CpuMeter(server_pid)
     counts_before = batch_counts() if batch_counts is not None else None
-    ctx, latencies, errors = zmq.Context(), [], []
+    latencies: list[tuple[float, bool]] = []
+    errors = _drive(address, sessions, seconds, obs, tactile, latencies)
+    client_cpu_s, server_cpu_s = meter.read()
+    counts_after = batch_counts() if batch_counts is not None else None
+    return {
+        **_latency_figures(sessions, seconds, latencies),
+        "errors": len(errors),
+        # the whole level, its warm-up and chunk starts included; the robots' side is this process
+        "server_cpu_ms_per_reply": _per_reply(server_cpu_s, len(latencies)),
+        "client_cpu_ms_per_reply": _per_reply(client_cpu_s, len(latencies)),
+        "mean_batch": _mean_batch(counts_before, counts_after),
+    }
+
+
+def _drive(
+    address: str, sessions: int, seconds: float, obs: dict, tactile: np.ndarray, latencies: list
+) -> list[str]:
+    """The robots of one level, each on its thread, their ticks spread evenly over the period;
+    their (ms, starting) round trips go to ``latencies``; the errors they met are returned."""
+    ctx, errors = zmq.Context(), []
     gate = threading.Barrier(sessions + 1)
     warmup = min(1.0, max(0.3, seconds))  # for every robot to start its first chunk
     until = time.perf_counter() + warmup + seconds
@@ -92,15 +111,16 @@ def run_level(
     for t in threads:
         t.join(timeout=seconds + 30)
     ctx.term()
-    client_cpu_s, server_cpu_s = meter.read()
-    counts_after = batch_counts() if batch_counts is not None else None
+    return errors
+
+
+def _latency_figures(sessions: int, seconds: float, latencies: list[tuple[float, bool]]) -> dict:
     every = [ms for ms, _ in latencies]
     starts = [ms for ms, starting in latencies if starting]
     pushes = [ms for ms, starting in latencies if not starting]
     return {
         "sessions": sessions,
         "blocks": len(latencies),
-        "errors": len(errors),
         "p50_ms": _percentile(every, 50),
         "p99_ms": _percentile(every, 99),  # None: no reply at all, over any budget
         "max_ms": _percentile(every, 100),
@@ -110,10 +130,6 @@ def run_level(
         "late_blocks": sum(ms > 1e3 / BLOCK_HZ for ms in every),  # waited longer than one block period
         "expected_blocks": int(sessions * seconds * BLOCK_HZ),
         "seconds": seconds,
-        # the whole level, its warm-up and chunk starts included; the robots' side is this process
-        "server_cpu_ms_per_reply": _per_reply(server_cpu_s, len(latencies)),
-        "client_cpu_ms_per_reply": _per_reply(client_cpu_s, len(latencies)),
-        "mean_batch": _mean_batch(counts_before, counts_after),
     }
 
 
