@@ -64,6 +64,24 @@ class ServingApp:
             opt.replica_id,
             opt.parallel_from,
         )
+        self.core.observer = Observers(*self._observers(policy, opt))
+        try:
+            self.listeners: dict[str, Listener] = start_listeners(self.core, opt)
+        except BaseException:  # a port taken: nothing of ours keeps running
+            self._close_observers()
+            raise
+        self._stopped = threading.Event()
+        self._sweeper = threading.Thread(target=self._sweep, name="session-sweeper", daemon=True)
+        self._sweeper.start()
+        # The memory estimate runs a model call: after the listeners serve, not before (a restart
+        # is back sooner; the store learns every session's size anyway, and this call warms up).
+        threading.Thread(
+            target=self._measure_session, args=(policy,), name="session-size", daemon=True
+        ).start()
+        self._log_ready(policy)
+
+    def _observers(self, policy: TacForcingPolicy, opt: AppOptions) -> list[Observer]:
+        """The session log, and the Rerun recording and metrics when asked for."""
         self.metrics: MetricsEndpoint | None = None
         self.rerun: RerunObserver | None = None
         observers: list[Observer] = [SessionLog()]
@@ -79,21 +97,7 @@ class ServingApp:
             counting = ServingMetrics(self.core, rerun=self.rerun)
             observers.insert(0, counting)
             self.metrics = counting.serve(opt.metrics)
-        self.core.observer = Observers(*observers)
-        try:
-            self.listeners: dict[str, Listener] = start_listeners(self.core, opt)
-        except BaseException:  # a port taken: nothing of ours keeps running
-            self._close_observers()
-            raise
-        self._stopped = threading.Event()
-        self._sweeper = threading.Thread(target=self._sweep, name="session-sweeper", daemon=True)
-        self._sweeper.start()
-        # The memory estimate runs a model call: after the listeners serve, not before (a restart
-        # is back sooner; the store learns every session's size anyway, and this call warms up).
-        threading.Thread(
-            target=self._measure_session, args=(policy,), name="session-size", daemon=True
-        ).start()
-        self._log_ready(policy)
+        return observers
 
     def _measure_session(self, policy: TacForcingPolicy) -> None:
         size = policy.session_bytes()
