@@ -62,3 +62,16 @@ def test_no_default_literal_is_restated():
         if len(locs) > 1 and key[0] not in DIFFERENT_CONCEPTS
     }
     assert not repeated, "import the one definition instead of restating it"
+
+
+def test_the_default_model_is_shaped_like_the_simulated_robot():
+    """The model may not import the simulator, so its observation defaults are a second statement of
+    the simulator's spec: the sim-shaped config (built from the spec) may differ from them only in
+    the instruction limit, which it sizes from the tasks."""
+    import dataclasses
+
+    from tacforcing.server.model import ModelConfig
+    from tacforcing.server.serving.random_init import sim_robot_config
+
+    default, sim = dataclasses.asdict(ModelConfig()), dataclasses.asdict(sim_robot_config("default"))
+    assert {name for name in default if default[name] != sim[name]} <= {"max_instruction_bytes"}

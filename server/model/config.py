@@ -57,9 +57,10 @@ class ModelConfig:
     # model's error scales with how far actions move within a chunk, not with the whole workspace.
     # Needs last_action_input. Old configs lack it: absolute.
     relative_actions: bool = False
-    # observation
+    # observation: the simulated robot's (the model may not import the simulator; that they agree is
+    # tests/test_option_defaults.py's to hold)
     action_dim: int = 16
-    proprio_dim: int = 16
+    proprio_dim: int = 32
     cameras: tuple[str, ...] = ("top", "left_wrist", "right_wrist")
     image_size: tuple[int, int] = (64, 64)
     num_fingertips: int = 4  # M
