@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from experiments.ablation_report import run_name
+from tacforcing.sim.spec import BLOCK, HORIZON  # the simulator's chunk, as the ablation trained it
 
 
 def at_chunk_start(steps: int, horizon: int, block: int) -> bool:
@@ -88,8 +89,8 @@ def pooled_by_config(result: dict[str, dict[str, dict[str, Any]]]) -> dict[str, 
 def main(argv: Sequence[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("evals", nargs="+", type=Path, help="tacforcing eval --json summaries")
-    parser.add_argument("--horizon", type=int, default=50, help="H, actions per chunk")
-    parser.add_argument("--block", type=int, default=5, help="B, actions per block")
+    parser.add_argument("--horizon", type=int, default=HORIZON, help="H, actions per chunk")
+    parser.add_argument("--block", type=int, default=BLOCK, help="B, actions per block")
     parser.add_argument("--json", type=Path, help="write the counts here")
     parser.add_argument("--pool", action="store_true", help="sum eval-<config>-s<seed>.json files over seeds")
     args = parser.parse_args(argv)
