@@ -7,13 +7,14 @@ layouts are text. A line with ``[…]`` or ``A|B|C`` in its arguments is a usage
 
 How (the small-size marker, one rule for every page): each block runs in a fresh folder that links
 the repository's top-level folders, so its relative paths work and what it writes stays there.
-Long jobs run at small sizes: ``--episodes N`` → 1, ``--steps N`` → 2 (``run`` also gets
-``--max-steps 10``). Servers bind 127.0.0.1 on free ports (``--host``/``--*-port`` rewritten) and
-are stopped once listening. Addresses of a server the page assumes (``127.0.0.1:50051``,
-``GPU_BOX:5555``, ``tcp://127.0.0.1:5555``) point at the shipped checkpoint, served by this test on
-free ports. Demonstrations another page records (``data/demos32v2``) are recorded first, one
-episode. A line that cannot run here is skipped with its reason (:data:`CANNOT`); a block that
-takes a minute runs under ``-m slow`` (:data:`SLOW`).
+Long jobs run at small sizes: ``--episodes N`` → 1, ``--steps N`` → 2, ``--rounds N`` → 1 (``run``
+also gets ``--max-steps 10``). Servers bind 127.0.0.1 on free ports (``--host``/``--*-port``
+rewritten) and are stopped once listening. Addresses of a server the page assumes
+(``127.0.0.1:50051``, ``GPU_BOX:5555``, ``tcp://127.0.0.1:5555``) point at the shipped checkpoint,
+served by this test on free ports. Demonstrations a line reads (``--data data/X``) that the block
+has not written are recorded first, one episode of lift_can. A line that cannot run here is
+skipped with its reason (:data:`CANNOT`); a block that takes a minute runs under ``-m slow``
+(:data:`SLOW`).
 """
 
 from __future__ import annotations
@@ -148,7 +149,7 @@ def small(line: str, served: dict[str, str]) -> list[str]:
         words[0] = str(BIN / Path(words[0]).name)
     elif words[0] in ("python", "python3"):
         words[0] = sys.executable
-    flags = {"--episodes": "1", "--steps": "2", "--host": "127.0.0.1"}
+    flags = {"--episodes": "1", "--steps": "2", "--rounds": "1", "--host": "127.0.0.1"}
     flags |= {f"--{p}-port": "0" for p in ("grpc", "zmq", "openpi", "metrics")}
     out = [flags[words[i - 1]] if i and words[i - 1] in flags else w for i, w in enumerate(words)]
     if "run" in out and "--server" in out:
@@ -179,8 +180,9 @@ def _serve(argv: list[str], cwd: Path) -> None:
         proc.communicate(timeout=60)
 
 
-DEMOS = "data/demos32v2"  # demonstrations a page records on another page's command
-RECORD = f"tacforcing collect --task lift_can --episodes 1 --out {DEMOS} --image-size 32"
+# --data or a first argument under data/ that no line of the block writes: recorded first
+NEEDS_DEMOS = re.compile(r"(?:--data |lerobot_collect )(data/[\w.-]+)")
+RECORD = "tacforcing collect --task lift_can --episodes 1 --out {} --image-size 32"
 
 
 def _run(line: str, served: dict[str, str], cwd: Path) -> None:
@@ -194,8 +196,9 @@ def _shell(block: Block, served: dict[str, str], cwd: Path) -> None:
     for line in _commands(block.text):
         if synopsis(line) or cannot(line):
             continue
-        if DEMOS in line and f"--out {DEMOS}" not in line and not (cwd / DEMOS).exists():
-            _run(RECORD, served, cwd)  # recorded as the page that shows it does, at a small size
+        for demos in NEEDS_DEMOS.findall(line):
+            if not (cwd / demos).exists():  # recorded as the page that shows it does, small
+                _run(RECORD.format(demos), served, cwd)
         argv = small(line, served)
         if "serve" in argv[1:2]:
             _serve(argv, cwd)

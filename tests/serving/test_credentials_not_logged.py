@@ -99,6 +99,8 @@ def test_tokens_are_in_no_log_line_of_serve_or_run(fmt):
         out, err = server.communicate(timeout=60)
     served = "".join(lines) + err + out
     assert "DEBUG" in served and "websocket" in served  # the level the leak was seen at, and openpi ran
+    dumps = [line for line in served.splitlines() if "websockets." in line and "DEBUG" in line]
+    assert not dumps, dumps[:3]  # the library's request/frame dumps: most of a DEBUG log before
     for text in (served, run.stdout + run.stderr):
         for token in (TOKEN, WRONG):
             assert token not in text, [line for line in text.splitlines() if token in line][:3]
