@@ -6,7 +6,8 @@ command line starts with a command (``tacforcing``, ``python``, ``bash`` …); d
 layouts are text. A line with ``[…]`` or ``A|B|C`` in its arguments is a usage synopsis, not a command.
 
 How (the small-size marker, one rule for every page): each block runs in a fresh folder that links
-the repository's top-level folders, so its relative paths work and what it writes stays there.
+the top-level folders of a copy of the repository, so its relative paths work and what it writes
+never reaches the repository (checked: ``git status`` is the same after the test).
 Long jobs run at small sizes: ``--episodes N`` → 1, ``--steps N`` → 2, ``--rounds N`` → 1 (``run``
 also gets ``--max-steps 10``). Servers bind 127.0.0.1 on free ports (``--host``/``--*-port``
 rewritten) and are stopped once listening. Addresses of a server the page assumes
@@ -22,6 +23,7 @@ from __future__ import annotations
 import os
 import re
 import shlex
+import shutil
 import signal
 import subprocess
 import sys
@@ -123,12 +125,36 @@ def served():
     app.drain()
 
 
-@pytest.fixture
-def folder(tmp_path: Path) -> Path:
-    """A fresh working folder that sees the repository's top-level folders."""
+def _status() -> str:
+    out = subprocess.run(["git", "status", "--porcelain"], cwd=ROOT, capture_output=True, text=True)
+    return out.stdout if out.returncode == 0 else ""
+
+
+@pytest.fixture(scope="module")
+def sandbox(tmp_path_factory) -> Path:
+    """A copy of the repository's files (a documented command may write into results/ or
+    tests/golden/: never into the repository itself, which this test checks at the end)."""
+    before = _status()
+    copy = tmp_path_factory.mktemp("repository")
+    skip = shutil.ignore_patterns(".git", ".venv", "*.egg-info", "__pycache__", "data", "runs")
     for entry in ROOT.iterdir():
-        if entry.name not in (".git", ".venv") and not entry.name.endswith(".egg-info"):
-            (tmp_path / entry.name).symlink_to(entry)
+        if entry.name not in (".git", ".venv", "build") and not entry.name.endswith(".egg-info"):
+            (shutil.copytree if entry.is_dir() else shutil.copy2)(
+                entry, copy / entry.name, **_opts(entry, skip)
+            )
+    yield copy
+    assert _status() == before, "a documented command changed the repository"
+
+
+def _opts(entry: Path, skip) -> dict:  # noqa: ANN001 - shutil's ignore callable
+    return {"ignore": skip, "symlinks": True} if entry.is_dir() else {}
+
+
+@pytest.fixture
+def folder(tmp_path: Path, sandbox: Path) -> Path:
+    """A fresh working folder that sees the copied repository's top-level folders."""
+    for entry in sandbox.iterdir():
+        (tmp_path / entry.name).symlink_to(entry)
     return tmp_path
 
 
