@@ -183,7 +183,8 @@ class GrpcTransport:
         try:
             return self._call("GetServerInfo", pb.GetServerInfoRequest(), timeout_s, codec.info_from_proto)
         except PolicyError as exc:  # the first call of a session: tell a wrong port from a dead one
-            if exc.code == Code.UNAVAILABLE and "Socket closed" in exc.message and speaks_http1(self.address):
+            # grpc says "Socket closed", "Connection reset" or "http1.x server" as it likes
+            if exc.code == Code.UNAVAILABLE and speaks_http1(self.address):
                 raise PolicyError(Code.INCOMPATIBLE, HTTP1) from None
             raise
 
