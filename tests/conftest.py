@@ -46,3 +46,16 @@ def tiny_vlm(tmp_path_factory):
     from tests.vlm import write_tiny_vlm
 
     return write_tiny_vlm(tmp_path_factory.mktemp("vlm") / "tiny-idefics3")
+
+
+@pytest.fixture(autouse=True)
+def _root_logging_restored():
+    """A command run in-process (serve, run) configures the root logger on the stderr pytest
+    captured for that test; restored after it, so a later test's lines do not go to a closed stream."""
+    import logging
+
+    root = logging.getLogger()
+    handlers, level = root.handlers[:], root.level
+    yield
+    root.handlers[:] = handlers
+    root.setLevel(level)

@@ -11,8 +11,9 @@ def _hostport(app, transport: str) -> str:
 
 
 def _one_line(capsys) -> str:
-    (line,) = capsys.readouterr().err.strip().splitlines()
-    return line
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1, lines
+    return lines[0]
 
 
 def test_grpc_client_on_the_zeromq_port(app, capsys):
