@@ -44,12 +44,19 @@ def make_env(
     )
 
 
-def make_expert(task: str, env: Any, reactive: bool = True, plan: dict[str, float] | None = None) -> Any:
+def make_expert(
+    task: str,
+    env: Any,
+    reactive: bool = True,
+    plan: dict[str, float] | None = None,
+    touch_period: int | None = SPEC.block,
+) -> Any:
     """The scripted expert for `task` on `env` (privileged state); `reactive=False` never reacts to
-    touch and follows the constant plan `plan` (defaults: the expert's `default_plan`)."""
+    touch and follows the constant plan `plan` (defaults: the expert's `default_plan`). The reactive
+    expert reads touch every `touch_period` control steps (default: every block; None: never)."""
     from tacforcing.sim.experts import make_expert as _make
 
-    return _make(task, env, reactive=reactive, plan=plan)
+    return _make(task, env, reactive=reactive, plan=plan, touch_period=touch_period)
 
 
 register_gym_ids()

@@ -68,6 +68,7 @@ class TacForcingEnv(gym.Env):
             raise ValueError(f"action must have shape ({SPEC.action_dim},), got {action.shape}")
         if not np.all(np.isfinite(action)):
             raise ValueError("action contains NaN or inf")
+        self.task.before_step(self.physics, self._step)
         self.physics.control_step(np.clip(action, ACTION_LOW, ACTION_HIGH))
         outcome = self.task.evaluate(self.physics, self._step)
         unstable = self.physics.unstable()

@@ -90,6 +90,16 @@ class Physics:
         if quat is not None:
             self.model.body_quat[bid] = quat
 
+    def set_external_force(self, body: str, force: np.ndarray, point: np.ndarray | None = None) -> None:
+        """A world-frame force (N) on `body`, at its centre of mass or at world `point`; held until
+        changed (`reset` clears it). Loads that change during an episode (a can being filled)."""
+        bid = self.model.body(body).id
+        wrench = np.zeros(6)
+        wrench[:3] = force
+        if point is not None:  # MuJoCo applies xfrc at the centre of mass: add the lever's torque
+            wrench[3:] = np.cross(np.asarray(point) - self.data.xipos[bid], force)
+        self.data.xfrc_applied[bid] = wrench
+
     def reset(self) -> None:
         """Start state; recomputes the constants MuJoCo derives from the (possibly changed) model."""
         mujoco.mj_setConst(

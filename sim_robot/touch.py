@@ -42,6 +42,19 @@ def slip_speed(maps: np.ndarray, hand: str) -> float:
     return float(max(np.hypot(s[p, 3], s[p, 4]) for p in PADS_OF_HAND[hand]))
 
 
+def load_slip(maps: np.ndarray, hand: str) -> float:
+    """The hand's largest load-weighted slip speed along the fingers (m/s): the direction a held
+    object's weight pulls; sideways slip (a swinging object) does not mean the grip is too light."""
+    s = pad_summary(maps)
+    return float(max(abs(s[p, 4]) for p in PADS_OF_HAND[hand]))
+
+
+def carried_shear(maps: np.ndarray, hand: str) -> float:
+    """The load one pad of the hand carries along the fingers (N): the mean |shear y| of its two pads."""
+    s = pad_summary(maps)
+    return float(np.mean([abs(s[p, 2]) for p in PADS_OF_HAND[hand]]))
+
+
 def grip_force(maps: np.ndarray, hand: str) -> float:
     """The hand's pinch force (N): the smaller of its two pads' total normal force."""
     s = pad_summary(maps)

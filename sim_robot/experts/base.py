@@ -30,13 +30,25 @@ class Expert:
 
     default_plan: ClassVar[dict[str, float]] = {}
 
-    def __init__(self, env: Any, reactive: bool = True, plan: dict[str, float] | None = None) -> None:
+    def __init__(
+        self,
+        env: Any,
+        reactive: bool = True,
+        plan: dict[str, float] | None = None,
+        touch_period: int | None = BLOCK,
+    ) -> None:
         unknown = set(plan or {}) - set(self.default_plan)
         if unknown:
             raise ValueError(f"unknown plan parameters {sorted(unknown)}; known: {sorted(self.default_plan)}")
+        if touch_period is not None and touch_period < 1:
+            raise ValueError(f"touch_period must be a positive number of control steps or None, got {touch_period}")
         self.env, self.reactive = env, reactive
+        # The information-latency oracle: the expert reads touch (and reacts to it) only every
+        # `touch_period` control steps; None = never. The default, BLOCK, is what demonstrations use.
+        self.touch_period = touch_period
         self.params = {**self.default_plan, **(plan or {})}
         self.t = 0
+        self.reaction_steps: list[int] = []  # steps at which a reaction changed the plan
         # Set to a list to record (step, touch, proprio, change of the next block's mean action) at
         # each reaction.
         self.corrections: list[tuple[int, np.ndarray, np.ndarray, np.ndarray]] | None = None
@@ -48,14 +60,18 @@ class Expert:
 
     def reset(self) -> None:
         self.t = 0
+        self.reaction_steps = []
         self.setup()
 
     def act(self, obs: dict[str, Any]) -> np.ndarray:
-        if self.reactive and self.t % BLOCK == 0:
+        if self.reactive and self.touch_period is not None and self.t % self.touch_period == 0:
+            before = self._twin()
             if self.corrections is None:
                 self.react(obs)
             else:
                 self._react_recorded(obs)
+            if self._plan_changed(before):
+                self.reaction_steps.append(self.t)
         action = self.plan(self.t)
         self.t += 1
         return np.asarray(action, dtype=np.float32)
@@ -70,10 +86,15 @@ class Expert:
         delta = (changed - unchanged).mean(axis=0)
         self.corrections.append((self.t, obs["tactile"].copy(), obs["proprio"].copy(), delta))
 
+    def _plan_changed(self, before: Expert) -> bool:
+        """Whether the reaction just made changed the next block's commands (memory alone is no reaction)."""
+        after = self._twin()
+        return any(not np.allclose(before.plan(self.t + i), after.plan(self.t + i)) for i in range(BLOCK))
+
     def _twin(self) -> Expert:
         twin = copy.copy(self)
         for key, value in vars(self).items():
-            if key not in ("env", "corrections"):
+            if key not in ("env", "corrections", "reaction_steps"):
                 setattr(twin, key, copy.deepcopy(value))
         return twin
 

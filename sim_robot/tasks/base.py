@@ -37,6 +37,9 @@ class Task:
         """Sample the hidden (and visible) variation and write it into the model and state."""
         raise NotImplementedError
 
+    def before_step(self, physics: Physics, step: int) -> None:
+        """Called before control step `step` runs: time-varying loads go here (default: none)."""
+
     def evaluate(self, physics: Physics, step: int) -> Outcome:
         """Called after every control step."""
         raise NotImplementedError
@@ -52,3 +55,41 @@ def pinch_force(physics: Physics, hand: str, object_geoms: set[int]) -> float:
         physics.contact_force(physics.geom_ids(f"{hand}_{f}_pad", f"{hand}_{f}_link"), object_geoms)
         for f in ("thumb", "index")
     )
+
+
+class WindowedForce:
+    """The mean of the last `window` readings: damage judged on a short-window force, not a spike."""
+
+    def __init__(self, window: int) -> None:
+        self.window, self._recent = window, []
+
+    def add(self, force: float) -> float:
+        self._recent = (self._recent + [force])[-self.window :]
+        return float(np.mean(self._recent))
+
+
+@dataclass(frozen=True)
+class FillSchedule:
+    """Mass that flows into an object at a hidden onset: linear over `steps` control steps."""
+
+    mass: float
+    onset: int
+    steps: int
+
+    @classmethod
+    def draw(
+        cls, rng: np.random.Generator, mass_range: tuple[float, float], onset_range: tuple[int, int], steps: int
+    ) -> FillSchedule:
+        mass = float(rng.uniform(*mass_range))
+        return cls(mass=mass, onset=int(rng.integers(onset_range[0], onset_range[1] + 1)), steps=steps)
+
+    @property
+    def end(self) -> int:
+        return self.onset + self.steps
+
+    def added_mass(self, step: int) -> float:
+        """Mass (kg) added by the end of control step `step`."""
+        return self.mass * float(np.clip((step + 1 - self.onset) / self.steps, 0.0, 1.0))
+
+    def hidden(self) -> dict[str, float]:
+        return {"fill_mass": self.mass, "fill_onset": float(self.onset)}
