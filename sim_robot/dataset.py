@@ -1,7 +1,7 @@
 """On-disk demonstrations: one compressed .npz per episode plus a manifest.json (numpy only).
 
 Layout of DIR:
-  manifest.json            {"format": "tacforcing-sim-demos/2", "episodes": [entry, ...]}
+  manifest.json            {"format": "tacforcing-sim-demos/3", "episodes": [entry, ...]}
   <task>/ep_<seed>.npz     np.savez_compressed arrays, step t = the observation before action t:
       images (T, 3, h, w, 3) uint8  cameras in SPEC.cameras order
       proprio (T, D_s) float32, actions (T, D_a) float32, tactile (T, 4, 5, 16, 16) float32
@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-FORMAT = "tacforcing-sim-demos/2"
+FORMAT = "tacforcing-sim-demos/3"
 ARRAYS = ("images", "proprio", "actions", "tactile")
 
 
@@ -47,7 +47,7 @@ def read_manifest(root: Path) -> dict[str, Any]:
     if not path.exists():
         return {"format": FORMAT, "episodes": []}
     manifest = json.loads(path.read_text())
-    if manifest.get("format") != FORMAT:  # /1 was recorded by an earlier simulator: never mix them
+    if manifest.get("format") != FORMAT:  # /1 and /2 were recorded by earlier simulators: never mix them
         raise CorruptEpisodeError(
             f"{path}: format {manifest.get('format')!r}, this simulator records {FORMAT!r}; record again"
         )

@@ -24,6 +24,7 @@ from tacforcing.sim.dart import ExecutionNoise
 from tacforcing.sim.spec import BLOCK, HORIZON
 
 TUNE_SEED0 = 700_000
+NO_NOISE = ExecutionNoise()
 REFRESH_NAMES = {"step": 1, "block": BLOCK, "chunk": HORIZON, "never": None}
 
 
@@ -60,7 +61,7 @@ def run_episodes(
     reactive: bool = True,
     plan: dict | None = None,
     period: int | None = BLOCK,
-    noise: ExecutionNoise = ExecutionNoise(),
+    noise: ExecutionNoise = NO_NOISE,
 ) -> tuple[dict[str, int], list[int | None]]:
     """Outcome counts ("success" or the failure cause) over the given seeds, and each episode's
     first reaction step (None where the expert never changed its plan)."""
@@ -100,7 +101,7 @@ def reaction_summary(first: list[int | None]) -> dict[str, Any]:
     summary: dict[str, Any] = {"episodes_without": len(first) - len(steps)}
     if len(steps):
         q = np.percentile(steps, [0, 10, 50, 90, 100])
-        summary.update(dict(zip(("min", "p10", "median", "p90", "max"), (float(x) for x in q))))
+        summary.update(dict(zip(("min", "p10", "median", "p90", "max"), (float(x) for x in q), strict=True)))
         summary["by_chunk"] = np.bincount(steps // HORIZON).tolist()
     return summary
 
@@ -111,7 +112,7 @@ def task_record(
     seed0: int,
     tune_episodes: int,
     refresh: str = "block",
-    noise: ExecutionNoise = ExecutionNoise(),
+    noise: ExecutionNoise = NO_NOISE,
 ) -> dict[str, Any]:
     seeds = range(seed0, seed0 + episodes)
     reactive, first = run_episodes(task, seeds, period=touch_period(refresh), noise=noise)
@@ -142,7 +143,10 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--episodes", type=int, default=100, help="test episodes per task")
     p.add_argument("--seed0", type=int, default=900_000, help="first test seed")
     p.add_argument(
-        "--tune-episodes", type=int, default=50, help="tuning episodes per touch-free plan (0: skip the search)"
+        "--tune-episodes",
+        type=int,
+        default=50,
+        help="tuning episodes per touch-free plan (0: skip the search)",
     )
     p.add_argument("--task", default="all", choices=["all", *TASKS])
     p.add_argument(
@@ -151,8 +155,12 @@ def parser() -> argparse.ArgumentParser:
         type=lambda v: (touch_period(v), v)[1],
         help="how often the reactive expert reads touch: step, block, chunk, never or a number of steps",
     )
-    p.add_argument("--grip-noise-mm", type=millimetres, default=0.0, help="i.i.d. noise on every finger closure")
-    p.add_argument("--arm-noise-mm", type=millimetres, default=0.0, help="i.i.d. noise on every wrist position")
+    p.add_argument(
+        "--grip-noise-mm", type=millimetres, default=0.0, help="i.i.d. noise on every finger closure"
+    )
+    p.add_argument(
+        "--arm-noise-mm", type=millimetres, default=0.0, help="i.i.d. noise on every wrist position"
+    )
     p.add_argument("--json", help="write the records here (a list, one per task)")
     return p
 
@@ -164,7 +172,9 @@ def main(argv: list[str] | None = None) -> None:
     noise = ExecutionNoise(grip_mm=args.grip_noise_mm, arm_mm=args.arm_noise_mm)
     records = []
     for task in TASKS if args.task == "all" else [args.task]:
-        records.append(task_record(task, args.episodes, args.seed0, args.tune_episodes, args.touch_refresh, noise))
+        records.append(
+            task_record(task, args.episodes, args.seed0, args.tune_episodes, args.touch_refresh, noise)
+        )
         print(json.dumps(records[-1]), flush=True)
     if args.json:
         with open(args.json, "w") as f:

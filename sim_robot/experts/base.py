@@ -41,7 +41,9 @@ class Expert:
         if unknown:
             raise ValueError(f"unknown plan parameters {sorted(unknown)}; known: {sorted(self.default_plan)}")
         if touch_period is not None and touch_period < 1:
-            raise ValueError(f"touch_period must be a positive number of control steps or None, got {touch_period}")
+            raise ValueError(
+                f"touch_period must be a positive number of control steps or None, got {touch_period}"
+            )
         self.env, self.reactive = env, reactive
         # The information-latency oracle: the expert reads touch (and reacts to it) only every
         # `touch_period` control steps; None = never. The default, BLOCK, is what demonstrations use.

@@ -83,7 +83,9 @@ class PinchLiftExpert(Expert):
             held, last = self.lift >= LIFT_TOP, self.last_shear[hand]
             growth = max(shear - last, 0.0) if last is not None else 0.0
             self.last_shear[hand] = shear if held else None
-            grip = max(self.grip[hand], SHEAR_GAIN * (shear + growth) + GRIP_MARGIN) if held else self.grip[hand]
+            grip = (
+                max(self.grip[hand], SHEAR_GAIN * (shear + growth) + GRIP_MARGIN) if held else self.grip[hand]
+            )
             if load_slip(obs["tactile"], hand) > SLIP_THRESHOLD:
                 grip *= GRIP_GAIN
                 self.hold_until = self.t + BLOCK  # a block back down, while the grip catches up

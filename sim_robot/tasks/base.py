@@ -48,6 +48,11 @@ class Task:
         """State only the scripted expert may use."""
         return {}
 
+    def probe_targets(self, step: int) -> dict[str, float]:
+        """The hidden state that decides control step `step`, the quantities `leak_probe` asks of what
+        a policy observes (default: the constant hidden variables)."""
+        return {k: float(v) for k, v in self.hidden.items()}
+
 
 def pinch_force(physics: Physics, hand: str, object_geoms: set[int]) -> float:
     """Largest per-finger normal force (N) between one hand's two pads and an object."""
@@ -78,7 +83,11 @@ class FillSchedule:
 
     @classmethod
     def draw(
-        cls, rng: np.random.Generator, mass_range: tuple[float, float], onset_range: tuple[int, int], steps: int
+        cls,
+        rng: np.random.Generator,
+        mass_range: tuple[float, float],
+        onset_range: tuple[int, int],
+        steps: int,
     ) -> FillSchedule:
         mass = float(rng.uniform(*mass_range))
         return cls(mass=mass, onset=int(rng.integers(onset_range[0], onset_range[1] + 1)), steps=steps)

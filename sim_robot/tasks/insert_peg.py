@@ -23,6 +23,8 @@ INSERT_DEPTH = 0.015  # success: peg bottom this far below the hole's top
 JAM_FORCE = 40.0  # N between peg and hole block
 OFFSET_RANGE = 0.004  # m: hidden hole offset along the grasp axis, uniform ±
 PEG_HALF = 0.03
+HOLE_CLEARANCE = 0.00075  # m per side between the peg (10 mm square) and the hole (11.5 mm)
+MAX_PEG_TILT = 0.2  # rad: a peg in the hole cannot lean further than this
 GRASP_DZ = -0.105  # right wrist height offset that holds the peg 1.5 cm above the hole
 GRASP_CLOSURE = 0.047
 SETTLE_CLOSURE = GRASP_CLOSURE + 10.0 / 500.0  # 10 N per finger
@@ -55,12 +57,27 @@ class InsertPeg(Task):
         block = physics.body_geom_ids("hole")
         if physics.contact_force(physics.geom_ids("peg"), block) > JAM_FORCE:
             return Outcome(failure="jammed")
-        bottom = physics.body_pos("peg")[2] - PEG_HALF
-        if bottom < HOLE_TOP - INSERT_DEPTH:
+        if self.inserted(physics):
             return Outcome(success=True)
         if step + 1 >= self.max_steps:
             return Outcome(failure="not_inserted")
         return Outcome()
+
+    def inserted(self, physics: Physics) -> bool:
+        """The peg stands upright inside the hole, held, its bottom INSERT_DEPTH below the top: a
+        dropped peg lying on the table is low too, but neither upright, over the hole nor held."""
+        pos, axis = physics.body_pos("peg"), physics.body_mat("peg")[:, 2]
+        hole = physics.body_pos("hole")[:2]
+        inside = np.abs(pos[:2] - hole).max() < HOLE_CLEARANCE
+        deep = pos[2] - PEG_HALF < HOLE_TOP - INSERT_DEPTH
+        return bool(inside and deep and axis[2] > np.cos(MAX_PEG_TILT) and self.held(physics))
+
+    def held(self, physics: Physics) -> bool:
+        """Both right pads touch the peg: an insertion is placed, not dropped."""
+        peg = physics.geom_ids("peg")
+        return all(
+            physics.contact_force(physics.geom_ids(f"rh_{f}_pad"), peg) > 0.1 for f in ("thumb", "index")
+        )
 
     def privileged(self, physics: Physics) -> dict[str, np.ndarray | float]:
         rim = physics.contact_force(physics.geom_ids("peg"), physics.body_geom_ids("hole"))

@@ -99,5 +99,10 @@ class LiftBar(Task):
             return Outcome(failure="slipped")
         return Outcome()
 
+    def probe_targets(self, step: int) -> dict[str, float]:
+        """What decides the grip at `step`: the mass landed so far (and, on the bar, its moment)."""
+        added = self.load.added_mass(step)
+        return {"added_mass": added, "load_moment": added * self.load_x}
+
     def privileged(self, physics: Physics) -> dict[str, np.ndarray | float]:
         return {"bar_pos": physics.body_pos("bar"), **self.hidden}

@@ -66,7 +66,9 @@ class LiftCan(Task):
 
     def evaluate(self, physics: Physics, step: int) -> Outcome:
         lift = physics.body_pos("can")[2] - REST_Z
-        if self._grip.add(pinch_force(physics, "rh", physics.geom_ids("can"))) > CRUSH_RATIO * self.weight(step):
+        if self._grip.add(pinch_force(physics, "rh", physics.geom_ids("can"))) > CRUSH_RATIO * self.weight(
+            step
+        ):
             return Outcome(failure="crushed")
         self._peak = max(self._peak, lift)
         if self._peak > 0.03 and lift < 0.01:
@@ -77,6 +79,10 @@ class LiftCan(Task):
         if step + 1 >= self.max_steps:
             return Outcome(failure="slipped")
         return Outcome()
+
+    def probe_targets(self, step: int) -> dict[str, float]:
+        """What decides the grip at `step`: the mass landed so far (and, on the bar, its moment)."""
+        return {"added_mass": self.fill.added_mass(step)}
 
     def privileged(self, physics: Physics) -> dict[str, np.ndarray | float]:
         return {"can_pos": physics.body_pos("can"), **self.hidden}

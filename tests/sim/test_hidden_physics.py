@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 
 from tacforcing.sim import TASKS, make_env, make_expert
-from tacforcing.sim.tasks.lift_bar import load_share
+from tacforcing.sim.tasks.lift_bar import combined_com, load_share
+from tacforcing.sim.tasks.lift_can import EMPTY_MASS
 from tacforcing.sim.touch import PADS_OF_HAND, pad_summary
 
 FREE_BODY = {"lift_can": "can", "lift_bar": "bar", "insert_peg": "peg"}
@@ -31,13 +32,10 @@ def _free_fall(env, body: str) -> float:
 @pytest.mark.parametrize("task", sorted(FREE_BODY))
 def test_free_fall_is_g_for_every_sampled_mass(task):
     env = make_env(task, render=False)
-    masses = set()
     for seed in SEEDS:
-        _, info = env.reset(seed=seed)
-        masses.add(round(float(env.unwrapped.physics.model.body(FREE_BODY[task]).mass[0]), 6))
+        env.reset(seed=seed)
         assert _free_fall(env, FREE_BODY[task]) == pytest.approx(-9.81, rel=0.01)
     env.close()
-    assert task == "insert_peg" or len(masses) == len(SEEDS)  # the mass really varies
 
 
 def _hold(env, expert, seed: int) -> tuple[dict, np.ndarray]:
@@ -50,23 +48,36 @@ def _hold(env, expert, seed: int) -> tuple[dict, np.ndarray]:
     return info, obs["tactile"]
 
 
-def test_lift_bar_load_share_follows_the_hidden_centre_of_mass():
+def _carried(touch: np.ndarray, hand: str) -> float:
+    s = pad_summary(touch)
+    return -sum(s[p, 2] for p in PADS_OF_HAND[hand])  # shear y: the weight the pads hold up
+
+
+def test_the_poured_mass_weighs_on_the_pads_like_the_can_itself():
+    env = make_env("lift_can", render=False)
+    expert = make_expert("lift_can", env)
+    for seed in (20, 21, 22):
+        info, touch = _hold(env, expert, seed)
+        assert info["success"], info
+        expected = (EMPTY_MASS + info["hidden"]["fill_mass"]) * 9.81
+        assert _carried(touch, "rh") == pytest.approx(expected, rel=0.05), (seed, info["hidden"])
+    env.close()
+
+
+def test_lift_bar_load_share_follows_where_the_hidden_load_landed():
     env = make_env("lift_bar", render=False)
     expert = make_expert("lift_bar", env)
     shares = []
     for seed in range(20, 28):
         info, touch = _hold(env, expert, seed)
-        if not info["success"]:  # the expert fails ~2 %: too few successes fails the test below
-            continue
-        s = pad_summary(touch)
-        carried = {h: -sum(s[p, 2] for p in PADS_OF_HAND[h]) for h in ("lh", "rh")}  # shear y = weight
-        measured = carried["rh"] / (carried["lh"] + carried["rh"])
-        expected = load_share(info["hidden"]["com_offset"], "rh")
-        assert measured == pytest.approx(expected, abs=0.05), (seed, info["hidden"])
+        assert info["success"], (seed, info["failure"], info["hidden"])
+        h = info["hidden"]
+        measured = _carried(touch, "rh") / (_carried(touch, "lh") + _carried(touch, "rh"))
+        expected = load_share(combined_com(h["fill_mass"], h["load_x"]), "rh")
+        assert measured == pytest.approx(expected, abs=0.05), (seed, h)
         shares.append(measured)
     env.close()
-    assert len(shares) >= 6
-    assert max(shares) - min(shares) > 0.2  # the centre of mass really moves the load
+    assert max(shares) - min(shares) > 0.2  # where the load lands really moves the load
 
 
 @pytest.mark.parametrize("task", TASKS)
@@ -93,13 +104,18 @@ def test_a_seed_gives_the_same_episode_whatever_ran_before(task):
 
 def test_hidden_parameters_do_not_accumulate_across_resets():
     env = make_env("lift_can", render=False)
-    model = env.unwrapped.physics.model
+    physics = env.unwrapped.physics
     env.reset(seed=5)
-    inertia = model.body("can").inertia.copy()
+    inertia, friction = physics.model.body("can").inertia.copy(), physics.model.geom("can").friction.copy()
     for seed in range(30):
         env.reset(seed=seed)
+        for _ in range(3):  # a load applied during an episode does not outlive it either
+            env.step(np.zeros(16, np.float32))
+        physics.set_external_force("can", [0.0, 0.0, -5.0])
     env.reset(seed=5)
-    np.testing.assert_array_equal(model.body("can").inertia, inertia)
+    np.testing.assert_array_equal(physics.model.body("can").inertia, inertia)
+    np.testing.assert_array_equal(physics.model.geom("can").friction, friction)
+    assert not physics.data.xfrc_applied.any()
     env.close()
 
 
