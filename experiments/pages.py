@@ -1,6 +1,6 @@
 """Write the generated documentation pages from the committed result files.
 
-python -m experiments.pages            # docs/results.md, docs/benchmarks.md, README's summary
+python -m experiments.pages            # docs/results.md, docs/benchmarks.md, docs/testbed.md, README's summary
 python -m experiments.pages --check    # exit 1 if any of them differs from what the files give
 """
 
@@ -11,7 +11,7 @@ import sys
 from collections.abc import Callable
 from pathlib import Path
 
-from experiments import bench_page, results_page
+from experiments import bench_page, results_page, testbed_page
 from experiments.record import ROOT
 
 SUMMARY_START = "<!-- results summary: python -m experiments.pages -->\n"
@@ -34,6 +34,7 @@ def readme(current: str) -> str:
 PAGES: dict[str, Callable[[str], str]] = {
     "docs/results.md": lambda _: results_page.page(),
     "docs/benchmarks.md": lambda _: bench_page.page(),
+    "docs/testbed.md": lambda _: testbed_page.page(),
     "README.md": readme,
 }
 

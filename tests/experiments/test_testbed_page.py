@@ -1,0 +1,40 @@
+"""docs/testbed.md shows what the sweep's files say, and a dash where a condition was not measured."""
+
+import json
+
+from experiments import testbed_page
+
+
+def write(folder, name, **fields):
+    (folder / f"{name}.json").write_text(json.dumps([fields]))
+
+
+def test_the_page_reads_each_condition_from_its_file(tmp_path):
+    first = {
+        "episodes_without": 1,
+        "min": 55.0,
+        "p10": 60.0,
+        "median": 95.0,
+        "p90": 130.0,
+        "max": 140.0,
+        "by_chunk": [0, 90, 109],
+    }
+    write(tmp_path, "lift_can_refresh_block", reactive=0.995, episodes=200, first_reaction_step=first)
+    write(
+        tmp_path,
+        "lift_can_refresh_chunk",
+        reactive=0.08,
+        episodes=200,
+        first_reaction_step={"episodes_without": 200},
+    )
+    write(tmp_path, "lift_can_touch_free", reactive=1.0, best_touch_free=0.185)
+    write(tmp_path, "lift_can_noise_grip2_arm1", reactive=0.97)
+    leak = {"r2_best": {"added_mass": {"touch_free": 0.03, "touch": 0.97}}}
+    (tmp_path / "lift_can_leak_probe.json").write_text(json.dumps([leak]))
+    page = testbed_page.page(tmp_path)
+    row = next(line for line in page.splitlines() if line.startswith("| lift_can | — | 99.5 %"))
+    assert "| 8 % | — | +92 | 18.5 % |" in row  # chunk, never (not run), the gap, the touch-free plan
+    assert "| lift_can | 99.5 % | — | — | — | — | 97 % |" in page
+    assert "| lift_can | 55 / 60 / 95 / 130 / 140 | 0 · 90 · 109 | 1 | 200 |" in page
+    assert "| lift_can | added_mass | 0.03 | 0.97 |" in page
+    assert "| insert_peg | — | — | — |" in page  # nothing measured: nothing claimed
