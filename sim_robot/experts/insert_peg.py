@@ -4,7 +4,7 @@ The trigger is touch alone: when the rim stops the peg, the pads' shear along th
 carrying the peg's weight (negative) to pushing it up (positive). The shift is the hole's true offset
 (privileged): the pads' asymmetric shear and pressure centroids carry it (`touch_study` measures how
 well). Touch-free plans never react: they descend at a chosen aim, optionally wiggling along the
-grasp axis, or peck — descend, retract, move to the next aim — across the range (blind searches).
+grasp axis (a blind search; the socket's height is unknown, so a search cannot wait for it).
 """
 
 from __future__ import annotations
@@ -15,10 +15,10 @@ import numpy as np
 
 from tacforcing.sim.experts.base import HAND_SLICE, Expert
 from tacforcing.sim.registry import register_expert
-from tacforcing.sim.tasks.insert_peg import GRASP_DZ, SETTLE_CLOSURE
+from tacforcing.sim.tasks.insert_peg import SETTLE_CLOSURE, START_DZ
 from tacforcing.sim.touch import PADS_OF_HAND, pad_summary
 
-DESCENT = 0.002  # m per step
+DESCENT = 0.0008  # m per step: slow enough that a block's delay on the rim does not jam
 RIM_SHEAR = 0.5  # N: the pads' summed shear along the finger above this means the rim pushes back
 BACKOFF = 0.008  # m: lift off the rim before shifting (friction there would hold the peg back)
 
@@ -30,23 +30,19 @@ def rim_contact(tactile: np.ndarray) -> bool:
 
 @register_expert("insert_peg")
 class InsertPegExpert(Expert):
-    default_plan: ClassVar[dict[str, float]] = {"aim_y": 0.0, "wiggle": 0.0, "period": 10.0, "pecks": 1.0}
+    default_plan: ClassVar[dict[str, float]] = {"aim_y": 0.0, "wiggle": 0.0, "period": 10.0}
 
     @classmethod
     def touch_free_grid(cls) -> list[dict[str, float]]:
         base = dict(cls.default_plan)
-        aims = [{**base, "aim_y": float(y)} for y in np.linspace(-0.004, 0.004, 11)]
-        wiggles = [{**base, "wiggle": a, "period": p} for a in (0.002, 0.004) for p in (6.0, 12.0, 24.0)]
-        pecks = [
-            {**base, "pecks": n, "wiggle": a, "period": p}
-            for n in (2.0, 3.0)
-            for a in (0.0015, 0.0025)
-            for p in (12.0, 16.0)
+        aims = [{**base, "aim_y": float(y)} for y in np.linspace(-0.005, 0.005, 11)]
+        wiggles = [
+            {**base, "wiggle": a, "period": p} for a in (0.0015, 0.003, 0.005) for p in (4.0, 8.0, 16.0, 32.0)
         ]
-        return aims + wiggles + pecks
+        return aims + wiggles
 
     def setup(self) -> None:
-        self.dz, self.dy, self.backoff_until, self.shifted = GRASP_DZ, 0.0, 0, False
+        self.dz, self.dy, self.backoff_until, self.shifted = START_DZ, 0.0, 0, False
 
     def react(self, obs: dict[str, Any]) -> None:
         if not self.shifted and rim_contact(obs["tactile"]):
@@ -55,12 +51,9 @@ class InsertPegExpert(Expert):
             self.backoff_until, self.shifted = self.t + 4, True
 
     def plan(self, t: int) -> np.ndarray:
-        if self.reactive or self.params["pecks"] <= 1:
-            if t >= self.backoff_until:
-                self.dz -= DESCENT
-            y = self.dy if self.reactive else self._wiggle(t)
-        else:
-            y = self._peck(t)
+        if t >= self.backoff_until:
+            self.dz -= DESCENT
+        y = self.dy if self.reactive else self._wiggle(t)
         hand = np.zeros(8)
         hand[1], hand[2], hand[6:8] = y, self.dz, SETTLE_CLOSURE
         action = np.zeros(16, dtype=np.float32)
@@ -70,12 +63,3 @@ class InsertPegExpert(Expert):
     def _wiggle(self, t: int) -> float:
         p = self.params
         return p["aim_y"] + p["wiggle"] * np.sin(2 * np.pi * t / p["period"])
-
-    def _peck(self, t: int) -> float:
-        """Attempt i of n at aim -w .. +w: descend for `period` - 3 steps, then 3 steps back up."""
-        p = self.params
-        n, length = int(p["pecks"]), int(p["period"])
-        attempt, phase = min(t // length, n - 1), t % length
-        retracting = phase >= length - 3 and t // length < n - 1
-        self.dz = self.dz + DESCENT * (length - 3) / 3 if retracting else self.dz - DESCENT
-        return p["aim_y"] + float(np.linspace(-p["wiggle"], p["wiggle"], n)[attempt])

@@ -1,8 +1,10 @@
-"""Insert a peg held in the right hand into a hole whose offset along the grasp axis is hidden.
+"""Insert a peg held in the right hand into a socket inside an enclosure, by feel.
 
-The offset (up to 4 mm) is below what a 64-pixel camera resolves; touching the rim reveals it. The
-peg starts in the hand, so the first contact comes early in the first chunk; pushing on the rim
-for long jams the peg (the insertion has a deadline, as a real cycle time would)."""
+The socket's height (so when the descending peg meets it) and its offset along the grasp axis are
+hidden; the enclosure hides both from the cameras (it is a picture only: the socket inside moves).
+Touching the rim reveals the offset: the pads' shear and pressure centroids shift the opposite way
+on the two pads. Pushing on the rim for long jams the peg, and a peg dropped into the socket does
+not count: it must be placed upright, held, 15 mm deep. Contact comes in the first three chunks."""
 
 from __future__ import annotations
 
@@ -18,16 +20,18 @@ if TYPE_CHECKING:
     from tacforcing.sim.physics import Physics
 
 NOMINAL_HOLE = np.array([0.15, 0.0])
-HOLE_TOP = 0.03
-INSERT_DEPTH = 0.015  # success: peg bottom this far below the hole's top
-JAM_FORCE = 40.0  # N between peg and hole block
-OFFSET_RANGE = 0.004  # m: hidden hole offset along the grasp axis, uniform ±
+INSERT_DEPTH = 0.015  # success: peg bottom this far below the socket's top
+JAM_FORCE = 40.0  # N between peg and socket
+OFFSET_RANGE = 0.005  # m: hidden socket offset along the grasp axis, uniform ±
+TOP_RANGE = (0.03, 0.09)  # m: hidden height of the socket's top above the table, uniform
+WALL_TOP = 0.03  # m: the walls' top above the `hole` body's origin
 PEG_HALF = 0.03
-HOLE_CLEARANCE = 0.00075  # m per side between the peg (10 mm square) and the hole (11.5 mm)
+HOLE_CLEARANCE = 0.00125  # m per side between the peg (10 mm square) and the hole (12.5 mm)
 MAX_PEG_TILT = 0.2  # rad: a peg in the hole cannot lean further than this
-GRASP_DZ = -0.105  # right wrist height offset that holds the peg 1.5 cm above the hole
+START_DZ = -0.025  # right wrist height offset at the start: the peg's bottom 12.5 cm above the table
 GRASP_CLOSURE = 0.047
 SETTLE_CLOSURE = GRASP_CLOSURE + 10.0 / 500.0  # 10 N per finger
+PALM_TO_PEG_BOTTOM = 0.07 + PEG_HALF  # m from the palm centre down to the held peg's bottom
 
 
 @register_task("insert_peg")
@@ -35,23 +39,24 @@ SETTLE_CLOSURE = GRASP_CLOSURE + 10.0 / 500.0  # 10 N per finger
 class InsertPeg(Task):
     name: str = "insert_peg"
     scene: str = "insert_peg"
-    instruction: str = "insert the peg into the hole"
-    max_steps: int = 36  # the cycle time: one informed attempt fits, a blind search does not
+    instruction: str = "insert the peg into the hidden socket by feel"
+    max_steps: int = 200
 
     def reset(self, physics: Physics, rng: np.random.Generator) -> None:
-        offset = rng.uniform(-OFFSET_RANGE, OFFSET_RANGE)
-        physics.model.body_pos[physics.model.body("hole").id, :2] = NOMINAL_HOLE + [0.0, offset]
+        offset = float(rng.uniform(-OFFSET_RANGE, OFFSET_RANGE))
+        top = float(rng.uniform(*TOP_RANGE))
+        physics.set_pose("hole", [NOMINAL_HOLE[0], NOMINAL_HOLE[1] + offset, top - WALL_TOP])
         physics.reset()
         q = np.zeros(16)
-        q[8 + 2], q[8 + 6 : 8 + 8] = GRASP_DZ, GRASP_CLOSURE
+        q[8 + 2], q[8 + 6 : 8 + 8] = START_DZ, GRASP_CLOSURE
         physics.set_hand_qpos(q)
         adr = physics.model.joint("peg").qposadr[0]
-        physics.data.qpos[adr : adr + 3] = [NOMINAL_HOLE[0], 0.0, 0.25 + GRASP_DZ - 0.07]
+        physics.data.qpos[adr : adr + 3] = [NOMINAL_HOLE[0], 0.0, 0.25 + START_DZ - 0.07]
         physics.forward()
         q[8 + 6 : 8 + 8] = SETTLE_CLOSURE
         for _ in range(3):  # let the grip settle before the episode starts
             physics.control_step(q)
-        self.hidden = {"hole_offset_y": offset}
+        self.hidden = {"hole_offset_y": offset, "socket_top": top}
 
     def evaluate(self, physics: Physics, step: int) -> Outcome:
         block = physics.body_geom_ids("hole")
@@ -67,9 +72,9 @@ class InsertPeg(Task):
         """The peg stands upright inside the hole, held, its bottom INSERT_DEPTH below the top: a
         dropped peg lying on the table is low too, but neither upright, over the hole nor held."""
         pos, axis = physics.body_pos("peg"), physics.body_mat("peg")[:, 2]
-        hole = physics.body_pos("hole")[:2]
-        inside = np.abs(pos[:2] - hole).max() < HOLE_CLEARANCE
-        deep = pos[2] - PEG_HALF < HOLE_TOP - INSERT_DEPTH
+        hole = physics.body_pos("hole")
+        inside = np.abs(pos[:2] - hole[:2]).max() < HOLE_CLEARANCE
+        deep = pos[2] - PEG_HALF < hole[2] + WALL_TOP - INSERT_DEPTH
         return bool(inside and deep and axis[2] > np.cos(MAX_PEG_TILT) and self.held(physics))
 
     def held(self, physics: Physics) -> bool:
@@ -78,6 +83,10 @@ class InsertPeg(Task):
         return all(
             physics.contact_force(physics.geom_ids(f"rh_{f}_pad"), peg) > 0.1 for f in ("thumb", "index")
         )
+
+    def probe_targets(self, step: int) -> dict[str, float]:
+        """Where to go decides every block: the socket's offset along the grasp axis."""
+        return {"hole_offset_y": self.hidden["hole_offset_y"]}
 
     def privileged(self, physics: Physics) -> dict[str, np.ndarray | float]:
         rim = physics.contact_force(physics.geom_ids("peg"), physics.body_geom_ids("hole"))
