@@ -101,6 +101,18 @@ def source(folder: Path) -> str:
         return f"`{folder}`"
 
 
+def touch_study_rows(folder: Path = FOLDER) -> list[list[str]]:
+    rows = []
+    for task in TASKS:
+        path = folder / f"{task}_touch_study.json"
+        if not path.exists():
+            rows.append([task, MISSING, MISSING])
+            continue
+        r = load(path)[0]
+        rows.append([task, f"{r['r2']:.3f}", f"{r['boundaries_test']} ({r['reactions_test']})"])
+    return rows
+
+
 def page(folder: Path = FOLDER) -> str:
     refresh_header = [label for _, label in REFRESH]
     noise_header = [f"grip {g} mm, arm {a} mm" for g, a in NOISE]
@@ -152,6 +164,14 @@ def page(folder: Path = FOLDER) -> str:
             "(touch). A task leaks above 0.2; touch carries the state from 0.8.",
             "",
             table(["task", "hidden state", "R² touch-free", "R² touch"], leak_rows(folder)),
+            "",
+            "## What touch carries of the expert's reactions",
+            "",
+            "`python -m tacforcing.sim.touch_study --task T` (200 training, 100 held-out reactive episodes): R²",
+            "of the best of an MLP, ridge on quadratic features and kNN predicting the expert's correction of",
+            "its next block from the pad summaries, the proprioception and the step (goal: 0.8).",
+            "",
+            table(["task", "R² (best)", "held-out boundaries (with a reaction)"], touch_study_rows(folder)),
             "",
         ]
     )
