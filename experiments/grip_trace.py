@@ -79,7 +79,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     parser.add_argument("checkpoint")
     parser.add_argument("--task", choices=sorted(OBJECT), default="lift_can")
     parser.add_argument("--seed", type=int, required=True)
-    parser.add_argument("--steps", default="0:120", help="first:last step shown")
+    parser.add_argument("--steps", default="0:200", help="first:last step shown")
     parser.add_argument(
         "--continuity-actions", type=int, default=None, help="sample with this chunk-start continuity C"
     )
@@ -89,7 +89,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     theirs, expert = expert_trace(args.task, args.seed)
     hidden = expert["hidden"]
     print(
-        f"{args.task} seed {args.seed}: mass {hidden['mass']:.3f} kg, crush {hidden['crush_limit']:.2f} N per finger; "
+        f"{args.task} seed {args.seed}: {hidden['fill_mass']:.3f} kg poured in from step {hidden['fill_onset']:.0f}; "
         f"policy {'success' if stats.success else stats.failure} at step {stats.steps}, expert "
         f"{'success' if expert['success'] else 'failure'}"
     )

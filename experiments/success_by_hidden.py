@@ -22,13 +22,12 @@ from typing import Any
 
 import numpy as np
 
-# the parameter that decides each task (sim_robot/tasks/*: the task's `hidden` map)
-DEFAULT_KEYS = {
-    "insert_peg": "hole_offset_y",
-    "lift_bar": "com_offset",
-    "lift_can": "mass",
-    "wipe_board": "face_offset_y",
-}
+
+def default_key(task: str) -> str:
+    """The hidden parameter that decides the task, as the task class declares it (`Task.decisive`)."""
+    from tacforcing.sim.registry import task_classes
+
+    return task_classes()[task].decisive
 
 
 def hidden_values(task: str, seeds: Sequence[int], key: str) -> dict[int, float]:
@@ -99,13 +98,15 @@ def format_table(result: dict[str, list[dict]], key: str, absolute: bool) -> str
 def main(argv: Sequence[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("evals", nargs="+", type=Path, help="tacforcing eval --json summaries")
-    parser.add_argument("--task", required=True, choices=sorted(DEFAULT_KEYS))
+    from tacforcing.sim.registry import TASKS
+
+    parser.add_argument("--task", required=True, choices=TASKS)
     parser.add_argument("--key", help="hidden parameter (default: the task's deciding one)")
     parser.add_argument("--bins", type=int, default=4)
     parser.add_argument("--abs", action="store_true", help="bin by the parameter's magnitude")
     parser.add_argument("--json", type=Path, help="write the bins here")
     args = parser.parse_args(argv)
-    key = args.key or DEFAULT_KEYS[args.task]
+    key = args.key or default_key(args.task)
     result = analyse(args.evals, args.task, key, args.bins, args.abs)
     print(format_table(result, key, args.abs))
     if args.json:

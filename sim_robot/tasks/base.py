@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
 
@@ -32,6 +32,7 @@ class Task:
     instruction: str = ""
     max_steps: int = 150
     hidden: dict[str, float] = field(default_factory=dict)
+    decisive: ClassVar[str] = ""  # the hidden variable success is studied against (success_by_hidden)
 
     def reset(self, physics: Physics, rng: np.random.Generator) -> None:
         """Sample the hidden (and visible) variation and write it into the model and state."""

@@ -9,7 +9,7 @@ not count: it must be placed upright, held, 15 mm deep. Contact comes in the fir
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
 
@@ -41,6 +41,7 @@ class InsertPeg(Task):
     scene: str = "insert_peg"
     instruction: str = "insert the peg into the hidden socket by feel"
     max_steps: int = 200
+    decisive: ClassVar[str] = "hole_offset_y"  # the hidden variable success is studied against
 
     def reset(self, physics: Physics, rng: np.random.Generator) -> None:
         offset = float(rng.uniform(-OFFSET_RANGE, OFFSET_RANGE))

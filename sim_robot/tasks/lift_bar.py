@@ -12,7 +12,7 @@ end sag: the bar tilts. This is the bimanual task; it lasts four chunks.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
 
@@ -56,6 +56,7 @@ class LiftBar(Task):
     scene: str = "lift_bar"
     instruction: str = "lift the bar level with both hands and hold it as it is loaded"
     max_steps: int = 200
+    decisive: ClassVar[str] = "load_x"  # the hidden variable success is studied against
 
     def reset(self, physics: Physics, rng: np.random.Generator) -> None:
         friction = float(rng.uniform(*FRICTION_RANGE))

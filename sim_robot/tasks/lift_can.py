@@ -12,7 +12,7 @@ the grip falls behind. The episode lasts four chunks, and the onset falls in the
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
 
@@ -42,6 +42,7 @@ class LiftCan(Task):
     scene: str = "lift_can"
     instruction: str = "pick up the can and hold it steady while it fills"
     max_steps: int = 200
+    decisive: ClassVar[str] = "fill_mass"  # the hidden variable success is studied against
 
     def reset(self, physics: Physics, rng: np.random.Generator) -> None:
         friction = float(rng.uniform(*FRICTION_RANGE))

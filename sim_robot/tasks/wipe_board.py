@@ -6,7 +6,7 @@ by up to ±16 mm, so a fixed finger target leaves the band; the index pad's touc
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
 
@@ -34,6 +34,7 @@ class WipeBoard(Task):
     scene: str = "wipe_board"
     instruction: str = "wipe the board with the right index finger, pressing evenly"
     max_steps: int = STROKE_START + STROKE_STEPS + 5
+    decisive: ClassVar[str] = "face_offset_y"  # the hidden variable success is studied against
 
     def reset(self, physics: Physics, rng: np.random.Generator) -> None:
         offset = rng.uniform(-FACE_RANGE, FACE_RANGE)

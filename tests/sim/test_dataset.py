@@ -30,7 +30,7 @@ def test_round_trip(demos):
     assert ep["actions"].shape == (t, SPEC.action_dim)
     assert ep["tactile"].shape == (t, *SPEC.tactile_shape)
     assert ep["success"] is True and ep["instruction"]
-    assert ds.episodes[0]["hidden"]["mass"] > 0
+    assert ds.episodes[0]["hidden"]["fill_mass"] > 0
     assert ds.verify() == []
 
 

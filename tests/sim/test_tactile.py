@@ -6,6 +6,7 @@ import pytest
 
 from tacforcing.sim import SPEC, make_expert
 from tacforcing.sim.tactile import NOISE_SIGMA, add_noise
+from tacforcing.sim.tasks.lift_can import EMPTY_MASS
 from tacforcing.sim.touch import PADS_OF_HAND, pad_force, pad_summary
 
 
@@ -35,7 +36,7 @@ def test_a_held_can_reads_grip_as_normal_force_and_its_weight_as_shear():
     frames, info = _run("lift_can", seed=3, steps=200)
     assert info["success"]
     s = pad_summary(frames[-1])
-    weight = info["hidden"]["mass"] * 9.81
+    weight = (EMPTY_MASS + info["hidden"]["fill_mass"]) * 9.81  # the can held full
     for pad in PADS_OF_HAND["rh"]:
         assert s[pad, 2] == pytest.approx(-weight / 2, rel=0.1)  # each pad carries half the weight, downwards
         assert s[pad, 0] > weight / 2  # and squeezes harder than friction needs
