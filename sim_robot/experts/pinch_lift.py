@@ -37,6 +37,7 @@ GRIP_MAX = 24.0  # N: the finger servos' force limit
 # grip >= SHEAR_GAIN x (the shear a pad carries + its growth since the last reading) + GRIP_MARGIN:
 # the gain covers the lowest friction (1 / 0.6), the lead covers a load still growing.
 SHEAR_GAIN, GRIP_MARGIN = 1.8, 1.5
+NEVER = 1e6  # a touch-free plan's late step that never comes: a constant grip
 
 
 class PinchLiftExpert(Expert):
@@ -48,7 +49,7 @@ class PinchLiftExpert(Expert):
     default_plan: ClassVar[dict[str, float]] = {
         "grip": GRIP_START,
         "late_grip": GRIP_START,
-        "late_step": 0.0,
+        "late_step": NEVER,
         "ramp": 30.0,
     }
 

@@ -70,7 +70,8 @@ def test_metadata_follows_the_v3_layout(recorded):
     assert len(pq.read_table(root / "meta/episodes/chunk-000/file-000.parquet")) == 2
     stats = json.loads((root / "meta/stats.json").read_text())
     demos = open_lerobot(root)
-    actions = np.concatenate([demos.load_low_dim(i)["actions"] for i in range(len(demos))])
+    # the reference in float64: float32 sums of a constant channel read a std of 1e-7, not 0
+    actions = np.concatenate([demos.load_low_dim(i)["actions"] for i in range(len(demos))]).astype(np.float64)
     np.testing.assert_allclose(stats["action"]["mean"], actions.mean(0), rtol=1e-5, atol=1e-7)
     np.testing.assert_allclose(stats["action"]["std"], actions.std(0), rtol=1e-5, atol=1e-7)
     assert stats["action"]["count"] == [len(actions)]
