@@ -8,6 +8,7 @@ from functools import cache
 from pathlib import Path
 from typing import Any
 
+from experiments import testbed_page
 from experiments.ablation_report import PAIRS, ablation_table, differences_table, load_runs
 from experiments.ablation_stats import paired_difference
 from experiments.record import RESULTS, dated, dated_folder, interval, load, pct, points, table
@@ -237,16 +238,16 @@ def summary_lines() -> list[str]:
         s = record["summary"]["all"]
         lines.append(
             f"- The shipped checkpoint: **{pct(s['success_rate'])}** {interval(*s['ci95'])} of "
-            f"{s['episodes']} fresh episodes over the four tasks ({_eval_command(path, record)})."
+            f"{s['episodes']} fresh episodes over the earlier version of the four tasks ({_eval_command(path, record)})."
         )
     for question, arm, other in HEADLINE:
         if arm in runs and other in runs:
             d = _difference(arm, other)
             lines.append(
-                f"- Ablation, {question}: `{arm}` − `{other}` {points(d)} "
+                f"- Ablation on the earlier tasks, {question}: `{arm}` − `{other}` {points(d)} "
                 "(`bash experiments/ablation.sh report`)."
             )
-    return lines
+    return lines + testbed_page.summary_lines()
 
 
 def page() -> str:

@@ -93,6 +93,24 @@ def leak_rows(folder: Path = FOLDER) -> list[list[str]]:
     return rows
 
 
+def summary_lines(folder: Path = FOLDER) -> list[str]:
+    """The README's line: what streaming touch is worth to the reactive expert, task by task."""
+    gaps = []
+    for task in TASKS:
+        block, chunk = (
+            rate(f"{task}_refresh_block", folder=folder),
+            rate(f"{task}_refresh_chunk", folder=folder),
+        )
+        if block is not None and chunk is not None:
+            gaps.append(f"{task} {show(block)} vs {show(chunk)}")
+    if not gaps:
+        return []
+    return [
+        "- The rebuilt simulator's test bed: the reactive expert fed touch every block vs only at chunk starts, "
+        f"{'; '.join(gaps)} of 200 episodes ([docs/testbed.md](docs/testbed.md), `bash experiments/simulator_sweep.sh`)."
+    ]
+
+
 def source(folder: Path) -> str:
     """The folder with the date of its newest committed file (a folder outside the repository: its path)."""
     try:
