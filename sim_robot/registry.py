@@ -14,16 +14,16 @@ _TASKS: dict[str, type] = {}
 _EXPERTS: dict[str, type] = {}
 
 
-def register_task(name: str):  # noqa: ANN201 - a class decorator
-    """Class decorator for a `Task` subclass; the scene file is `assets/scene_<cls.scene>.xml`."""
-
-    def add(cls: type[T]) -> type[T]:
-        if name in _TASKS and _TASKS[name] is not cls:
-            raise ValueError(f"task {name!r} registered twice")
-        _TASKS[name] = cls
-        return cls
-
-    return add
+def register_task(cls: type[T]) -> type[T]:
+    """Class decorator for a `Task` subclass, registered under its own `name`; the scene file is
+    `assets/scene_<cls.scene>.xml` (the name, unless the task says otherwise)."""
+    name = getattr(cls, "name", "")
+    if not name:
+        raise ValueError(f'{cls.__name__} has no task name: give it `name: str = "..."`')
+    if name in _TASKS and _TASKS[name] is not cls:
+        raise ValueError(f"task {name!r} registered twice")
+    _TASKS[name] = cls
+    return cls
 
 
 def register_expert(name: str):  # noqa: ANN201 - a class decorator

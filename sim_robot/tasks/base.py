@@ -25,7 +25,8 @@ class Outcome:
 
 @dataclass
 class Task:
-    """Base class: subclasses set `name`, `scene`, `instruction`, `max_steps` and override the hooks."""
+    """Base class: subclasses set `name`, `instruction`, `max_steps` (and `scene` where the scene file
+    is not named after the task) and override the hooks."""
 
     name: str = ""
     scene: str = ""
@@ -33,6 +34,9 @@ class Task:
     max_steps: int = 150
     hidden: dict[str, float] = field(default_factory=dict)
     decisive: ClassVar[str] = ""  # the hidden variable success is studied against (success_by_hidden)
+
+    def __post_init__(self) -> None:
+        self.scene = self.scene or self.name
 
     def reset(self, physics: Physics, rng: np.random.Generator) -> None:
         """Sample the hidden (and visible) variation and write it into the model and state."""

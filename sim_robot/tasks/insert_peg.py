@@ -34,11 +34,10 @@ SETTLE_CLOSURE = GRASP_CLOSURE + 10.0 / 500.0  # 10 N per finger
 PALM_TO_PEG_BOTTOM = 0.07 + PEG_HALF  # m from the palm centre down to the held peg's bottom
 
 
-@register_task("insert_peg")
+@register_task
 @dataclass
 class InsertPeg(Task):
     name: str = "insert_peg"
-    scene: str = "insert_peg"
     instruction: str = "insert the peg into the hidden socket by feel"
     max_steps: int = 200
     decisive: ClassVar[str] = "hole_offset_y"  # the hidden variable success is studied against

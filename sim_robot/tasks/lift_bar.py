@@ -49,11 +49,10 @@ def combined_com(load_mass: float, load_x: float) -> float:
     return load_mass * load_x / (BAR_MASS + load_mass)
 
 
-@register_task("lift_bar")
+@register_task
 @dataclass
 class LiftBar(Task):
     name: str = "lift_bar"
-    scene: str = "lift_bar"
     instruction: str = "lift the bar level with both hands and hold it as it is loaded"
     max_steps: int = 200
     decisive: ClassVar[str] = "load_x"  # the hidden variable success is studied against

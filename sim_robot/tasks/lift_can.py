@@ -35,11 +35,10 @@ CRUSH_WINDOW = 3  # control steps: a can deforms over tens of milliseconds, not 
 GRAVITY = 9.81
 
 
-@register_task("lift_can")
+@register_task
 @dataclass
 class LiftCan(Task):
     name: str = "lift_can"
-    scene: str = "lift_can"
     instruction: str = "pick up the can and hold it steady while it fills"
     max_steps: int = 200
     decisive: ClassVar[str] = "fill_mass"  # the hidden variable success is studied against

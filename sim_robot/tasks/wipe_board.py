@@ -27,11 +27,10 @@ FACE_RANGE = 0.010  # m: hidden face position along y, uniform ±
 TILT_RANGE_DEG = 5.0  # hidden yaw tilt, uniform ±
 
 
-@register_task("wipe_board")
+@register_task
 @dataclass
 class WipeBoard(Task):
     name: str = "wipe_board"
-    scene: str = "wipe_board"
     instruction: str = "wipe the board with the right index finger, pressing evenly"
     max_steps: int = STROKE_START + STROKE_STEPS + 5
     decisive: ClassVar[str] = "face_offset_y"  # the hidden variable success is studied against
