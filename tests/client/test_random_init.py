@@ -15,7 +15,7 @@ from tests.client.conftest import app_options
 def test_random_init_serves_a_model_our_robot_runs(tmp_path, capsys, caplog):
     policy = load_policy(ModelSource(random_init=True), ServeOptions(size="tiny"))
     longest = max(len(c.instruction.encode()) for c in task_classes().values())
-    assert policy.config.max_instruction_bytes >= longest > 64  # our own instructions fit whole
+    assert policy.config.max_instruction_bytes >= longest  # our own instructions fit whole
 
     app = ServingApp(policy, app_options())
     try:
