@@ -95,6 +95,9 @@ served_episode() {
   "$TACFORCING" run --task lift_can --server "127.0.0.1:$zmq" --transport zmq --episodes 1 \
     --image-size "$IMAGE" "${limit[@]}" --json "$OUT/episode.json" || status=$?
   kill "$SERVER_PID"; wait "$SERVER_PID" || true; SERVER_PID=""
+  # 3: the episode ran through the served model but was cut short (a briefly trained model's first
+  # commands can be refused by the robot's step limit): the path works; 4 and others: it does not.
+  if [[ "$status" -eq 3 ]]; then return 0; fi
   return "$status"
 }
 

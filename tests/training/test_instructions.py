@@ -7,9 +7,9 @@ import json
 from tacforcing.server.model import load_checkpoint
 from tacforcing.server.training.random_demos import write_random_demos
 from tacforcing.server.training.trainer import Trainer, TrainOptions
-from tacforcing.sim.registry import task_classes
 
-LIFT_CAN = task_classes()["lift_can"].instruction  # 79 UTF-8 bytes, more than the default 64
+# 79 UTF-8 bytes, more than the default 64 (an instruction of the earlier lift_can task)
+LIFT_CAN = "pick up the can with the right hand and lift it without dropping or crushing it"
 
 
 def _opts(tmp_path, data, **kw) -> TrainOptions:
