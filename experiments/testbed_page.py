@@ -201,8 +201,42 @@ def sections(folder: Path) -> list[tuple[str, str]]:
     ]
 
 
+CHECKPOINT_TEXT = """## The shipped checkpoint on the rebuilt tasks
+
+Trained on the earlier version of the tasks (demonstrations `tacforcing-sim-demos/2`), it meets
+instructions, timings and a socket it has never seen: its figures on the earlier tasks are retired."""
+
+
+def checkpoint_rows(folder: Path = FOLDER) -> list[list[str]]:
+    """Per task: success with its 95 % interval and the failures, from `tacforcing eval --json`."""
+    rows = []
+    for path in sorted(folder.glob("demo_checkpoint_eval_seed*.json")):
+        record = load(path)
+        plan = record["plan"]
+        command = (
+            f"`tacforcing eval --checkpoint server/assets/demo_checkpoint --task all --episodes "
+            f"{plan['episodes']} --seed0 {plan['seed0']}`"
+        )
+        for task, s in sorted(record["summary"].items()):
+            lo, hi = s["ci95"]
+            fails = ", ".join(f"{k.replace('_', ' ')} {v}" for k, v in sorted(s["failures"].items())) or "—"
+            rows.append(
+                [
+                    task,
+                    f"{show(s['success_rate'])} [{show(lo)}–{show(hi)}]",
+                    f"{s['successes']}/{s['episodes']}",
+                    fails,
+                    command,
+                ]
+            )
+    return rows
+
+
 def page(folder: Path = FOLDER) -> str:
     lines = intro(folder)
     for text, rows in sections(folder):
         lines += ["", text, "", rows]
+    if checkpoint_rows(folder):
+        header = ["task", "success [95 % interval]", "successes", "failures", "command"]
+        lines += ["", CHECKPOINT_TEXT, "", table(header, checkpoint_rows(folder))]
     return "\n".join(lines) + "\n"

@@ -31,7 +31,17 @@ def test_the_page_reads_each_condition_from_its_file(tmp_path):
     write(tmp_path, "lift_can_noise_grip2_arm1", reactive=0.97)
     leak = {"r2_best": {"added_mass": {"touch_free": 0.03, "touch": 0.97}}}
     (tmp_path / "lift_can_leak_probe.json").write_text(json.dumps([leak]))
+    summary = {
+        "episodes": 25,
+        "successes": 2,
+        "success_rate": 0.08,
+        "ci95": [0.02, 0.25],
+        "failures": {"dropped": 23},
+    }
+    checkpoint = {"plan": {"episodes": 25, "seed0": 2100000}, "summary": {"lift_can": summary}}
+    (tmp_path / "demo_checkpoint_eval_seed2100000.json").write_text(json.dumps(checkpoint))
     page = testbed_page.page(tmp_path)
+    assert "| lift_can | 8 % [2 %–25 %] | 2/25 | dropped 23 | `tacforcing eval --checkpoint" in page
     row = next(line for line in page.splitlines() if line.startswith("| lift_can | — | 99.5 %"))
     assert "| 8 % | — | +92 | 18.5 % |" in row  # chunk, never (not run), the gap, the touch-free plan
     assert "| lift_can | 99.5 % | — | — | — | — | 97 % |" in page
