@@ -36,4 +36,6 @@ for task in $tasks; do
   run "${task}_touch_free" tacforcing.sim.expert_eval "${common[@]}" --tune-episodes 50
   run "${task}_leak_probe" tacforcing.sim.leak_probe --task "$task" --train-episodes 150 --test-episodes 50
   run "${task}_touch_study" tacforcing.sim.touch_study --task "$task"
+  run "${task}_leak_probe_expert" tacforcing.sim.leak_probe --task "$task" --train-episodes 150 --test-episodes 50 \
+    --rollout expert
 done

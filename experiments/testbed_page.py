@@ -82,14 +82,19 @@ def reaction_rows(folder: Path = FOLDER) -> list[list[str]]:
 
 
 def leak_rows(folder: Path = FOLDER) -> list[list[str]]:
+    """Per task and hidden state: touch-free R² on the touch-free plan's and on the expert's episodes, touch R²."""
     rows = []
     for task in TASKS:
-        r = record(f"{task}_leak_probe", folder)
-        if r is None:
-            rows.append([task, MISSING, MISSING, MISSING])
+        plan, expert = record(f"{task}_leak_probe", folder), record(f"{task}_leak_probe_expert", folder)
+        if plan is None and expert is None:
+            rows.append([task, MISSING, MISSING, MISSING, MISSING])
             continue
-        for target, best in r["r2_best"].items():
-            rows.append([task, target, f"{best['touch_free']:.2f}", f"{best['touch']:.2f}"])
+        for target in (plan or expert)["r2_best"]:
+            cells = [
+                MISSING if r is None else f"{r['r2_best'][target][key]:.2f}"
+                for r, key in ((plan, "touch_free"), (expert, "touch_free"), (plan or expert, "touch"))
+            ]
+            rows.append([task, target, *cells])
     return rows
 
 
@@ -163,11 +168,14 @@ median / p90 / max, and how many episodes had it in chunk 1 · 2 · 3 · 4."""
 
 LEAK_TEXT = """## Leaks: can a policy without touch know what touch tells?
 
-`python -m tacforcing.sim.leak_probe --task T` (150 training, 50 held-out episodes of the
-touch-free nominal plan): held-out R² of the best of a ridge and an MLP probe predicting the
-decisive hidden state at every block boundary, from the chunk-start images (32 px) and the
-proprioception at the boundary and the one before (touch-free), or from the pad summaries
-(touch). A task leaks above 0.2; touch carries the state from 0.8."""
+`python -m tacforcing.sim.leak_probe --task T [--rollout expert]` (150 training, 50 held-out
+episodes): held-out R² of the best of a ridge and an MLP probe predicting the decisive hidden state
+at every block boundary from the pad summaries (touch) or from what a robot without touch reads: the
+chunk-start images (32 px) and, on the touch-free nominal plan's episodes, the proprioception at the
+boundary and the one before; on the expert's episodes, each joint's position error against its last
+command and its velocity (the commands themselves carry the expert's touch). A task leaks above 0.2;
+touch carries the state from 0.8. The policies of the ablation get the proprioception only at chunk
+starts."""
 
 TOUCH_STUDY_TEXT = """## What touch carries of the expert's reactions
 
@@ -193,7 +201,19 @@ def sections(folder: Path) -> list[tuple[str, str]]:
                 reaction_rows(folder),
             ),
         ),
-        (LEAK_TEXT, table(["task", "hidden state", "R² touch-free", "R² touch"], leak_rows(folder))),
+        (
+            LEAK_TEXT,
+            table(
+                [
+                    "task",
+                    "hidden state",
+                    "R² touch-free (touch-free plan)",
+                    "R² touch-free (expert's episodes)",
+                    "R² touch",
+                ],
+                leak_rows(folder),
+            ),
+        ),
         (
             TOUCH_STUDY_TEXT,
             table(["task", "R² (best)", "held-out boundaries (with a reaction)"], touch_study_rows(folder)),

@@ -24,37 +24,54 @@ import numpy as np
 
 from tacforcing.client.progress import Progress
 from tacforcing.sim import TASKS, make_env, make_expert
-from tacforcing.sim.spec import BLOCK, CAMERAS, HORIZON
+from tacforcing.sim.spec import BLOCK, CAMERAS, HORIZON, SPEC
 from tacforcing.sim.touch import feature_vector
 from tacforcing.sim.touch_study import mlp_predict
 
 RIDGE_STRENGTHS = (1e-3, 1e-2, 1e-1, 1.0, 10.0, 100.0, 1000.0)
 
 
+def servo_error(obs: dict, command: np.ndarray) -> np.ndarray:
+    """Each joint's position minus the target it was last commanded, then its velocity: what a
+    robot that knows its own commands reads of the load on its servos."""
+    position = obs["proprio"][list(SPEC.position_in_proprio)]
+    velocity = np.delete(obs["proprio"], list(SPEC.position_in_proprio))
+    return np.concatenate([position - command, velocity])
+
+
+def touch_free_row(images: np.ndarray, obs: dict, prev: dict, commands: tuple, rollout: str) -> np.ndarray:
+    if rollout == "expert":  # the expert's own commands carry its touch: only the servos' errors
+        return np.concatenate([images, servo_error(obs, commands[0]), servo_error(prev, commands[1])])
+    return np.concatenate([images, obs["proprio"], prev["proprio"]])
+
+
 def record(
-    task: str, seeds: range, image_size: int, progress: Progress | None = None
+    task: str, seeds: range, image_size: int, progress: Progress | None = None, rollout: str = "touch-free"
 ) -> dict[str, np.ndarray]:
-    """Per block boundary: touch-free features, touch features, targets, and the episode's index."""
+    """Per block boundary: touch-free features, touch features, targets, and the episode's index.
+    `rollout`: "touch-free" (the nominal plan) or "expert" (the reactive expert's episodes)."""
     env = make_env(task, render=False, image_size=image_size)
-    expert = make_expert(task, env, reactive=False)
+    expert = make_expert(task, env, reactive=rollout == "expert")
     rows: dict[str, list] = {"free": [], "touch": [], "target": [], "episode": []}
     for i, seed in enumerate(seeds):
         obs, _ = env.reset(seed=seed)
         expert.reset()
         images, prev, done, step = None, obs, False, 0
+        command = prev_command = env.unwrapped.physics.targets()
         while not done:
             if step % HORIZON == 0:
                 frames = env.unwrapped.camera_frames()
                 images = np.concatenate([frames[c].ravel() for c in CAMERAS]).astype(np.float32) / 255.0
             if step % BLOCK == 0 and step > 0:
-                rows["free"].append(np.concatenate([images, obs["proprio"], prev["proprio"]]))
+                rows["free"].append(touch_free_row(images, obs, prev, (command, prev_command), rollout))
                 rows["touch"].append(
                     np.concatenate([feature_vector(obs["tactile"]), feature_vector(prev["tactile"])])
                 )
                 rows["target"].append(list(env.unwrapped.task.probe_targets(step - 1).values()))
                 rows["episode"].append(i)
-                prev = obs
+                prev, prev_command = obs, command
             obs, _, terminated, truncated, _ = env.step(expert.act(obs))
+            command = env.unwrapped.physics.targets()
             done, step = terminated or truncated, step + 1
         if progress is not None:
             progress.update(1, f"{task} seed {seed}")
@@ -112,16 +129,19 @@ def probe(
     }
 
 
-def study(task: str, train: range, test: range, image_size: int, progress: bool = True) -> dict[str, Any]:
+def study(
+    task: str, train: range, test: range, image_size: int, progress: bool = True, rollout: str = "touch-free"
+) -> dict[str, Any]:
     bar = Progress(len(train) + len(test), unit="episodes") if progress else None
-    rec_train = record(task, train, image_size, bar)
-    rec_test = record(task, test, image_size, bar)
+    rec_train = record(task, train, image_size, bar, rollout)
+    rec_test = record(task, test, image_size, bar, rollout)
     if bar is not None:
         bar.close()
     free, touch = probe(rec_train, rec_test, "free"), probe(rec_train, rec_test, "touch")
     best = {n: {"touch_free": max(free[n].values()), "touch": max(touch[n].values())} for n in free}
     return {
         "task": task,
+        "rollout": rollout,
         "image_size": image_size,
         "r2_best": best,
         "r2_touch_free": free,
@@ -148,6 +168,13 @@ def main(argv: list[str] | None = None) -> None:
         "--seed0", type=int, default=810_000, help="training seeds start here, test seeds follow"
     )
     parser.add_argument("--image-size", type=int, default=32, help="camera size (the training resolution)")
+    parser.add_argument(
+        "--rollout",
+        choices=("touch-free", "expert"),
+        default="touch-free",
+        help="whose episodes: the touch-free nominal plan, or the reactive expert's (touch-free features "
+        "are then the servos' position errors against the commands, not the commands themselves)",
+    )
     parser.add_argument("--json", help="write the records here")
     args = parser.parse_args(argv)
     if args.train_episodes < 2 or args.test_episodes < 1 or args.image_size < 8:
@@ -156,7 +183,7 @@ def main(argv: list[str] | None = None) -> None:
     test = range(train.stop, train.stop + args.test_episodes)
     records = []
     for task in TASKS if args.task == "all" else [args.task]:
-        records.append(study(task, train, test, args.image_size))
+        records.append(study(task, train, test, args.image_size, rollout=args.rollout))
         print(json.dumps(records[-1]), flush=True)
     if args.json:
         with open(args.json, "w") as f:

@@ -46,5 +46,5 @@ def test_the_page_reads_each_condition_from_its_file(tmp_path):
     assert "| 8 % | — | +92 | 18.5 % |" in row  # chunk, never (not run), the gap, the touch-free plan
     assert "| lift_can | 99.5 % | — | — | — | — | 97 % |" in page
     assert "| lift_can | 55 / 60 / 95 / 130 / 140 | 0 · 90 · 109 | 1 | 200 |" in page
-    assert "| lift_can | added_mass | 0.03 | 0.97 |" in page
-    assert "| insert_peg | — | — | — |" in page  # nothing measured: nothing claimed
+    assert "| lift_can | added_mass | 0.03 | — | 0.97 |" in page  # the expert's episodes not probed
+    assert "| insert_peg | — | — | — | — |" in page  # nothing measured: nothing claimed

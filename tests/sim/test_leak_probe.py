@@ -1,0 +1,55 @@
+"""The leak probe finds information where it is and none where it is not, and reads the servos' errors
+against the robot's own commands."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+
+from tacforcing.sim.leak_probe import probe, servo_error
+from tacforcing.sim.spec import SPEC
+
+
+def synthetic(rng, n_episodes: int, informative: bool) -> dict[str, np.ndarray]:
+    rows = 10 * n_episodes
+    target = rng.uniform(0, 2, (rows, 1))
+    noise = rng.normal(size=(rows, 40))
+    free = noise.copy()
+    if informative:
+        free[:, 3] = target[:, 0] + 0.01 * rng.normal(size=rows)  # one pixel-like feature carries it
+    return {
+        "free": free,
+        "touch": np.concatenate([target + 0.01 * rng.normal(size=(rows, 1)), noise[:, :5]], axis=1),
+        "target": target,
+        "episode": np.repeat(np.arange(n_episodes), 10).astype(float),
+        "names": np.array(["added_mass"]),
+    }
+
+
+def test_a_feature_that_carries_the_state_is_found_and_noise_is_not():
+    rng = np.random.default_rng(0)
+    leaky = probe(synthetic(rng, 60, True), synthetic(rng, 20, True), "free")["added_mass"]
+    clean = probe(synthetic(rng, 60, False), synthetic(rng, 20, False), "free")["added_mass"]
+    assert max(leaky.values()) > 0.95
+    assert max(clean.values()) < 0.2
+
+
+def test_servo_error_is_position_minus_command_then_velocity():
+    proprio = np.arange(SPEC.proprio_dim, dtype=np.float32)
+    command = np.ones(SPEC.action_dim)
+    error = servo_error({"proprio": proprio}, command)
+    positions = list(SPEC.position_in_proprio)
+    np.testing.assert_array_equal(error[: SPEC.action_dim], proprio[positions] - 1.0)
+    np.testing.assert_array_equal(error[SPEC.action_dim :], np.delete(proprio, positions))
+
+
+def test_the_command_writes_a_record_per_task(tmp_path):
+    out = tmp_path / "leak.json"
+    cmd = [sys.executable, "-m", "tacforcing.sim.leak_probe", "--task", "lift_can", "--train-episodes", "3"]
+    cmd += ["--test-episodes", "2", "--rollout", "expert", "--json", str(out)]
+    subprocess.run(cmd, check=True, capture_output=True, timeout=600)
+    (record,) = json.loads(out.read_text())
+    assert record["task"] == "lift_can" and record["rollout"] == "expert" and record["image_size"] == 32
+    assert set(record["r2_best"]) == {"added_mass"} and record["boundaries_test"] > 0
+    assert isinstance(record["leaks"], bool) and isinstance(record["touch_carries"], bool)
