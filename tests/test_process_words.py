@@ -25,7 +25,7 @@ FORBIDDEN = [
     ("helper", re.compile(r"(?<![./])\bhelpers?\b(?!\.py)", re.I)),
     ("agent", re.compile(r"\bagents?\b", re.I)),
     ("lent machine", re.compile(r"\blent\b", re.I)),
-    ("path outside the repository", re.compile(r"/work/|/notes/")),
+    ("path outside the repository", re.compile(r"/wor[k]/|/notes/")),
     ("private note", re.compile(r"not shipped|closing note|declared blocked", re.I)),
 ]
 # /tmp/ is a real path on a deployed box (nginx's pid file) and in tests; in prose it is a builder's.
