@@ -227,9 +227,10 @@ Trained on the earlier version of the tasks (demonstrations `tacforcing-sim-demo
 instructions, timings and a socket it has never seen: its figures on the earlier tasks are retired."""
 
 
-def checkpoint_rows(folder: Path = FOLDER) -> list[list[str]]:
-    """Per task: success with its 95 % interval and the failures, from `tacforcing eval --json`."""
-    rows = []
+def checkpoint_evaluations(folder: Path = FOLDER) -> list[tuple[str, list[list[str]]]]:
+    """Per `tacforcing eval --json` file: its command, and per task the success with its 95 % interval
+    and the failures."""
+    out = []
     for path in sorted(folder.glob("demo_checkpoint_eval_seed*.json")):
         record = load(path)
         plan = record["plan"]
@@ -237,6 +238,7 @@ def checkpoint_rows(folder: Path = FOLDER) -> list[list[str]]:
             f"`tacforcing eval --checkpoint server/assets/demo_checkpoint --task all --episodes "
             f"{plan['episodes']} --seed0 {plan['seed0']}`"
         )
+        rows = []
         for task, s in sorted(record["summary"].items()):
             lo, hi = s["ci95"]
             fails = ", ".join(f"{k.replace('_', ' ')} {v}" for k, v in sorted(s["failures"].items())) or "—"
@@ -246,17 +248,24 @@ def checkpoint_rows(folder: Path = FOLDER) -> list[list[str]]:
                     f"{show(s['success_rate'])} [{show(lo)}–{show(hi)}]",
                     f"{s['successes']}/{s['episodes']}",
                     fails,
-                    command,
                 ]
             )
-    return rows
+        out.append((command, rows))
+    return out
 
 
 def page(folder: Path = FOLDER) -> str:
     lines = intro(folder)
     for text, rows in sections(folder):
         lines += ["", text, "", rows]
-    if checkpoint_rows(folder):
-        header = ["task", "success [95 % interval]", "successes", "failures", "command"]
-        lines += ["", CHECKPOINT_TEXT, "", table(header, checkpoint_rows(folder))]
+    evaluations = checkpoint_evaluations(folder)
+    if evaluations:
+        lines += ["", CHECKPOINT_TEXT]
+    for command, rows in evaluations:
+        lines += [
+            "",
+            command + ":",
+            "",
+            table(["task", "success [95 % interval]", "successes", "failures"], rows),
+        ]
     return "\n".join(lines) + "\n"

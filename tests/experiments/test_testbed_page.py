@@ -41,7 +41,11 @@ def test_the_page_reads_each_condition_from_its_file(tmp_path):
     checkpoint = {"plan": {"episodes": 25, "seed0": 2100000}, "summary": {"lift_can": summary}}
     (tmp_path / "demo_checkpoint_eval_seed2100000.json").write_text(json.dumps(checkpoint))
     page = testbed_page.page(tmp_path)
-    assert "| lift_can | 8 % [2 %–25 %] | 2/25 | dropped 23 | `tacforcing eval --checkpoint" in page
+    assert "| lift_can | 8 % [2 %–25 %] | 2/25 | dropped 23 |" in page
+    assert (
+        "`tacforcing eval --checkpoint server/assets/demo_checkpoint --task all --episodes 25 --seed0 2100000`:"
+        in page
+    )
     row = next(line for line in page.splitlines() if line.startswith("| lift_can | — | 99.5 %"))
     assert "| 8 % | — | +92 | 18.5 % |" in row  # chunk, never (not run), the gap, the touch-free plan
     assert "| lift_can | 99.5 % | — | — | — | — | 97 % |" in page
