@@ -26,7 +26,9 @@ from typing import Any
 
 import numpy as np
 
-FORMAT = "tacforcing-sim-demos/3"
+from tacforcing.sim.spec import SIMULATOR_VERSION
+
+FORMAT = f"tacforcing-sim-demos/{SIMULATOR_VERSION}"
 ARRAYS = ("images", "proprio", "actions", "tactile")
 
 

@@ -19,6 +19,9 @@ CONTROL_HZ = 30
 PHYSICS_HZ = 600
 BLOCK = 5  # B: actions per block; experts react only at block boundaries.
 HORIZON = 50  # H: actions per chunk.
+# Bumped whenever the tasks or their physics change: results and demonstrations of another version
+# do not compare with this one's (the dataset format carries it, evaluation records name it).
+SIMULATOR_VERSION = 3
 IMAGE_SIZE = 64  # default camera size (pixels, square)
 
 # Per hand, in this order: wrist x, y, z displacement from the hand's home pose (m, world axes),

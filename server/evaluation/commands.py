@@ -8,6 +8,7 @@ from pathlib import Path
 
 from tacforcing.client.threads import apply_thread_policy
 from tacforcing.server.evaluation.options import EvalOptions
+from tacforcing.sim.spec import SIMULATOR_VERSION
 
 
 def eval_command(args: EvalOptions) -> int:
@@ -39,6 +40,7 @@ def eval_command(args: EvalOptions) -> int:
     record = {
         "checkpoint": str(args.checkpoint),
         "model_id": policy.model_id,
+        "simulator": SIMULATOR_VERSION,
         "mode": policy.config.mode,
         "window": policy.config.window,
         "steps_per_block": policy.config.steps_per_block,

@@ -15,6 +15,7 @@ from tacforcing.server.assets import demo_checkpoint
 from tacforcing.server.evaluation.options import EVAL_SEED0, NO_RECORDING, DemoOptions
 from tacforcing.server.evaluation.report import markdown_table, summarise
 from tacforcing.server.evaluation.rollout import EvalPlan, evaluate, load_policy, task_list
+from tacforcing.sim.spec import SIMULATOR_VERSION
 
 shipped_checkpoint = demo_checkpoint
 
@@ -34,9 +35,14 @@ def headline(summary: dict[str, dict], checkpoint: str | Path, model_id: str) ->
     path = Path(checkpoint) / "eval.json"
     records = json.loads(path.read_text()) if path.exists() else []
     records = [r for r in records if r.get("model_id") == model_id and "all" in r.get("summary", {})]
-    if records:
-        best = max(records, key=lambda r: r["summary"]["all"]["episodes"])["summary"]["all"]
+    current = [r for r in records if r.get("simulator") == SIMULATOR_VERSION]
+    if current:
+        best = max(current, key=lambda r: r["summary"]["all"]["episodes"])["summary"]["all"]
         line += f"; this checkpoint's evaluation: {_percent(best['success_rate'], best['ci95'])} of {best['episodes']} episodes (eval.json)"
+    elif records:  # figures of an earlier version of the tasks would mislead: say so instead
+        line += (
+            "; this checkpoint's evaluations in eval.json were made on an earlier version of the simulator"
+        )
     return line
 
 

@@ -35,3 +35,21 @@ def test_demo_runs_episodes_and_writes_a_recording(tmp_path):
     assert "WARNING" not in out.stderr and "warning" not in out.stderr.lower(), out.stderr[-2000:]
     recording = tmp_path / "tacforcing_demo.rrd"
     assert recording.exists() and recording.stat().st_size > 10_000
+
+
+def test_the_demo_quotes_only_evaluations_made_on_this_simulator(tmp_path):
+    from tacforcing.server.evaluation.demo import headline
+    from tacforcing.sim.spec import SIMULATOR_VERSION
+
+    summary = {"all": {"success_rate": 0.25, "ci95": [0.1, 0.5], "episodes": 20}}
+    old = {"model_id": "m", "summary": {"all": {"success_rate": 0.65, "ci95": [0.6, 0.7], "episodes": 400}}}
+    (tmp_path / "eval.json").write_text(json.dumps([old]))
+    line = headline(summary, tmp_path, "m")
+    assert "65 %" not in line and "earlier version of the simulator" in line
+    new = {
+        **old,
+        "simulator": SIMULATOR_VERSION,
+        "summary": {"all": {"success_rate": 0.3, "ci95": [0.2, 0.4], "episodes": 100}},
+    }
+    (tmp_path / "eval.json").write_text(json.dumps([old, new]))
+    assert "of 100 episodes (eval.json)" in headline(summary, tmp_path, "m")
