@@ -64,5 +64,9 @@ class WipeBoard(Task):
         too_hard = self._high > (self._counted - self._in_band) / 2
         return Outcome(failure="pressed_too_hard" if too_hard else "lost_contact")
 
+    def probe_targets(self, step: int) -> dict[str, float]:
+        """The board's hidden pose (not the in-band share the episode's end adds to `hidden`)."""
+        return {"face_offset_y": self.hidden["face_offset_y"], "tilt_rad": self.hidden["tilt_rad"]}
+
     def privileged(self, physics: Physics) -> dict[str, np.ndarray | float]:
         return {"index_force": self.force(physics), **self.hidden}

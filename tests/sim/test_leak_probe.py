@@ -53,3 +53,18 @@ def test_the_command_writes_a_record_per_task(tmp_path):
     assert record["task"] == "lift_can" and record["rollout"] == "expert" and record["image_size"] == 32
     assert set(record["r2_best"]) == {"added_mass"} and record["boundaries_test"] > 0
     assert isinstance(record["leaks"], bool) and isinstance(record["touch_carries"], bool)
+
+
+def test_every_task_probes_the_same_targets_at_the_start_and_after_its_end():
+    from tacforcing.sim import TASKS, make_env
+
+    for task in TASKS:
+        env = make_env(task, render=False, tactile=False)
+        env.reset(seed=1)
+        before = set(env.unwrapped.task.probe_targets(0))
+        done = False
+        while not done:
+            _, _, terminated, truncated, _ = env.step(np.zeros(SPEC.action_dim, np.float32))
+            done = terminated or truncated
+        assert set(env.unwrapped.task.probe_targets(0)) == before and before, task
+        env.close()
