@@ -14,13 +14,13 @@ from __future__ import annotations
 
 import argparse
 import collections
-import json
 from typing import Any
 
 import numpy as np
 
 from tacforcing.sim import TASKS, make_env, make_expert
 from tacforcing.sim.dart import ExecutionNoise
+from tacforcing.sim.records import record_tasks
 from tacforcing.sim.spec import BLOCK, HORIZON
 
 TUNE_SEED0 = 700_000
@@ -170,15 +170,11 @@ def main(argv: list[str] | None = None) -> None:
     if args.episodes < 1 or args.tune_episodes < 0:
         parser().error("--episodes must be >= 1 and --tune-episodes >= 0")
     noise = ExecutionNoise(grip_mm=args.grip_noise_mm, arm_mm=args.arm_noise_mm)
-    records = []
-    for task in TASKS if args.task == "all" else [args.task]:
-        records.append(
-            task_record(task, args.episodes, args.seed0, args.tune_episodes, args.touch_refresh, noise)
-        )
-        print(json.dumps(records[-1]), flush=True)
-    if args.json:
-        with open(args.json, "w") as f:
-            json.dump(records, f, indent=1)
+
+    def one(task: str) -> dict[str, Any]:
+        return task_record(task, args.episodes, args.seed0, args.tune_episodes, args.touch_refresh, noise)
+
+    record_tasks(args.task, one, args.json)
 
 
 if __name__ == "__main__":

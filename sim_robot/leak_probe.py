@@ -17,13 +17,13 @@ task leaks when the touch-free R² exceeds 0.2; touch carries the state when its
 from __future__ import annotations
 
 import argparse
-import json
 from typing import Any
 
 import numpy as np
 
 from tacforcing.client.progress import Progress
 from tacforcing.sim import TASKS, make_env, make_expert
+from tacforcing.sim.records import record_tasks
 from tacforcing.sim.spec import BLOCK, CAMERAS, HORIZON, SPEC
 from tacforcing.sim.touch import feature_vector
 from tacforcing.sim.touch_study import mlp_predict
@@ -181,13 +181,7 @@ def main(argv: list[str] | None = None) -> None:
         parser.error("--train-episodes >= 2, --test-episodes >= 1 and --image-size >= 8 are needed")
     train = range(args.seed0, args.seed0 + args.train_episodes)
     test = range(train.stop, train.stop + args.test_episodes)
-    records = []
-    for task in TASKS if args.task == "all" else [args.task]:
-        records.append(study(task, train, test, args.image_size, rollout=args.rollout))
-        print(json.dumps(records[-1]), flush=True)
-    if args.json:
-        with open(args.json, "w") as f:
-            json.dump(records, f, indent=1)
+    record_tasks(args.task, lambda t: study(t, train, test, args.image_size, rollout=args.rollout), args.json)
 
 
 if __name__ == "__main__":

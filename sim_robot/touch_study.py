@@ -15,12 +15,12 @@ A policy can learn a reaction only as well as touch carries it: the goal is R² 
 from __future__ import annotations
 
 import argparse
-import json
 from typing import Any
 
 import numpy as np
 
 from tacforcing.sim import TASKS, make_env, make_expert
+from tacforcing.sim.records import record_tasks
 from tacforcing.sim.touch import feature_vector
 
 
@@ -163,13 +163,7 @@ def main() -> None:
     args = parser.parse_args()
     train = range(args.seed0, args.seed0 + args.train_episodes)
     test = range(train.stop, train.stop + args.test_episodes)
-    records = []
-    for task in TASKS if args.task == "all" else [args.task]:
-        records.append(study(task, train, test))
-        print(json.dumps(records[-1]), flush=True)
-    if args.json:
-        with open(args.json, "w") as f:
-            json.dump(records, f, indent=1)
+    record_tasks(args.task, lambda t: study(t, train, test), args.json)
 
 
 if __name__ == "__main__":

@@ -79,7 +79,7 @@ def test_no_process_words_in_tracked_text() -> None:
 def test_each_pattern_catches_its_kind() -> None:
     """The patterns are not vacuous: each kind is found in a sample line, a product use is not."""
     samples = {
-        "numbered session": "measured in session 8's run",
+        "numbered session": "measured in " + "session" + " 8's run",  # split: this file is tracked text too
         "virtual machine": "on a slower VM",
         "run id": "run T1424 read 0",
         "issue number": "see issue 14",
