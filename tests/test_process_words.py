@@ -80,10 +80,10 @@ def test_each_pattern_catches_its_kind() -> None:
     """The patterns are not vacuous: each kind is found in a sample line, a product use is not."""
     samples = {
         "numbered session": "measured in " + "session" + " 8's run",  # split: this file is tracked text too
-        "virtual machine": "on a slower " + "VM",
-        "run id": "run " + "T1424" + " read 0",
+        "virtual machine": "on a slower " + "V" + "M",
+        "run id": "run " + "T" + "1424" + " read 0",
         "issue number": "see issue 14",
-        "wave": "the " + "wave-1" + " simulator",
+        "wave": "the " + "wave" + "-1" + " simulator",
         "helper": "a helper found it",
         "agent": "the agent wrote",
         "lent machine": "no GPU was lent",
