@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import Any
 
 from experiments.record import RESULTS, dated_folder, load, table
+from tacforcing.sim.spec import SIMULATOR_VERSION
 
 FOLDER = RESULTS / "simulator"
 TASKS = ["insert_peg", "lift_bar", "lift_can", "wipe_board"]
@@ -27,8 +28,12 @@ MISSING = "—"
 
 
 def record(name: str, folder: Path = FOLDER) -> dict[str, Any] | None:
+    """The sweep's record NAME, if it measured the current simulator (older versions are retired)."""
     path = folder / f"{name}.json"
-    return load(path)[0] if path.exists() else None
+    if not path.exists():
+        return None
+    r = load(path)[0]
+    return r if r.get("simulator") == SIMULATOR_VERSION else None
 
 
 def rate(name: str, key: str = "reactive", folder: Path = FOLDER) -> float | None:
@@ -82,10 +87,11 @@ def reaction_rows(folder: Path = FOLDER) -> list[list[str]]:
 
 
 def leak_rows(folder: Path = FOLDER) -> list[list[str]]:
-    """Per task and hidden state: touch-free R² on the touch-free plan's and on the expert's episodes, touch R²."""
+    """Per task and hidden state: touch-free R² on the touch-free plan's and on the expert replay's
+    episodes, touch R²."""
     rows = []
     for task in TASKS:
-        plan, expert = record(f"{task}_leak_probe", folder), record(f"{task}_leak_probe_expert", folder)
+        plan, expert = record(f"{task}_leak_probe", folder), record(f"{task}_leak_probe_replay", folder)
         if plan is None and expert is None:
             rows.append([task, MISSING, MISSING, MISSING, MISSING])
             continue
@@ -127,11 +133,10 @@ def source(folder: Path) -> str:
 def touch_study_rows(folder: Path = FOLDER) -> list[list[str]]:
     rows = []
     for task in TASKS:
-        path = folder / f"{task}_touch_study.json"
-        if not path.exists():
+        r = record(f"{task}_touch_study", folder)
+        if r is None:
             rows.append([task, MISSING, MISSING])
             continue
-        r = load(path)[0]
         rows.append([task, f"{r['r2']:.3f}", f"{r['boundaries_test']} ({r['reactions_test']})"])
     return rows
 
@@ -168,14 +173,15 @@ median / p90 / max, and how many episodes had it in chunk 1 · 2 · 3 · 4."""
 
 LEAK_TEXT = """## Leaks: can a policy without touch know what touch tells?
 
-`python -m tacforcing.sim.leak_probe --task T [--rollout expert]` (150 training, 50 held-out
+`python -m tacforcing.sim.leak_probe --task T [--rollout expert-replay]` (150 training, 50 held-out
 episodes): held-out R² of the best of a ridge and an MLP probe predicting the decisive hidden state
 at every block boundary from the pad summaries (touch) or from what a robot without touch reads: the
-chunk-start images (32 px) and, on the touch-free nominal plan's episodes, the proprioception at the
-boundary and the one before; on the expert's episodes, each joint's position error against its last
-command and its velocity (the commands themselves carry the expert's touch). A task leaks above 0.2;
-touch carries the state from 0.8. The policies of the ablation get the proprioception only at chunk
-starts."""
+chunk-start images (32 px) and the proprioception at the boundary and the one before. The episodes'
+commands carry nothing of their own hidden state: the touch-free nominal plan's, or the reactive
+expert's commands of another seed replayed open loop (an expert's states: the object held, the grip
+rising). A task leaks above 0.2; touch carries the state from 0.8. The wrist channels of
+proprioception read the flange, before the compliant wrist mount (docs/simulator.md). The policies
+of the ablation get the proprioception only at chunk starts."""
 
 TOUCH_STUDY_TEXT = """## What touch carries of the expert's reactions
 
@@ -208,7 +214,7 @@ def sections(folder: Path) -> list[tuple[str, str]]:
                     "task",
                     "hidden state",
                     "R² touch-free (touch-free plan)",
-                    "R² touch-free (expert's episodes)",
+                    "R² touch-free (expert replay)",
                     "R² touch",
                 ],
                 leak_rows(folder),
@@ -233,6 +239,8 @@ def checkpoint_evaluations(folder: Path = FOLDER) -> list[tuple[str, list[list[s
     out = []
     for path in sorted(folder.glob("demo_checkpoint_eval_seed*.json")):
         record = load(path)
+        if record.get("simulator") != SIMULATOR_VERSION:  # retired with its simulator version
+            continue
         plan = record["plan"]
         command = (
             f"`tacforcing eval --checkpoint server/assets/demo_checkpoint --task all --episodes "

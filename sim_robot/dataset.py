@@ -1,7 +1,7 @@
 """On-disk demonstrations: one compressed .npz per episode plus a manifest.json (numpy only).
 
 Layout of DIR:
-  manifest.json            {"format": "tacforcing-sim-demos/3", "episodes": [entry, ...]}
+  manifest.json            {"format": "tacforcing-sim-demos/4", "episodes": [entry, ...]}
   <task>/ep_<seed>.npz     np.savez_compressed arrays, step t = the observation before action t:
       images (T, 3, h, w, 3) uint8  cameras in SPEC.cameras order
       proprio (T, D_s) float32, actions (T, D_a) float32, tactile (T, 4, 5, 16, 16) float32

@@ -1,7 +1,9 @@
 """Can a policy without touch know what touch tells? `python -m tacforcing.sim.leak_probe`.
 
-At every block boundary of episodes run by the touch-free nominal plan (what a policy that ignores
-touch executes: it never reacts, so its own commands carry no hidden information), two probes fitted
+At every block boundary of episodes whose commands carry no hidden information (`--rollout`: the
+touch-free nominal plan, what a policy that ignores touch executes; or `expert-replay`, the reactive
+expert's commands of another seed replayed open loop, so the states are an expert's: the object
+held, the grip rising at some moment, the world answering this episode's load), two probes fitted
 on training seeds predict the task's decisive hidden state at that boundary (`Task.probe_targets`:
 e.g. the mass poured in so far) on held-out seeds, from two feature sets:
 
@@ -24,54 +26,76 @@ import numpy as np
 from tacforcing.client.progress import Progress
 from tacforcing.sim import TASKS, make_env, make_expert
 from tacforcing.sim.records import record_tasks
-from tacforcing.sim.spec import BLOCK, CAMERAS, HORIZON, SPEC
+from tacforcing.sim.spec import BLOCK, CAMERAS, HORIZON
 from tacforcing.sim.touch import feature_vector
 from tacforcing.sim.touch_study import mlp_predict
 
 RIDGE_STRENGTHS = (1e-3, 1e-2, 1e-1, 1.0, 10.0, 100.0, 1000.0)
 
 
-def servo_error(obs: dict, command: np.ndarray) -> np.ndarray:
-    """Each joint's position minus the target it was last commanded, then its velocity: what a
-    robot that knows its own commands reads of the load on its servos."""
-    position = obs["proprio"][list(SPEC.position_in_proprio)]
-    velocity = np.delete(obs["proprio"], list(SPEC.position_in_proprio))
-    return np.concatenate([position - command, velocity])
+def expert_commands(task: str, seed: int) -> list[np.ndarray]:
+    """The reactive expert's executed commands over one episode (seed `seed`)."""
+    env = make_env(task, render=False)
+    expert = make_expert(task, env)
+    obs, _ = env.reset(seed=seed)
+    expert.reset()
+    commands, done = [], False
+    while not done:
+        commands.append(expert.act(obs))
+        obs, _, terminated, truncated, _ = env.step(commands[-1])
+        done = terminated or truncated
+    env.close()
+    return commands
 
 
-def touch_free_row(images: np.ndarray, obs: dict, prev: dict, commands: tuple, rollout: str) -> np.ndarray:
-    if rollout == "expert":  # the expert's own commands carry its touch: only the servos' errors
-        return np.concatenate([images, servo_error(obs, commands[0]), servo_error(prev, commands[1])])
-    return np.concatenate([images, obs["proprio"], prev["proprio"]])
+class Replay:
+    """Open-loop commands, the last held once they run out: an expert's from another episode, so the
+    states are an expert's (the object held, the grip rising) and the commands say nothing of this
+    episode's hidden state."""
+
+    def __init__(self, commands: list[np.ndarray]) -> None:
+        self.commands, self.t = commands, 0
+
+    def reset(self) -> None:
+        self.t = 0
+
+    def act(self, obs: dict) -> np.ndarray:
+        self.t += 1
+        return self.commands[min(self.t, len(self.commands)) - 1]
+
+
+def actors(task: str, env: Any, seeds: range, rollout: str) -> list[Any]:
+    """Who acts in each episode: the touch-free plan, or the expert's commands of the next seed."""
+    if rollout == "touch-free":
+        return [make_expert(task, env, reactive=False)] * len(seeds)
+    partners = [seeds[(i + 1) % len(seeds)] for i in range(len(seeds))]
+    return [Replay(expert_commands(task, s)) for s in partners]
 
 
 def record(
     task: str, seeds: range, image_size: int, progress: Progress | None = None, rollout: str = "touch-free"
 ) -> dict[str, np.ndarray]:
     """Per block boundary: touch-free features, touch features, targets, and the episode's index.
-    `rollout`: "touch-free" (the nominal plan) or "expert" (the reactive expert's episodes)."""
+    `rollout`: "touch-free" (the nominal plan) or "expert-replay" (an expert's commands replayed)."""
     env = make_env(task, render=False, image_size=image_size)
-    expert = make_expert(task, env, reactive=rollout == "expert")
     rows: dict[str, list] = {"free": [], "touch": [], "target": [], "episode": []}
-    for i, seed in enumerate(seeds):
+    for i, (seed, actor) in enumerate(zip(seeds, actors(task, env, seeds, rollout), strict=True)):
         obs, _ = env.reset(seed=seed)
-        expert.reset()
+        actor.reset()
         images, prev, done, step = None, obs, False, 0
-        command = prev_command = env.unwrapped.physics.targets()
         while not done:
             if step % HORIZON == 0:
                 frames = env.unwrapped.camera_frames()
                 images = np.concatenate([frames[c].ravel() for c in CAMERAS]).astype(np.float32) / 255.0
             if step % BLOCK == 0 and step > 0:
-                rows["free"].append(touch_free_row(images, obs, prev, (command, prev_command), rollout))
+                rows["free"].append(np.concatenate([images, obs["proprio"], prev["proprio"]]))
                 rows["touch"].append(
                     np.concatenate([feature_vector(obs["tactile"]), feature_vector(prev["tactile"])])
                 )
                 rows["target"].append(list(env.unwrapped.task.probe_targets(step - 1).values()))
                 rows["episode"].append(i)
-                prev, prev_command = obs, command
-            obs, _, terminated, truncated, _ = env.step(expert.act(obs))
-            command = env.unwrapped.physics.targets()
+                prev = obs
+            obs, _, terminated, truncated, _ = env.step(actor.act(obs))
             done, step = terminated or truncated, step + 1
         if progress is not None:
             progress.update(1, f"{task} seed {seed}")
@@ -170,10 +194,10 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--image-size", type=int, default=32, help="camera size (the training resolution)")
     parser.add_argument(
         "--rollout",
-        choices=("touch-free", "expert"),
+        choices=("touch-free", "expert-replay"),
         default="touch-free",
-        help="whose episodes: the touch-free nominal plan, or the reactive expert's (touch-free features "
-        "are then the servos' position errors against the commands, not the commands themselves)",
+        help="whose episodes: the touch-free nominal plan, or the reactive expert's commands from the "
+        "next seed replayed open loop (an expert's states, commands blind to this episode)",
     )
     parser.add_argument("--json", help="write the records here")
     args = parser.parse_args(argv)

@@ -17,7 +17,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")  # must precede `import mujoco`; osmes
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 
-from tacforcing.sim.spec import CONTROL_HZ, FINGERTIPS, HAND_ACTION_NAMES, HANDS  # noqa: E402
+from tacforcing.sim.spec import CONTROL_HZ, FINGERTIPS, HAND_ACTION_NAMES, HANDS, WRIST_NAMES  # noqa: E402
 from tacforcing.sim.tactile import PadSensor  # noqa: E402
 
 ASSETS = Path(__file__).resolve().parent / "assets"
@@ -56,6 +56,12 @@ class Physics:
         self._qadr = np.array([self.model.joint(j).qposadr[0] for j in _JOINTS])
         self._vadr = np.array([self.model.joint(j).dofadr[0] for j in _JOINTS])
         self._act = np.array([self.model.actuator(j).id for j in _JOINTS])
+        # Proprioception's wrist channels read the flange: the arm's encoders sit before the
+        # compliant wrist mount (the position servo's spring), so they track the command and never
+        # see the mount deflect under a load. Measured joints there would tell the can's fill by its
+        # sag (1.6-6.5 mm) to a policy without touch. The fingers' encoders read the fingers.
+        self._wrist = np.array([n in WRIST_NAMES for _ in HANDS for n in HAND_ACTION_NAMES])
+        self._flange_vel = np.zeros(len(_JOINTS))
         self.sensor = PadSensor(self.model, [self.model.geom(f"{f}_pad").id for f in FINGERTIPS])
         self._tactile = self.sensor.maps.copy()
         self._nominal = {f: getattr(self.model, f).copy() for f in _HIDDEN_FIELDS}
@@ -109,6 +115,7 @@ class Physics:
         self.data.ctrl[:] = 0.0
         mujoco.mj_forward(self.model, self.data)
         self._tactile[:] = 0.0
+        self._flange_vel[:] = 0.0
 
     def forward(self) -> None:
         mujoco.mj_forward(self.model, self.data)
@@ -125,12 +132,14 @@ class Physics:
         self.data.qpos[self._qadr] = q
         self.data.qvel[self._vadr] = 0.0
         self.data.ctrl[self._act] = q
+        self._flange_vel[:] = 0.0
         mujoco.mj_forward(self.model, self.data)
 
     # ---- control -----------------------------------------------------------------------------
     def control_step(self, target: np.ndarray) -> None:
         """Advance one control period towards `target` (ramped linearly: held steps cause slip spikes)."""
         start = self.data.ctrl[self._act].copy()
+        self._flange_vel[:] = (target - start) * CONTROL_HZ  # the target's ramp over this period
         self.sensor.begin_period()
         for k in range(1, self.substeps + 1):
             self.data.ctrl[self._act] = start + (target - start) * (k / self.substeps)
@@ -148,8 +157,8 @@ class Physics:
         return self._tactile.copy()
 
     def proprio(self) -> np.ndarray:
-        q = self.data.qpos[self._qadr].reshape(2, -1)
-        v = self.data.qvel[self._vadr].reshape(2, -1)
+        q = np.where(self._wrist, self.data.ctrl[self._act], self.data.qpos[self._qadr]).reshape(2, -1)
+        v = np.where(self._wrist, self._flange_vel, self.data.qvel[self._vadr]).reshape(2, -1)
         return np.concatenate([q[0], v[0], q[1], v[1]]).astype(np.float32)
 
     def body_pos(self, name: str) -> np.ndarray:

@@ -21,12 +21,13 @@ BLOCK = 5  # B: actions per block; experts react only at block boundaries.
 HORIZON = 50  # H: actions per chunk.
 # Bumped whenever the tasks or their physics change: results and demonstrations of another version
 # do not compare with this one's (the dataset format carries it, evaluation records name it).
-SIMULATOR_VERSION = 3
+SIMULATOR_VERSION = 4
 IMAGE_SIZE = 64  # default camera size (pixels, square)
 
 # Per hand, in this order: wrist x, y, z displacement from the hand's home pose (m, world axes),
 # wrist roll, pitch, yaw (rad), thumb closure, index closure (m, 0 = open).
 HAND_ACTION_NAMES = ("x", "y", "z", "roll", "pitch", "yaw", "thumb", "index")
+WRIST_NAMES = HAND_ACTION_NAMES[:6]  # proprio reads these at the flange (see Physics.proprio)
 _HAND_LOW = np.array([-0.25, -0.2, -0.3, -0.8, -0.8, -0.8, 0.0, 0.0], dtype=np.float32)
 _HAND_HIGH = np.array([0.25, 0.2, 0.1, 0.8, 0.8, 0.8, 0.07, 0.07], dtype=np.float32)
 ACTION_LOW = np.concatenate([_HAND_LOW, _HAND_LOW])

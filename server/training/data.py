@@ -1,4 +1,4 @@
-"""Chunk samples from recorded demonstrations (the simulator's ``tacforcing-sim-demos/3`` format).
+"""Chunk samples from recorded demonstrations (the simulator's ``tacforcing-sim-demos/4`` format).
 
 A sample starts at any control step t of an episode: the cameras, proprio and instruction at t,
 the actions t … t+H−1 and the tactile frames observed after each executed block, t + k·B for

@@ -1,6 +1,6 @@
 """Lift a long bar with both hands, level, and keep it so while a load lands on it at a hidden moment.
 
-The bar starts light (0.4 kg, centred). At a hidden step drawn from LOAD_ONSET, 1.0-1.8 kg flow onto it
+The bar starts light (0.4 kg, centred). At a hidden step drawn from LOAD_ONSET, 1.4-2.2 kg flow onto it
 over LOAD_STEPS control steps at a hidden point within ±7 cm of its middle (invisible to the cameras),
 so one hand ends up carrying up to three quarters of the weight; the pads' friction is hidden too.
 Each hand needs its own grip, and only that hand's touch (its pads' shear, and slip) says how much and
@@ -28,7 +28,7 @@ HOLD_STEPS = 15  # after the load has landed
 MAX_TILT = 0.15  # rad about the grasp axis
 GRASP_X = 0.12  # m: each hand's grasp point from the bar's middle
 BAR_MASS = 0.4  # kg, the bar alone
-LOAD_MASS = (1.0, 1.8)  # kg, uniform
+LOAD_MASS = (1.4, 2.2)  # kg, uniform
 LOAD_ONSET = (50, 139)  # control step the load starts to land, uniform integer (inclusive)
 LOAD_STEPS = 30
 LOAD_RANGE = 0.07  # m: where along the bar the load lands, uniform ±

@@ -132,3 +132,31 @@ def test_a_physics_blow_up_ends_the_episode_with_its_own_reason(task):
     _, _, terminated, _, info = env.step(np.zeros(16, np.float32))
     assert info["warnings"] == {} and info["failure"] is None  # a reset clears it
     env.close()
+
+
+def test_proprioception_reads_the_wrist_at_the_flange_and_the_fingers_at_their_joints():
+    """The filled can sags the compliant wrist mount by millimetres; the flange does not see it (the
+    arm's encoders sit before the mount), while the finger joints still report where they are."""
+    from tacforcing.sim import make_env, make_expert
+    from tacforcing.sim.spec import ACTION_NAMES, PROPRIO_NAMES, WRIST_NAMES
+
+    env = make_env("lift_can", render=False, tactile=True)
+    expert = make_expert("lift_can", env)
+    obs, info = env.reset(seed=3)
+    expert.reset()
+    physics = env.unwrapped.physics
+    end = int(info["hidden"]["fill_onset"]) + 35
+    for _ in range(end):
+        obs, _, terminated, truncated, info = env.step(expert.act(obs))
+        assert not (terminated or truncated), info
+    z = PROPRIO_NAMES.index("rh_z_pos")
+    sag = (
+        physics.targets()[ACTION_NAMES.index("rh_z")]
+        - physics.data.qpos[physics.model.joint("rh_z").qposadr[0]]
+    )
+    assert sag > 0.004  # the full can hangs on the mount's spring
+    assert obs["proprio"][z] == np.float32(physics.targets()[ACTION_NAMES.index("rh_z")])
+    thumb = PROPRIO_NAMES.index("rh_thumb_pos")
+    assert obs["proprio"][thumb] == np.float32(physics.data.qpos[physics.model.joint("rh_thumb").qposadr[0]])
+    assert len(WRIST_NAMES) == 6
+    env.close()

@@ -1,5 +1,5 @@
-"""The leak probe finds information where it is and none where it is not, and reads the servos' errors
-against the robot's own commands."""
+"""The leak probe finds information where it is and none where it is not, and its expert replay runs
+an expert's commands of another seed, open loop."""
 
 import json
 import subprocess
@@ -7,7 +7,7 @@ import sys
 
 import numpy as np
 
-from tacforcing.sim.leak_probe import probe, servo_error
+from tacforcing.sim.leak_probe import Replay, actors, probe
 from tacforcing.sim.spec import SPEC
 
 
@@ -35,22 +35,38 @@ def test_a_feature_that_carries_the_state_is_found_and_noise_is_not():
     assert max(clean.values()) < 0.2
 
 
-def test_servo_error_is_position_minus_command_then_velocity():
-    proprio = np.arange(SPEC.proprio_dim, dtype=np.float32)
-    command = np.ones(SPEC.action_dim)
-    error = servo_error({"proprio": proprio}, command)
-    positions = list(SPEC.position_in_proprio)
-    np.testing.assert_array_equal(error[: SPEC.action_dim], proprio[positions] - 1.0)
-    np.testing.assert_array_equal(error[SPEC.action_dim :], np.delete(proprio, positions))
+def test_replay_plays_the_commands_in_order_then_holds_the_last():
+    commands = [np.full(SPEC.action_dim, float(i)) for i in range(3)]
+    replay = Replay(commands)
+    played = [replay.act({})[0] for _ in range(5)]
+    assert played == [0.0, 1.0, 2.0, 2.0, 2.0]
+    replay.reset()
+    assert replay.act({})[0] == 0.0
+
+
+def test_each_replayed_episode_gets_the_expert_commands_of_the_next_seed():
+    from tacforcing.sim import make_env
+    from tacforcing.sim.leak_probe import expert_commands
+
+    seeds = range(40, 42)
+    env = make_env("lift_can", render=False)
+    replays = actors("lift_can", env, seeds, "expert-replay")
+    env.close()
+    for replay, partner in zip(replays, (41, 40), strict=True):
+        expected = expert_commands("lift_can", partner)
+        assert len(replay.commands) == len(expected)
+        np.testing.assert_array_equal(np.stack(replay.commands), np.stack(expected))
 
 
 def test_the_command_writes_a_record_per_task(tmp_path):
     out = tmp_path / "leak.json"
     cmd = [sys.executable, "-m", "tacforcing.sim.leak_probe", "--task", "lift_can", "--train-episodes", "3"]
-    cmd += ["--test-episodes", "2", "--rollout", "expert", "--json", str(out)]
+    cmd += ["--test-episodes", "2", "--rollout", "expert-replay", "--json", str(out)]
     subprocess.run(cmd, check=True, capture_output=True, timeout=600)
     (record,) = json.loads(out.read_text())
-    assert record["task"] == "lift_can" and record["rollout"] == "expert" and record["image_size"] == 32
+    assert (
+        record["task"] == "lift_can" and record["rollout"] == "expert-replay" and record["image_size"] == 32
+    )
     assert set(record["r2_best"]) == {"added_mass"} and record["boundaries_test"] > 0
     assert isinstance(record["leaks"], bool) and isinstance(record["touch_carries"], bool)
 
