@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 
-from experiments.success_by_hidden import analyse, bin_episodes, hidden_values
+from experiments.success_by_hidden import analyse, bin_episodes, failure_phases, hidden_values
 from tacforcing.sim.tasks.insert_peg import OFFSET_RANGE
 
 
@@ -47,3 +47,18 @@ def test_analyse_reads_eval_summaries(tmp_path) -> None:
     result = analyse([path], "insert_peg", "hole_offset_y", bins=2, absolute=True)
     rows = result["eval-x.json"]
     assert sum(r["episodes"] for r in rows) == 4 and sum(r["successes"] for r in rows) == 2
+
+
+def test_failures_split_at_the_hidden_step() -> None:
+    steps_at = {0: 60.0, 1: 60.0, 2: 100.0, 3: 80.0}
+    episodes = [
+        {"seed": 0, "success": False, "failure": "crushed", "steps": 60},  # action 59: before the step
+        {"seed": 1, "success": False, "failure": "slipped", "steps": 61},  # action 60: at the step
+        {"seed": 2, "success": False, "failure": "dropped", "steps": 131},
+        {"seed": 3, "success": True, "failure": None, "steps": 125},
+    ]
+    phases = failure_phases(episodes, steps_at)
+    assert phases["before"] == {"crushed": 1}
+    assert phases["after"] == {"slipped": 1, "dropped": 1}
+    assert phases["after_steps_median"] == 15.0  # offsets 0 and 30
+    assert failure_phases(episodes[3:], steps_at) == {"before": {}, "after": {}, "after_steps_median": None}
