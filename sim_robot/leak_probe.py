@@ -13,7 +13,10 @@ e.g. the mass poured in so far) on held-out seeds, from two feature sets:
 
 The probes are ridge regression (its strength chosen on a validation split) on the principal
 components of the features, and a small MLP on the leading components; held-out R² per target. A
-task leaks when the touch-free R² exceeds 0.2; touch carries the state when its R² reaches 0.8.
+task leaks when the touch-free R² exceeds 0.2, over every boundary or over those where the
+hidden state shows in the contacts (`Task.revealed`: the fill has begun, the peg presses on the
+rim); touch carries the state when its R² over those boundaries reaches 0.8 (elsewhere nothing can
+know it).
 """
 
 from __future__ import annotations
@@ -78,7 +81,7 @@ def record(
     """Per block boundary: touch-free features, touch features, targets, and the episode's index.
     `rollout`: "touch-free" (the nominal plan) or "expert-replay" (an expert's commands replayed)."""
     env = make_env(task, render=False, image_size=image_size)
-    rows: dict[str, list] = {"free": [], "touch": [], "target": [], "episode": []}
+    rows: dict[str, list] = {"free": [], "touch": [], "target": [], "episode": [], "revealed": []}
     for i, (seed, actor) in enumerate(zip(seeds, actors(task, env, seeds, rollout), strict=True)):
         obs, _ = env.reset(seed=seed)
         actor.reset()
@@ -93,6 +96,7 @@ def record(
                     np.concatenate([feature_vector(obs["tactile"]), feature_vector(prev["tactile"])])
                 )
                 rows["target"].append(list(env.unwrapped.task.probe_targets(step - 1).values()))
+                rows["revealed"].append(env.unwrapped.task.revealed(step - 1))
                 rows["episode"].append(i)
                 prev = obs
             obs, _, terminated, truncated, _ = env.step(actor.act(obs))
@@ -102,8 +106,15 @@ def record(
     names = list(env.unwrapped.task.probe_targets(0))
     env.close()
     out = {k: np.asarray(v, dtype=np.float64) for k, v in rows.items()}
+    out["revealed"] = out["revealed"].astype(bool)
     out["names"] = np.array(names)
     return out
+
+
+def revealed_rows(rec: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """The boundaries where the hidden state shows in the contacts (`Task.revealed`)."""
+    keep = rec["revealed"]
+    return {k: (v if k == "names" else v[keep]) for k, v in rec.items()}
 
 
 def principal_components(train: np.ndarray, test: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
@@ -161,19 +172,26 @@ def study(
     rec_test = record(task, test, image_size, bar, rollout)
     if bar is not None:
         bar.close()
-    free, touch = probe(rec_train, rec_test, "free"), probe(rec_train, rec_test, "touch")
-    best = {n: {"touch_free": max(free[n].values()), "touch": max(touch[n].values())} for n in free}
+    after_train, after_test = revealed_rows(rec_train), revealed_rows(rec_test)
+    free, touch = probe(rec_train, rec_test, "free"), probe(after_train, after_test, "touch")
+    free_after = probe(after_train, after_test, "free")
+    best = {
+        n: {"touch_free": max(*free[n].values(), *free_after[n].values()), "touch": max(touch[n].values())}
+        for n in free
+    }
     return {
         "task": task,
         "rollout": rollout,
         "image_size": image_size,
         "r2_best": best,
         "r2_touch_free": free,
+        "r2_touch_free_revealed": free_after,
         "r2_touch": touch,
         "leaks": any(v["touch_free"] > 0.2 for v in best.values()),
         "touch_carries": all(v["touch"] >= 0.8 for v in best.values()),
         "boundaries_train": len(rec_train["target"]),
         "boundaries_test": len(rec_test["target"]),
+        "boundaries_test_revealed": len(after_test["target"]),
         "train_seeds": [train.start, train.stop - 1],
         "test_seeds": [test.start, test.stop - 1],
     }

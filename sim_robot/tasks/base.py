@@ -53,6 +53,12 @@ class Task:
         """State only the scripted expert may use."""
         return {}
 
+    def revealed(self, step: int) -> bool:
+        """Whether the hidden state shows in the world's contacts at control step `step` (the fill has
+        begun, the peg presses on the rim): elsewhere nothing, touch included, can know it (default:
+        always)."""
+        return True
+
     def probe_targets(self, step: int) -> dict[str, float]:
         """The hidden state that decides control step `step`, the quantities `leak_probe` asks of what
         a policy observes (default: the constant hidden variables)."""

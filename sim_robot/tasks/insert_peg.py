@@ -22,6 +22,7 @@ if TYPE_CHECKING:
 NOMINAL_HOLE = np.array([0.15, 0.0])
 INSERT_DEPTH = 0.015  # success: peg bottom this far below the socket's top
 JAM_FORCE = 40.0  # N between peg and socket
+RIM_TOUCH = 0.5  # N between peg and socket: the peg has met it
 OFFSET_RANGE = 0.005  # m: hidden socket offset along the grasp axis, uniform ±
 TOP_RANGE = (0.03, 0.09)  # m: hidden height of the socket's top above the table, uniform
 WALL_TOP = 0.03  # m: the walls' top above the `hole` body's origin
@@ -57,10 +58,14 @@ class InsertPeg(Task):
         for _ in range(3):  # let the grip settle before the episode starts
             physics.control_step(q)
         self.hidden = {"hole_offset_y": offset, "socket_top": top}
+        self._on_rim: set[int] = set()
 
     def evaluate(self, physics: Physics, step: int) -> Outcome:
-        block = physics.body_geom_ids("hole")
-        if physics.contact_force(physics.geom_ids("peg"), block) > JAM_FORCE:
+        force = physics.contact_force(physics.geom_ids("peg"), physics.body_geom_ids("hole"))
+        hole_top = physics.body_pos("hole")[2] + WALL_TOP
+        if force > RIM_TOUCH and physics.body_pos("peg")[2] - PEG_HALF > hole_top - 0.002:
+            self._on_rim.add(step)  # pressing on the rim, not yet inside
+        if force > JAM_FORCE:
             return Outcome(failure="jammed")
         if self.inserted(physics):
             return Outcome(success=True)
@@ -83,6 +88,10 @@ class InsertPeg(Task):
         return all(
             physics.contact_force(physics.geom_ids(f"rh_{f}_pad"), peg) > 0.1 for f in ("thumb", "index")
         )
+
+    def revealed(self, step: int) -> bool:
+        """While the peg presses on the rim: where the offset shows, and where it decides the move."""
+        return step in self._on_rim
 
     def probe_targets(self, step: int) -> dict[str, float]:
         """Where to go decides every block: the socket's offset along the grasp axis."""

@@ -99,6 +99,9 @@ class LiftBar(Task):
             return Outcome(failure="slipped")
         return Outcome()
 
+    def revealed(self, step: int) -> bool:
+        return step >= self.load.onset
+
     def probe_targets(self, step: int) -> dict[str, float]:
         """What decides the grip at `step`: the mass landed so far (and, on the bar, its moment)."""
         added = self.load.added_mass(step)

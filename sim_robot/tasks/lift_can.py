@@ -80,6 +80,9 @@ class LiftCan(Task):
             return Outcome(failure="slipped")
         return Outcome()
 
+    def revealed(self, step: int) -> bool:
+        return step >= self.fill.onset
+
     def probe_targets(self, step: int) -> dict[str, float]:
         """What decides the grip at `step`: the mass landed so far (and, on the bar, its moment)."""
         return {"added_mass": self.fill.added_mass(step)}

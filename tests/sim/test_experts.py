@@ -26,3 +26,25 @@ def test_expert_succeeds_without_warnings(task):
         assert info["success"], f"{task} seed {seed}: {info['failure']} {info['hidden']}"
         assert info["warnings"] == {}, f"{task} seed {seed}: MuJoCo warnings {info['warnings']}"
     env.close()
+
+
+def test_the_peg_expert_finds_the_socket_by_touch_alone():
+    """After the reset it plans from, the peg expert never reads the hidden offset: each rim contact's
+    side, from the pads, narrows where the socket can be. Seeds whose socket sits beyond the clearance
+    need the search."""
+    env = make_env("insert_peg", render=False)
+    expert = make_expert("insert_peg", env)
+    searched = 0
+    for seed in range(6):
+        obs, info = env.reset(seed=seed)
+        expert.reset()
+        env.unwrapped.privileged = lambda: pytest.fail("the reaction read privileged state")
+        done, moves = False, set()
+        while not done:
+            obs, _, terminated, truncated, info = env.step(expert.act(obs))
+            done, moves = terminated or truncated, moves | {expert.dy}
+        del env.unwrapped.privileged
+        assert info["success"], f"seed {seed}: {info['failure']} {info['hidden']}"
+        searched += len(moves) > 1
+    assert searched >= 3
+    env.close()

@@ -84,3 +84,25 @@ def test_every_task_probes_the_same_targets_at_the_start_and_after_its_end():
             done = terminated or truncated
         assert set(env.unwrapped.task.probe_targets(0)) == before and before, task
         env.close()
+
+
+def test_the_state_is_revealed_from_the_fill_onset_and_while_the_peg_presses_on_the_rim():
+    from tacforcing.sim import make_env, make_expert
+
+    env = make_env("lift_can", render=False, tactile=False)
+    env.reset(seed=5)
+    onset = env.unwrapped.task.fill.onset
+    assert not env.unwrapped.task.revealed(onset - 1) and env.unwrapped.task.revealed(onset)
+    env.close()
+    env = make_env("insert_peg", render=False)
+    expert, revealed = make_expert("insert_peg", env, reactive=False), []
+    obs, _ = env.reset(seed=5)
+    expert.reset()
+    for step in range(200):
+        obs, _, terminated, truncated, _ = env.step(expert.act(obs))
+        revealed.append(env.unwrapped.task.revealed(step))
+        if terminated or truncated:
+            break
+    first = revealed.index(True)  # the touch-free plan meets the rim at the hidden height
+    assert first > 20 and not any(revealed[:first])
+    env.close()
