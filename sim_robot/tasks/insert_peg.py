@@ -59,10 +59,12 @@ class InsertPeg(Task):
             physics.control_step(q)
         self.hidden = {"hole_offset_y": offset, "socket_top": top}
         self._on_rim: set[int] = set()
+        self._side: dict[int, float] = {}  # per step: which way the socket lies from the peg
 
     def evaluate(self, physics: Physics, step: int) -> Outcome:
         force = physics.contact_force(physics.geom_ids("peg"), physics.body_geom_ids("hole"))
         hole_top = physics.body_pos("hole")[2] + WALL_TOP
+        self._side[step] = 1.0 if physics.body_pos("hole")[1] >= physics.body_pos("peg")[1] else -1.0
         if force > RIM_TOUCH and physics.body_pos("peg")[2] - PEG_HALF > hole_top - 0.002:
             self._on_rim.add(step)  # pressing on the rim, not yet inside
         if force > JAM_FORCE:
@@ -94,8 +96,10 @@ class InsertPeg(Task):
         return step in self._on_rim
 
     def probe_targets(self, step: int) -> dict[str, float]:
-        """Where to go decides every block: the socket's offset along the grasp axis."""
-        return {"hole_offset_y": self.hidden["hole_offset_y"]}
+        """Where to go next decides every block: the side the socket lies on from the peg (+1 along
+        +y), what a rim contact tells and the search needs; the distance the search finds."""
+        default = 1.0 if self.hidden["hole_offset_y"] >= 0 else -1.0
+        return {"socket_side": self._side.get(step, default)}
 
     def privileged(self, physics: Physics) -> dict[str, np.ndarray | float]:
         rim = physics.contact_force(physics.geom_ids("peg"), physics.body_geom_ids("hole"))
