@@ -179,7 +179,11 @@ at every block boundary from the pad summaries (touch) or from what a robot with
 chunk-start images (32 px) and the proprioception at the boundary and the one before. The episodes'
 commands carry nothing of their own hidden state: the touch-free nominal plan's, or the reactive
 expert's commands of another seed replayed open loop (an expert's states: the object held, the grip
-rising). A task leaks above 0.2; touch carries the state from 0.8. The wrist channels of
+rising). The state probed is what decides the next block (`Task.probe_targets`): the mass poured in
+so far, on the bar also its moment, and for the peg the side the socket lies on from the peg (what
+its search needs). A task leaks above 0.2, over every boundary or over those where the state shows
+in the contacts (`Task.revealed`: the fill has begun, the peg presses on the rim); touch carries the
+state from 0.8 over the latter. The wrist channels of
 proprioception read the flange, before the compliant wrist mount (docs/simulator.md). The policies
 of the ablation get the proprioception only at chunk starts."""
 
