@@ -48,3 +48,17 @@ def test_the_peg_expert_finds_the_socket_by_touch_alone():
         searched += len(moves) > 1
     assert searched >= 3
     env.close()
+
+
+def test_the_wipe_expert_first_reacts_when_the_polish_sets_and_a_chunk_start_reading_smears():
+    """The touch event's time is hidden: the expert holds its press until the set polish drags
+    harder, and an expert reading touch only at chunk starts reacts too late for the band."""
+    env = make_env("wipe_board", render=False)
+    expert = make_expert("wipe_board", env)
+    late = make_expert("wipe_board", env, touch_period=50)
+    for seed in (3, 4, 5):
+        info = run_episode(env, expert, seed)
+        onset, first = info["hidden"]["sticky_onset"], expert.reaction_steps[0]
+        assert info["success"] and onset < first <= onset + 15, (seed, expert.reaction_steps)
+    assert not any(run_episode(env, late, seed)["success"] for seed in (3, 4, 5))
+    env.close()

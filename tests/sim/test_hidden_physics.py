@@ -5,8 +5,10 @@ import numpy as np
 import pytest
 
 from tacforcing.sim import TASKS, make_env, make_expert
+from tacforcing.sim.tasks import wipe_board
 from tacforcing.sim.tasks.lift_bar import combined_com, load_share
 from tacforcing.sim.tasks.lift_can import EMPTY_MASS
+from tacforcing.sim.tasks.wipe_board import BASE_FRICTION, STICKY_STEPS, board_drag
 from tacforcing.sim.touch import PADS_OF_HAND, pad_summary
 
 FREE_BODY = {"lift_can": "can", "lift_bar": "bar", "insert_peg": "peg"}
@@ -78,6 +80,36 @@ def test_lift_bar_load_share_follows_where_the_hidden_load_landed():
         shares.append(measured)
     env.close()
     assert max(shares) - min(shares) > 0.2  # where the load lands really moves the load
+
+
+def _friction_felt(env, expert, seed: int) -> tuple[dict, list[float]]:
+    """The pad's drag over its normal force from the contact solution, per control step (touch-free)."""
+    obs, info = env.reset(seed=seed)
+    expert.reset()
+    physics, ratios, done = env.unwrapped.physics, [], False
+    pad, board = physics.geom_ids("rh_index_pad"), physics.geom_ids("board")
+    while not done:
+        obs, _, terminated, truncated, info = env.step(expert.act(obs))
+        ratios.append(board_drag(physics) / max(physics.contact_force(pad, board), 1e-9))
+        done = terminated or truncated
+    return info, ratios
+
+
+def test_the_setting_polish_drags_on_the_pad_as_its_hidden_friction_says(monkeypatch):
+    """Pressed at one closure, the pad drags at the fresh polish's friction until the hidden onset
+    and at the set polish's once it has set: the hidden change acts on the contact, not on a label."""
+    env = make_env("wipe_board", render=False)
+    expert = make_expert("wipe_board", env, reactive=False)
+    for seed in (20, 21, 22):
+        assert _friction_felt(env, expert, seed)[0]["failure"] == "smeared"  # too hard once it has set
+    monkeypatch.setattr(wipe_board, "MIN_IN_BAND", 0.0)  # no early end: follow the whole rise
+    for seed in (20, 21, 22):
+        info, ratios = _friction_felt(env, expert, seed)
+        onset, sticky = int(info["hidden"]["sticky_onset"]), info["hidden"]["sticky_friction"]
+        assert np.median(ratios[5:onset]) == pytest.approx(BASE_FRICTION, rel=0.05), seed
+        set_polish = ratios[onset + STICKY_STEPS :]
+        assert set_polish and np.median(set_polish) == pytest.approx(sticky, rel=0.05), (seed, info)
+    env.close()
 
 
 @pytest.mark.parametrize("task", TASKS)

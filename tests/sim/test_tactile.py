@@ -7,6 +7,7 @@ import pytest
 from tacforcing.sim import SPEC, make_expert
 from tacforcing.sim.tactile import NOISE_SIGMA, add_noise
 from tacforcing.sim.tasks.lift_can import EMPTY_MASS
+from tacforcing.sim.tasks.wipe_board import STROKE, STROKE_PERIOD
 from tacforcing.sim.touch import PADS_OF_HAND, pad_force, pad_summary
 
 
@@ -53,12 +54,15 @@ def test_a_light_pinch_at_the_pad_centre_is_felt():
 
 
 def test_sliding_along_the_pad_width_is_sensed_with_its_sign():
-    frames, info = _run("wipe_board", seed=1, steps=85)
-    stroke = [pad_summary(f)[3] for f in frames[30:75]]  # the index pad while the stroke runs
-    slip_x = np.median([s[3] for s in stroke])
+    frames, info = _run("wipe_board", seed=1, steps=STROKE_PERIOD)
+    out = [pad_summary(f)[3] for f in frames[5:24]]  # the index pad on the stroke's way out
+    back = [pad_summary(f)[3] for f in frames[30:49]]  # and on its way back
+    slip_x = np.median([s[3] for s in out])
     # The board moves at −(stroke speed) relative to the pad, mirrored into "seen from the object".
-    assert abs(slip_x) == pytest.approx(0.14 / 2.0, rel=0.2)
-    assert abs(np.median([s[1] for s in stroke])) > 0.3  # friction of the stroke shows as shear x
+    speed = (STROKE[1] - STROKE[0]) / (STROKE_PERIOD / 2) * SPEC.control_hz
+    assert abs(slip_x) == pytest.approx(speed, rel=0.2)
+    assert np.median([s[3] for s in back]) == pytest.approx(-slip_x, rel=0.2)
+    assert abs(np.median([s[1] for s in out])) > 0.3  # friction of the stroke shows as shear x
 
 
 def test_steady_sliding_contact_never_reads_zero():
