@@ -182,7 +182,7 @@ expert's commands of another seed replayed open loop (an expert's states: the ob
 rising). The state probed is what decides the next block (`Task.probe_targets`): the mass poured in
 so far, on the bar also its moment, and for the peg the side the socket lies on from the peg (what
 its search needs). A task leaks above 0.2, over every boundary or over those where the state shows
-in the contacts (`Task.revealed`: the fill has begun, the peg presses on the rim); touch carries the
+in the contacts (`Task.revealed`: the fill has begun, the polish has begun to set, the peg presses on the rim); touch carries the
 state from 0.8 over the latter. The wrist channels of
 proprioception read the flange, before the compliant wrist mount (docs/simulator.md). The policies
 of the ablation get the proprioception only at chunk starts."""

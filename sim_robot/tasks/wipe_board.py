@@ -150,6 +150,9 @@ class WipeBoard(Task):
             return Outcome(success=True)
         return Outcome()
 
+    def revealed(self, step: int) -> bool:
+        return step >= self.sticky.onset
+
     def probe_targets(self, step: int) -> dict[str, float]:
         """What decides the press at `step`: the board's friction then."""
         return {"friction": self.friction(step)}
