@@ -54,7 +54,7 @@ SWAY_MEMORY = 0.5  # per control step (a first-order random process: it forgets 
 
 
 def stroke_x(t: float, centre: float) -> float:
-    """The wrist's x offset from home at control step t: a triangle wave about `centre`, at its
+    """The wrist's x offset from home at control step t: a triangle profile about `centre`, at its
     STROKE[0] end at every chunk start."""
     phase = (t % STROKE_PERIOD) / STROKE_PERIOD
     return centre + STROKE[0] + (STROKE[1] - STROKE[0]) * (1.0 - abs(2.0 * phase - 1.0))
