@@ -31,19 +31,9 @@ SECOND_JOB = (
 
 def _expert_actions(task: str, seed: int = 0) -> list[np.ndarray]:
     """One expert episode's actions, to replay under every timing."""
-    from tacforcing.sim import make_env, make_expert
+    from tacforcing.sim.leak_probe import expert_commands
 
-    env = make_env(task, render=False)
-    expert = make_expert(task, env)
-    obs, _ = env.reset(seed=seed)
-    expert.reset()
-    actions, done = [], False
-    while not done:
-        actions.append(expert.act(obs))
-        obs, _, terminated, truncated, _ = env.step(actions[-1])
-        done = terminated or truncated
-    env.close()
-    return actions
+    return expert_commands(task, seed)
 
 
 def _replay(env: Any, actions: list[np.ndarray], render_every: int = 0, seed: int = 0) -> tuple[float, float]:
